@@ -12,12 +12,19 @@ Reports Vehicle / Pedestrian / Cyclist AP3D|R40 moderate (loose IoU), means over
 and per seed, to ``docs/results/heterologous.json`` and a table on stdout.
 
 Usage: python bench/heterologous.py [--seeds 0 1] [--rounds 3] [--frames 60] [--epochs N] [--student-epochs N]
-                                    [--homologous-epochs N] [--out bench_out/heterologous]
+                                    [--homologous-epochs N] [--t-conf 0.7] [--t-iou 0.25] [--pseudo-frames]
+                                    [--parallel N] [--out bench_out/heterologous]
+
+``--parallel N`` trains N seeds at once, each in its own process with ``cores / N``
+threads (on a 2-core CPU two single-threaded trainings get more done than one
+two-threaded one). Every step is resumable: rerunning the same command continues.
 """
 from __future__ import annotations
 
 import argparse
 import json
+import os
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -51,17 +58,18 @@ def scores(row: dict) -> dict:
     return {f"{name}_ap3d_moderate": float(row[cls]) for name, cls in CLASSES.items()}
 
 
-def run_seed(out: Path, shards: dict, seed: int, rounds: int, epochs: dict) -> dict:
+def run_seed(out: Path, shards: dict, seed: int, rounds: int, epochs: dict, ssdg_options: dict) -> dict:
     """Every method for one training seed: ``{method: {class_ap3d_moderate: x}}``.
 
-    ``epochs``: ``{"teacher", "student", "homologous"}`` epochs (None: the preset's).
+    ``epochs``: ``{"teacher", "student", "homologous"}`` epochs (None: the preset's);
+    ``ssdg_options``: :class:`SelfTrainConfig` fields of the SSDG rounds (t_conf, ...).
     """
     base = dict(seed=seed, epochs=epochs["teacher"], student_epochs=epochs["student"])
     baseline = self_train(shards["labeled"], shards["unlabeled"], shards["val"], out / f"seed{seed}" / "baseline",
                           SelfTrainConfig(rounds=0, bsm=False, **base), quiet=True)
     ssdg_dir = out / f"seed{seed}" / "bsm_ssdg"
     table = self_train(shards["labeled"], shards["unlabeled"], shards["val"], ssdg_dir,
-                       SelfTrainConfig(rounds=rounds, **base), quiet=True)
+                       SelfTrainConfig(rounds=rounds, **base, **ssdg_options), quiet=True)
     homologous = self_train(shards["homologous"], shards["unlabeled"], shards["val"],
                             out / f"seed{seed}" / "homologous",
                             SelfTrainConfig(rounds=0, seed=seed, epochs=epochs["homologous"]), quiet=True)
@@ -73,6 +81,42 @@ def run_seed(out: Path, shards: dict, seed: int, rounds: int, epochs: dict) -> d
         "homologous": scores(homologous[0]),
         "rounds": [scores(row) for row in table],
     }
+
+
+def child_command(args, seed: int, result: Path) -> list:
+    """The command line that runs one seed of ``args`` and writes its result to ``result``."""
+    cmd = [sys.executable, __file__, "--seeds", seed, "--rounds", args.rounds, "--frames", args.frames,
+           "--size", args.size, "--t-conf", args.t_conf, "--t-iou", args.t_iou, "--out", args.out,
+           "--seed-result", result]
+    for flag, value in (("--epochs", args.epochs), ("--student-epochs", args.student_epochs),
+                        ("--homologous-epochs", args.homologous_epochs)):
+        if value is not None:
+            cmd += [flag, value]
+    return [str(c) for c in cmd] + (["--pseudo-frames"] if args.pseudo_frames else [])
+
+
+def run_seeds_in_processes(args) -> list[dict]:
+    """Run each seed as a child process, ``args.parallel`` at a time; their per-seed results."""
+    threads = str(max(1, (os.cpu_count() or 1) // args.parallel))
+    env = dict(os.environ, OMP_NUM_THREADS=threads, MKL_NUM_THREADS=threads)
+    results, running, pending = {}, [], list(args.seeds)
+    while pending or running:
+        while pending and len(running) < args.parallel:
+            seed = pending.pop(0)
+            (args.out / f"seed{seed}").mkdir(parents=True, exist_ok=True)
+            path, log = args.out / f"seed{seed}" / "result.json", args.out / f"seed{seed}" / "bench.log"
+            with open(log, "w") as stream:
+                proc = subprocess.Popen(child_command(args, seed, path), env=env, stdout=stream,
+                                        stderr=subprocess.STDOUT)
+            running.append((seed, path, log, proc))
+        time.sleep(5)
+        for item in [r for r in running if r[3].poll() is not None]:
+            running.remove(item)
+            seed, path, log, proc = item
+            if proc.returncode != 0:
+                raise SystemExit(f"seed {seed} failed (exit {proc.returncode}); see {log}")
+            results[seed] = json.loads(path.read_text())
+    return [results[seed] for seed in args.seeds]
 
 
 def mean_over(per_seed: list[dict], method: str) -> dict:
@@ -90,22 +134,36 @@ def main(argv=None) -> None:
     parser.add_argument("--student-epochs", type=int, default=None, help="student epochs (default: --epochs)")
     parser.add_argument("--homologous-epochs", type=int, default=None,
                         help="epochs of the reference trained on the new scene's frames (default: --epochs)")
+    parser.add_argument("--t-conf", type=float, default=0.7, help="pseudo-label confidence threshold")
+    parser.add_argument("--t-iou", type=float, default=0.25, help="compose 2D-IoU gate")
+    parser.add_argument("--pseudo-frames", action="store_true",
+                        help="students also train on the pseudo-labelled frames themselves")
+    parser.add_argument("--parallel", type=int, default=1, help="seeds trained at once, one process each")
     parser.add_argument("--out", type=Path, default=Path("bench_out/heterologous"))
     parser.add_argument("--json", type=Path, default=Path("docs/results/heterologous.json"))
+    parser.add_argument("--seed-result", type=Path, help=argparse.SUPPRESS)  # child process of --parallel
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     start = time.monotonic()
     shards = make_world(args.out, args.frames, args.size, args.out / "steps.log")
     epochs = {"teacher": args.epochs, "student": args.student_epochs or args.epochs,
               "homologous": args.homologous_epochs or args.epochs}
-    per_seed = [run_seed(args.out, shards, seed, args.rounds, epochs) for seed in args.seeds]
+    ssdg_options = {"t_conf": args.t_conf, "t_iou": args.t_iou, "pseudo_frames": args.pseudo_frames}
+    if args.seed_result:
+        result = run_seed(args.out, shards, args.seeds[0], args.rounds, epochs, ssdg_options)
+        args.seed_result.write_text(json.dumps(result, indent=2) + "\n")
+        return
+    if args.parallel > 1:
+        per_seed = run_seeds_in_processes(args)
+    else:
+        per_seed = [run_seed(args.out, shards, seed, args.rounds, epochs, ssdg_options) for seed in args.seeds]
     methods = ("baseline", "bsm", "bsm_ssdg_1round", "bsm_ssdg", "homologous")
     result = {"seeds": args.seeds, **{m: mean_over(per_seed, m) for m in methods if per_seed[0][m] is not None},
               "per_seed": dict(zip(map(str, args.seeds), per_seed)),
               "rounds_ablation": [{k: float(np.mean([s["rounds"][r][k] for s in per_seed])) for k in
                                    per_seed[0]["rounds"][r]} for r in range(args.rounds + 1)],
               "settings": {"frames_per_scene": args.frames, "size": args.size, "rounds": args.rounds,
-                           "epochs": epochs, "preset": "tiny"},
+                           "epochs": epochs, "preset": "tiny", **ssdg_options},
               "commands": ["python bench/heterologous.py " + " ".join(sys.argv[1:] if argv is None else argv)],
               "seconds": round(time.monotonic() - start, 1)}
     args.json.parent.mkdir(parents=True, exist_ok=True)

@@ -9,10 +9,17 @@
     round-k/pseudo             ssdg pseudo-label U predictions --t-conf
     backgrounds/unlabeled      ssdg extract-bg pseudo (masked by pseudo boxes; round 1 only)
     round-k/pseudo-masked      ssdg segment pseudo --backgrounds backgrounds/unlabeled
-    round-k/rectified          ssdg rectify labeled-masked backgrounds/unlabeled
+    round-k/rectified          ssdg rectify labeled-masked pseudo-masked backgrounds/unlabeled
+                                   --include-own-camera  (pseudo instances stay where they were seen)
     round-k/composed           ssdg compose rectified backgrounds/unlabeled --t-iou
-    round-k/student            sgv3d train labeled-masked composed pseudo-masked   (the next teacher)
+    round-k/student            sgv3d train labeled-masked composed   (the next teacher)
     round-k/eval.json          sgv3d eval V                          (every model, round 0 too)
+
+The student learns the new camera from composed images only: clean backgrounds with
+every pasted instance labelled (rectified labelled ones and the teacher's confident
+pseudo-labelled ones). The pseudo-labelled frames themselves hold every road user the
+teacher missed, unlabelled, which teaches the student that the new camera's road users
+are background; ``pseudo_frames=True`` adds them anyway (STAC-style).
 
 The BSM learns from instance masks, so every training set is segmented first.
 Every artefact lives under ``DIR``; each step is skipped when it finished before.
@@ -41,8 +48,8 @@ class SelfTrainConfig:
         preset: detector preset of every model.
         epochs: training epochs of the teacher (None: the preset's default).
         student_epochs: training epochs of each student (None: as ``epochs``); a student's
-            set is larger (labelled + composed + pseudo), so fewer epochs give it as many
-            steps as the teacher.
+            set is larger (labelled + composed), so fewer epochs give it as many steps as
+            the teacher.
         t_conf: pseudo-label confidence threshold (paper T_conf).
         t_iou: compose 2D-IoU gate (paper T_iou).
         segmenter: mask maker for the pasted instances.
@@ -50,6 +57,7 @@ class SelfTrainConfig:
         images_per_background: composed images per new-camera background and round.
         seed: seed of every step.
         bsm: train with the background-suppression module (off = the BEVHeight baseline).
+        pseudo_frames: also train each student on the pseudo-labelled frames themselves.
     """
 
     rounds: int = 5
@@ -63,6 +71,7 @@ class SelfTrainConfig:
     images_per_background: int = 40
     seed: int = 0
     bsm: bool = True
+    pseudo_frames: bool = False
 
 
 def _train_args(sources, out: Path, config: SelfTrainConfig, epochs: int | None) -> list:
@@ -72,6 +81,11 @@ def _train_args(sources, out: Path, config: SelfTrainConfig, epochs: int | None)
     if not config.bsm:
         args.append("--no-bsm")
     return args
+
+
+def student_sources(labeled_masked: Path, composed: Path, pseudo_masked: Path, config: SelfTrainConfig) -> list:
+    """The shard sets a student trains on: labelled + composed (+ pseudo-labelled frames)."""
+    return [labeled_masked, composed, *([pseudo_masked] if config.pseudo_frames else [])]
 
 
 def checkpoint_of(run: Path) -> Path:
@@ -129,15 +143,15 @@ def self_train(labeled: Path, unlabeled: Path, val: Path, out: Path, config: Sel
         run_step(ssdg, ["segment", pseudo, pseudo_masked, "--backgrounds", bg_new, *segment], pseudo_masked, log,
                  quiet)
         rectified, composed = rd / "rectified", rd / "composed"
-        run_step(ssdg, ["rectify", masked, bg_new, rectified, "--max-height-diff", config.max_height_diff, "--quiet",
-                        *seed], rectified, log, quiet)
+        run_step(ssdg, ["rectify", masked, pseudo_masked, bg_new, rectified, "--include-own-camera",
+                        "--max-height-diff", config.max_height_diff, "--quiet", *seed], rectified, log, quiet)
         run_step(ssdg, ["compose", rectified, bg_new, composed, "--t-iou", config.t_iou,
                         "--images-per-background", config.images_per_background, "--quiet", *seed],
                  composed, log, quiet)
         student = rd / "student"
         student_epochs = config.epochs if config.student_epochs is None else config.student_epochs
-        run_step(sgv3d, _train_args([masked, composed, pseudo_masked], student, config, student_epochs), student,
-                 log, quiet, RESUME)
+        run_step(sgv3d, _train_args(student_sources(masked, composed, pseudo_masked, config), student, config,
+                                    student_epochs), student, log, quiet, RESUME)
         table.append({"round": k, "model": "student", **evaluate_model(sgv3d, student, val, rd, log, quiet)})
         teacher = student
     (out / "ap_per_round.json").write_text(json.dumps(table, indent=2) + "\n")

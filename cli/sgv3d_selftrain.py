@@ -28,23 +28,25 @@ _shards = click.Path(exists=True, file_okay=False, path_type=Path)
               help="Largest camera-height difference (m) of a source rectified into a new camera.")
 @click.option("--images-per-background", type=click.IntRange(min=1), default=40, show_default=True)
 @click.option("--no-bsm", is_flag=True, help="Train without background suppression (BEVHeight baseline).")
+@click.option("--pseudo-frames", is_flag=True,
+              help="Also train students on the pseudo-labelled frames (their missed road users count as background).")
 @click.option("--seed", type=int, default=0, show_default=True)
 @quiet_option
 def command(labeled, unlabeled, val, out, rounds, preset, epochs, student_epochs, t_conf, t_iou, segmenter, max_height_diff,
-            images_per_background, no_bsm, seed, quiet):
+            images_per_background, no_bsm, pseudo_frames, seed, quiet):
     """Self-train a detector for new cameras: teacher, SSDG, student (paper section 3.2).
 
     Round 0 trains the teacher on LABELED; each round predicts UNLABELED, keeps
     predictions above --t-conf, extracts the new cameras' backgrounds, pastes the
-    labelled instances into them (rectified, IoU-gated) and trains a student on
-    labelled + composed + pseudo-labelled data, which becomes the next teacher. Every
+    labelled and pseudo-labelled instances into them (rectified, IoU-gated) and trains
+    a student on labelled + composed data, which becomes the next teacher. Every
     model is scored on VAL. Rerunning with the same --out resumes.
     """
     config = SelfTrainConfig(rounds=rounds, preset=preset, epochs=epochs, student_epochs=student_epochs,
                              t_conf=t_conf, t_iou=t_iou,
                              segmenter=segmenter, max_height_diff=max_height_diff,
                              images_per_background=images_per_background, seed=seed,
-                             bsm=not no_bsm)
+                             bsm=not no_bsm, pseudo_frames=pseudo_frames)
     try:
         table = self_train(labeled, unlabeled, val, out, config, quiet=quiet)
     except StepFailed as err:

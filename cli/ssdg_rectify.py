@@ -1,4 +1,4 @@
-"""``ssdg rectify SHARDS BACKGROUNDS OUT``: sources seen from each background camera (Eq. 10-11)."""
+"""``ssdg rectify SHARDS... BACKGROUNDS OUT``: sources seen from each background camera (Eq. 10-11)."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -11,7 +11,7 @@ from sgv3d_data.pipeline.rectify_step import rectify_shards
 
 
 @click.command("rectify")
-@click.argument("shards", type=click.Path(exists=True, file_okay=False, path_type=Path))
+@click.argument("shards", nargs=-1, required=True, type=click.Path(exists=True, file_okay=False, path_type=Path))
 @click.argument("backgrounds", type=click.Path(exists=True, file_okay=False, path_type=Path))
 @click.argument("out", type=click.Path(path_type=Path))
 @click.option("--max-height-diff", type=click.FloatRange(min=0.0), default=0.3, show_default=True,
@@ -21,7 +21,7 @@ from sgv3d_data.pipeline.rectify_step import rectify_shards
 @job_options
 @fail_on_existing_output
 def command(shards, backgrounds, out, max_height_diff, include_own_camera, image_format, **kwargs):
-    """Rectify every row of SHARDS into every camera of BACKGROUNDS; write OUT.
+    """Rectify every row of the shard sets SHARDS into every camera of BACKGROUNDS; write OUT.
 
     Images warp with dst_pix_from_src_pix = K_bg R_bg R_src^T K_src^-1, objects keep
     x, y and get z += H_bg - H_src; objects out of view are dropped.
@@ -30,7 +30,7 @@ def command(shards, backgrounds, out, max_height_diff, include_own_camera, image
     config = RectifyConfig(max_height_diff=max_height_diff, include_own_camera=include_own_camera,
                            image_format=image_format)
     try:
-        result, plan = rectify_shards(shards, backgrounds, out, config, options)
+        result, plan = rectify_shards(list(shards), backgrounds, out, config, options)
     except ValueError as err:
         raise click.UsageError(str(err)) from None
     summary = dict(result.summary, skipped_height=plan.skipped_height)

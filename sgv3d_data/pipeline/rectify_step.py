@@ -6,7 +6,9 @@ counted in :class:`RectifyPlan`.
 """
 from __future__ import annotations
 
+from collections import Counter
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -106,9 +108,15 @@ def rectify_sample(source: Sample, background: Sample, config: RectifyConfig,
 
 
 def rectify_shards(shards, backgrounds_path, out, config: RectifyConfig, options: JobOptions) -> tuple[JobResult, RectifyPlan]:
-    """Rectify every row of ``shards`` into each camera of ``backgrounds_path``; write ``out``."""
+    """Rectify every row of the shard sets ``shards`` (one path or a list) into each camera
+    of ``backgrounds_path``; write ``out``. Sample ids must be unique across the sets."""
+    shards = [shards] if isinstance(shards, (str, Path)) else list(shards)
     backgrounds = load_backgrounds(backgrounds_path)
-    plan = plan_pairs(row_index(ShardSet(shards)), backgrounds, config)
+    sources = [loc for path in shards for loc in row_index(ShardSet(path))]
+    duplicated = sorted(sid for sid, n in Counter(loc.sample_id for loc in sources).items() if n > 1)
+    if duplicated:
+        raise ValueError(f"sample ids occur in more than one source set: {', '.join(duplicated[:5])}")
+    plan = plan_pairs(sources, backgrounds, config)
     valid_masks = EncodedValidMasks()  # per worker process (forked copies)
 
     def process(pair, ctx) -> list[Sample]:
@@ -118,7 +126,7 @@ def rectify_shards(shards, backgrounds_path, out, config: RectifyConfig, options
         except ValueError as err:
             raise Rejected(loc.sample_id, f"into camera {cam!r}: {err}") from None
 
-    arguments = {"shards": str(shards), "backgrounds": str(backgrounds_path),
+    arguments = {"shards": [str(p) for p in shards], "backgrounds": str(backgrounds_path),
                  "max_height_diff": config.max_height_diff, "include_own_camera": config.include_own_camera,
                  "image_format": config.image_format}
     result = run_shard_job(out, plan.pairs, process, options=options, command=COMMAND, arguments=arguments,

@@ -3,12 +3,13 @@ from __future__ import annotations
 
 import json
 import sys
+from pathlib import Path
 
 import click
 import numpy as np
 import pytest
 
-from sgv3d_cli.selftrain import draw_ap_per_round, format_ap_table, read_ap
+from sgv3d_cli.selftrain import SelfTrainConfig, draw_ap_per_round, format_ap_table, read_ap, student_sources
 from sgv3d_cli.steps import StepFailed, run_step
 
 
@@ -69,3 +70,9 @@ def test_ap_table_and_plot(tmp_path):
     red = (img[..., 2] > 150) & (img[..., 0] < 80) & (img[..., 1] < 80)
     ys = np.nonzero(red[:, 60:570])[0]
     assert ys.size and ys.min() < ys.max()
+
+
+def test_students_train_on_labelled_and_composed_sets_unless_pseudo_frames_are_asked_for():
+    sets = Path("labeled-masked"), Path("composed"), Path("pseudo-masked")
+    assert student_sources(*sets, SelfTrainConfig()) == list(sets[:2])
+    assert student_sources(*sets, SelfTrainConfig(pseudo_frames=True)) == list(sets)

@@ -135,3 +135,34 @@ def test_cached_valid_masks_equal_freshly_encoded_ones():
         cached = rectify_sample(source, background, RectifyConfig(), cache)
         assert np.array_equal(decode_valid_mask(fresh.valid_mask), decode_valid_mask(cached.valid_mask))
     assert len(cache.entries) == 1
+
+
+def test_rectify_command_takes_several_source_sets(tmp_path):
+    """Labelled sources into a new camera plus that camera's own pseudo-labelled frames."""
+    new = ToyCamera(**{**OTHER.__dict__, "height_m": 6.1})
+    labeled = write_shard_set(tmp_path / "labeled", [toy_sample("l0", CAM, BOXES, COLOURS, with_instance_mask=True)])
+    pseudo = write_shard_set(tmp_path / "pseudo", [
+        toy_sample("p0", new, BOXES[:1], COLOURS[:1], camera_id="new", kind="pseudo", with_instance_mask=True)])
+    backgrounds = write_shard_set(tmp_path / "bg", [
+        toy_sample("background@new", new, [], [], camera_id="new", kind="background")])
+    out = tmp_path / "rect"
+    res = CliRunner().invoke(ssdg, ["rectify", str(labeled), str(pseudo), str(backgrounds), str(out),
+                                    "--include-own-camera", "--json", "--quiet"])
+    assert res.exit_code == 0, res.output
+    rows = {s.sample_id: s for s in ShardSet(out)}
+    assert sorted(rows) == ["l0@new", "p0@new"]
+    # Into its own camera the pseudo frame is unchanged: same boxes, same pixels.
+    own = rows["p0@new"]
+    assert np.allclose(own.objects.boxes, BOXES[:1]) and own.provenance["height_shift_m"] == 0.0
+    src = next(iter(ShardSet(pseudo)))
+    assert np.array_equal(decode_rgb(own.image), decode_rgb(src.image))
+    assert np.allclose(rows["l0@new"].objects.boxes[:, 2], BOXES[:, 2] + 0.1)
+
+
+def test_rectify_refuses_a_sample_id_in_two_source_sets(tmp_path):
+    a = write_shard_set(tmp_path / "a", [toy_sample("s0", CAM, BOXES, COLOURS)])
+    b = write_shard_set(tmp_path / "b", [toy_sample("s0", CAM, BOXES, COLOURS)])
+    backgrounds = write_shard_set(tmp_path / "bg", [
+        toy_sample("background@other", OTHER, [], [], camera_id="other", kind="background")])
+    res = CliRunner().invoke(ssdg, ["rectify", str(a), str(b), str(backgrounds), str(tmp_path / "out"), "--quiet"])
+    assert res.exit_code == 2 and "s0" in res.output
