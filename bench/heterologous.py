@@ -29,9 +29,11 @@ import sys
 import time
 from pathlib import Path
 
+import cv2
 import numpy as np
 
-from sgv3d_cli.selftrain import SelfTrainConfig, self_train
+from sgv3d_cli.compare import prediction_sheet
+from sgv3d_cli.selftrain import SelfTrainConfig, checkpoint_of, draw_ap_per_round, self_train
 from sgv3d_cli.ssdg import ssdg
 from sgv3d_cli.steps import run_step
 
@@ -119,6 +121,19 @@ def run_seeds_in_processes(args) -> list[dict]:
     return [results[seed] for seed in args.seeds]
 
 
+def write_figures(args, shards: dict, rounds: list[dict]) -> None:
+    """AP per round (means over seeds) and baseline vs the last student on val frames (first seed)."""
+    args.figures.mkdir(parents=True, exist_ok=True)
+    table = [{"round": k, "model": "teacher" if k == 0 else "student",
+              **{cls: row[f"{name}_ap3d_moderate"] for name, cls in CLASSES.items()}} for k, row in enumerate(rounds)]
+    cv2.imwrite(str(args.figures / "heterologous_ap_per_round.png"), draw_ap_per_round(table))
+    seed_dir = args.out / f"seed{args.seeds[0]}"
+    last = seed_dir / "bsm_ssdg" / f"round-{args.rounds}" / ("student" if args.rounds else "teacher")
+    prediction_sheet(shards["val"], {"baseline": checkpoint_of(seed_dir / "baseline" / "round-0" / "teacher"),
+                                     "SGV3D": checkpoint_of(last)},
+                     args.figures / "heterologous_predictions.png")
+
+
 def mean_over(per_seed: list[dict], method: str) -> dict:
     keys = per_seed[0][method].keys()
     return {k: float(np.mean([s[method][k] for s in per_seed])) for k in keys}
@@ -141,6 +156,8 @@ def main(argv=None) -> None:
     parser.add_argument("--parallel", type=int, default=1, help="seeds trained at once, one process each")
     parser.add_argument("--out", type=Path, default=Path("bench_out/heterologous"))
     parser.add_argument("--json", type=Path, default=Path("docs/results/heterologous.json"))
+    parser.add_argument("--figures", type=Path, default=Path("docs/images"),
+                        help="where heterologous_ap_per_round.png and heterologous_predictions.png go")
     parser.add_argument("--seed-result", type=Path, help=argparse.SUPPRESS)  # child process of --parallel
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
@@ -168,6 +185,7 @@ def main(argv=None) -> None:
               "seconds": round(time.monotonic() - start, 1)}
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps(result, indent=2) + "\n")
+    write_figures(args, shards, result["rounds_ablation"])
     print(f"{'method':<18}{'vehicle':>10}{'pedestrian':>12}{'cyclist':>10}")
     for m in methods:
         if m in result:

@@ -23,9 +23,10 @@ def tiny() -> DetectorConfig:
     """CPU preset: pretrained EfficientNet-Lite0, 320x576 input, 0.8 m BEV cells.
 
     The BEV range is the paper's shortened to x in [0, 76.8] m, y in [-38.4, 38.4] m
-    (96 x 96 cells; the BEV encoder costs as much as the backbone otherwise). Sized so
-    that 16 synthetic 640x360 images can be over-fitted to Car BEV AP >= 90 in minutes
-    on two CPU cores (``bench/detector_overfit.py``). Image-view augmentation is mild
+    (96 x 96 cells; the BEV encoder costs as much as the backbone otherwise). One image
+    per step: on 16 synthetic 640x360 frames, 60 epochs reach Car BEV AP 80 (3D 79) in
+    about 15 minutes on two CPU cores, against 79 (3D 74) with two images per step
+    (``bench/detector_overfit.py``, docs/detector.md). Image-view augmentation is mild
     (scale +-3 %, rotation +-2 deg, crop jitter; no flip, which confused headings).
     """
     return DetectorConfig(
@@ -38,7 +39,7 @@ def tiny() -> DetectorConfig:
         bev_channels=48,
         head=HeadConfig(channels=48, regression_weight=0.5),
         augment=Augment(scale_min=0.97, scale_max=1.03, rotate_deg=2.0, flip=False, crop_jitter_px=8),
-        train=TrainConfig(epochs=60, batch_size=2, lr=1e-3),
+        train=TrainConfig(epochs=60, batch_size=1, lr=1e-3),
         preset="tiny",
     )
 
