@@ -13,7 +13,7 @@ from tests.det.fixtures import synthetic_shards
 def trained(tmp_path_factory):
     root = tmp_path_factory.mktemp("cli")
     shards = synthetic_shards(root / "shards", n_images=2, size=(160, 90))
-    res = CliRunner().invoke(sgv3d, ["train", str(shards), "--out", str(root / "run"), "--epochs", "1",
+    res = CliRunner().invoke(sgv3d, ["train", str(shards), "--out", str(root / "run"), "--epochs", "1", "--batch-size", "2",
                                      "--quiet", "--json"])
     assert res.exit_code == 0, res.output
     return root, shards, json.loads(res.output)
