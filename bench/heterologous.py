@@ -12,7 +12,8 @@ Reports Vehicle / Pedestrian / Cyclist AP3D|R40 moderate (loose IoU), means over
 and per seed, to ``docs/results/heterologous.json`` and a table on stdout.
 
 Usage: python bench/heterologous.py [--seeds 0 1] [--rounds 3] [--frames 60] [--epochs N] [--student-epochs N]
-                                    [--homologous-epochs N] [--t-conf 0.7] [--t-iou 0.25] [--pseudo-frames]
+                                    [--homologous-epochs N] [--t-conf 0.7] [--t-iou 0.25] [--t-fg 0.55]
+                                    [--unlabeled-share 1.0] [--pseudo-frames]
                                     [--parallel N] [--out bench_out/heterologous]
 
 ``--parallel N`` trains N seeds at once, each in its own process with ``cores / N``
@@ -40,19 +41,31 @@ from sgv3d_cli.steps import run_step
 CLASSES = {"vehicle": "Car", "pedestrian": "Pedestrian", "cyclist": "Cyclist"}
 
 
-def make_world(out: Path, frames: int, size: str, log: Path) -> dict[str, Path]:
-    """Synthesise the world and import its splits; returns shard sets by role."""
+def make_world(out: Path, frames: int, size: str, log: Path, unlabeled_share: float = 1.0) -> dict[str, Path]:
+    """Synthesise the world and import its splits; returns shard sets by role.
+
+    ``unlabeled_share`` < 1 keeps that leading share of the new scene's unlabelled frames
+    for SSDG (split file ``ImageSets/unlabeled_<percent>.txt``); the homologous reference
+    always trains on all of them.
+    """
     world = out / "world"
     run_step(ssdg, ["synth", world, "--scenes", 3, "--heldout-scenes", 1, "--frames", frames, "--size", size,
                     "--seed", 0, "--quiet"], world, log, if_unfinished=("--overwrite",))
-    roles = {"labeled": ("train", "labeled"), "unlabeled": ("unlabeled", "unlabeled"), "val": ("val", "labeled"),
-             "homologous": ("unlabeled", "labeled")}
+    unlabeled_split = "unlabeled"
+    if unlabeled_share < 1.0:
+        ids = (world / "ImageSets" / "unlabeled.txt").read_text().split()
+        unlabeled_split = f"unlabeled_{round(100 * unlabeled_share)}"
+        keep = ids[:max(1, round(unlabeled_share * len(ids)))]
+        (world / "ImageSets" / f"{unlabeled_split}.txt").write_text("\n".join(keep) + "\n")
+    roles = {"labeled": ("train", "labeled"), unlabeled_split: (unlabeled_split, "unlabeled"),
+             "val": ("val", "labeled"), "homologous": ("unlabeled", "labeled")}
     shards = {}
     (out / "shards").mkdir(parents=True, exist_ok=True)
     for role, (split, kind) in roles.items():
         shards[role] = out / "shards" / role
         run_step(ssdg, ["import", world, shards[role], "--split", split, "--kind", kind, "--allow-empty-labels",
                         "--quiet"], shards[role], log)
+    shards["unlabeled"] = shards.pop(unlabeled_split)
     return shards
 
 
@@ -89,9 +102,9 @@ def child_command(args, seed: int, result: Path) -> list:
     """The command line that runs one seed of ``args`` and writes its result to ``result``."""
     cmd = [sys.executable, __file__, "--seeds", seed, "--rounds", args.rounds, "--frames", args.frames,
            "--size", args.size, "--t-conf", args.t_conf, "--t-iou", args.t_iou, "--out", args.out,
-           "--seed-result", result]
+           "--unlabeled-share", args.unlabeled_share, "--seed-result", result]
     for flag, value in (("--epochs", args.epochs), ("--student-epochs", args.student_epochs),
-                        ("--homologous-epochs", args.homologous_epochs)):
+                        ("--homologous-epochs", args.homologous_epochs), ("--t-fg", args.t_fg)):
         if value is not None:
             cmd += [flag, value]
     return [str(c) for c in cmd] + (["--pseudo-frames"] if args.pseudo_frames else [])
@@ -151,6 +164,9 @@ def main(argv=None) -> None:
                         help="epochs of the reference trained on the new scene's frames (default: --epochs)")
     parser.add_argument("--t-conf", type=float, default=0.7, help="pseudo-label confidence threshold")
     parser.add_argument("--t-iou", type=float, default=0.25, help="compose 2D-IoU gate")
+    parser.add_argument("--t-fg", type=float, default=None, help="BSM foreground threshold (default: the preset's)")
+    parser.add_argument("--unlabeled-share", type=float, default=1.0,
+                        help="share of the new scene's unlabelled frames that SSDG sees")
     parser.add_argument("--pseudo-frames", action="store_true",
                         help="students also train on the pseudo-labelled frames themselves")
     parser.add_argument("--parallel", type=int, default=1, help="seeds trained at once, one process each")
@@ -162,10 +178,10 @@ def main(argv=None) -> None:
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     start = time.monotonic()
-    shards = make_world(args.out, args.frames, args.size, args.out / "steps.log")
+    shards = make_world(args.out, args.frames, args.size, args.out / "steps.log", args.unlabeled_share)
     epochs = {"teacher": args.epochs, "student": args.student_epochs or args.epochs,
               "homologous": args.homologous_epochs or args.epochs}
-    ssdg_options = {"t_conf": args.t_conf, "t_iou": args.t_iou, "pseudo_frames": args.pseudo_frames}
+    ssdg_options = {"t_conf": args.t_conf, "t_iou": args.t_iou, "t_fg": args.t_fg, "pseudo_frames": args.pseudo_frames}
     if args.seed_result:
         result = run_seed(args.out, shards, args.seeds[0], args.rounds, epochs, ssdg_options)
         args.seed_result.write_text(json.dumps(result, indent=2) + "\n")
@@ -180,7 +196,8 @@ def main(argv=None) -> None:
               "rounds_ablation": [{k: float(np.mean([s["rounds"][r][k] for s in per_seed])) for k in
                                    per_seed[0]["rounds"][r]} for r in range(args.rounds + 1)],
               "settings": {"frames_per_scene": args.frames, "size": args.size, "rounds": args.rounds,
-                           "epochs": epochs, "preset": "tiny", **ssdg_options},
+                           "epochs": epochs, "preset": "tiny", "unlabeled_share": args.unlabeled_share,
+                           **ssdg_options},
               "commands": ["python bench/heterologous.py " + " ".join(sys.argv[1:] if argv is None else argv)],
               "seconds": round(time.monotonic() - start, 1)}
     args.json.parent.mkdir(parents=True, exist_ok=True)

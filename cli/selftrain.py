@@ -58,6 +58,7 @@ class SelfTrainConfig:
         seed: seed of every step.
         bsm: train with the background-suppression module (off = the BEVHeight baseline).
         pseudo_frames: also train each student on the pseudo-labelled frames themselves.
+        t_fg: BSM foreground threshold of every model (paper T_fg; None: the preset's).
     """
 
     rounds: int = 5
@@ -72,14 +73,17 @@ class SelfTrainConfig:
     seed: int = 0
     bsm: bool = True
     pseudo_frames: bool = False
+    t_fg: float | None = None
 
 
-def _train_args(sources, out: Path, config: SelfTrainConfig, epochs: int | None) -> list:
+def train_arguments(sources, out: Path, config: SelfTrainConfig, epochs: int | None) -> list:
     args = ["train", *sources, "--out", out, "--preset", config.preset, "--seed", config.seed, "--quiet"]
     if epochs is not None:
         args += ["--epochs", epochs]
     if not config.bsm:
         args.append("--no-bsm")
+    elif config.t_fg is not None:
+        args += ["--fg-threshold", config.t_fg]
     return args
 
 
@@ -128,7 +132,7 @@ def self_train(labeled: Path, unlabeled: Path, val: Path, out: Path, config: Sel
     run_step(ssdg, ["segment", labeled, masked, "--backgrounds", bg_labeled, *segment], masked, log, quiet)
     teacher = out / "round-0" / "teacher"
     teacher.parent.mkdir(exist_ok=True)
-    run_step(sgv3d, _train_args([masked], teacher, config, config.epochs), teacher, log, quiet, RESUME)
+    run_step(sgv3d, train_arguments([masked], teacher, config, config.epochs), teacher, log, quiet, RESUME)
     table = [{"round": 0, "model": "teacher", **evaluate_model(sgv3d, teacher, val, teacher.parent, log, quiet)}]
     bg_new = out / "backgrounds" / "unlabeled"
     for k in range(1, config.rounds + 1):
@@ -150,7 +154,7 @@ def self_train(labeled: Path, unlabeled: Path, val: Path, out: Path, config: Sel
                  composed, log, quiet)
         student = rd / "student"
         student_epochs = config.epochs if config.student_epochs is None else config.student_epochs
-        run_step(sgv3d, _train_args(student_sources(masked, composed, pseudo_masked, config), student, config,
+        run_step(sgv3d, train_arguments(student_sources(masked, composed, pseudo_masked, config), student, config,
                                     student_epochs), student, log, quiet, RESUME)
         table.append({"round": k, "model": "student", **evaluate_model(sgv3d, student, val, rd, log, quiet)})
         teacher = student

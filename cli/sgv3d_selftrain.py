@@ -28,12 +28,14 @@ _shards = click.Path(exists=True, file_okay=False, path_type=Path)
               help="Largest camera-height difference (m) of a source rectified into a new camera.")
 @click.option("--images-per-background", type=click.IntRange(min=1), default=40, show_default=True)
 @click.option("--no-bsm", is_flag=True, help="Train without background suppression (BEVHeight baseline).")
+@click.option("--t-fg", type=click.FloatRange(0, 1, min_open=True, max_open=True), default=None,
+              help="BSM foreground threshold T_fg [default: the preset's, 0.55].")
 @click.option("--pseudo-frames", is_flag=True,
               help="Also train students on the pseudo-labelled frames (their missed road users count as background).")
 @click.option("--seed", type=int, default=0, show_default=True)
 @quiet_option
 def command(labeled, unlabeled, val, out, rounds, preset, epochs, student_epochs, t_conf, t_iou, segmenter, max_height_diff,
-            images_per_background, no_bsm, pseudo_frames, seed, quiet):
+            images_per_background, no_bsm, t_fg, pseudo_frames, seed, quiet):
     """Self-train a detector for new cameras: teacher, SSDG, student (paper section 3.2).
 
     Round 0 trains the teacher on LABELED; each round predicts UNLABELED, keeps
@@ -46,7 +48,7 @@ def command(labeled, unlabeled, val, out, rounds, preset, epochs, student_epochs
                              t_conf=t_conf, t_iou=t_iou,
                              segmenter=segmenter, max_height_diff=max_height_diff,
                              images_per_background=images_per_background, seed=seed,
-                             bsm=not no_bsm, pseudo_frames=pseudo_frames)
+                             bsm=not no_bsm, pseudo_frames=pseudo_frames, t_fg=t_fg)
     try:
         table = self_train(labeled, unlabeled, val, out, config, quiet=quiet)
     except StepFailed as err:

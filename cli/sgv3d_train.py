@@ -15,11 +15,13 @@ from sgv3d_det.train.checkpoint import CheckpointError, read_checkpoint
 from sgv3d_det.train.loop import RunExistsError, train
 
 
-def build_config(preset: str, epochs, seed, batch_size, lr, no_bsm: bool):
+def build_config(preset: str, epochs, seed, batch_size, lr, no_bsm: bool, fg_threshold=None):
     """The preset's config with the command-line overrides applied."""
     cfg = PRESETS[preset]()
     overrides = {k: v for k, v in dict(epochs=epochs, seed=seed, batch_size=batch_size, lr=lr).items() if v is not None}
     cfg = replace(cfg, train=replace(cfg.train, **overrides))
+    if fg_threshold is not None:
+        cfg = replace(cfg, bsm=replace(cfg.bsm, fg_threshold=fg_threshold))
     return replace(cfg, bsm=replace(cfg.bsm, enabled=False)) if no_bsm else cfg
 
 
@@ -34,18 +36,21 @@ def build_config(preset: str, epochs, seed, batch_size, lr, no_bsm: bool):
 @click.option("--batch-size", type=click.IntRange(min=1), help="Images per step and process.")
 @click.option("--lr", type=click.FloatRange(min=0, min_open=True), help="Peak AdamW learning rate.")
 @click.option("--no-bsm", is_flag=True, help="BEVHeight baseline: no Background-Suppressed Module.")
+@click.option("--fg-threshold", type=click.FloatRange(0, 1, min_open=True, max_open=True),
+              help="BSM foreground threshold T_fg [default: the preset's, 0.55].")
 @click.option("--device", help="torch device (default: CUDA when available, else CPU).")
 @overwrite_option
 @quiet_option
 @json_option
-def command(shards, run, preset, epochs, seed, resume, batch_size, lr, no_bsm, device, overwrite, quiet, json_mode):
+def command(shards, run, preset, epochs, seed, resume, batch_size, lr, no_bsm, fg_threshold, device, overwrite, quiet,
+            json_mode):
     """Train on the shard sets SHARDS (multi-process: launch with torchrun)."""
-    if resume and any(v not in (None, False) for v in (seed, batch_size, lr, no_bsm)):
+    if resume and any(v not in (None, False) for v in (seed, batch_size, lr, no_bsm, fg_threshold)):
         raise click.UsageError("--resume continues the run's stored config; only --epochs may be given with it")
     try:
         if resume and preset is not None:
             read_checkpoint(f"{run}/checkpoints/last.pt", preset=preset)
-        cfg = build_config(preset or "tiny", epochs, seed, batch_size, lr, no_bsm)
+        cfg = build_config(preset or "tiny", epochs, seed, batch_size, lr, no_bsm, fg_threshold)
         if resume and epochs is None:
             cfg = replace(cfg, train=replace(cfg.train, epochs=_stored_epochs(run)))
         result = train(list(shards), run, cfg, resume=resume, overwrite=overwrite, progress=not quiet, device=device)

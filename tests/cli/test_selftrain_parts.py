@@ -9,7 +9,9 @@ import click
 import numpy as np
 import pytest
 
-from sgv3d_cli.selftrain import SelfTrainConfig, draw_ap_per_round, format_ap_table, read_ap, student_sources
+from sgv3d_cli.selftrain import (
+    SelfTrainConfig, draw_ap_per_round, format_ap_table, read_ap, student_sources, train_arguments,
+)
 from sgv3d_cli.steps import StepFailed, run_step
 
 
@@ -76,3 +78,10 @@ def test_students_train_on_labelled_and_composed_sets_unless_pseudo_frames_are_a
     sets = Path("labeled-masked"), Path("composed"), Path("pseudo-masked")
     assert student_sources(*sets, SelfTrainConfig()) == list(sets[:2])
     assert student_sources(*sets, SelfTrainConfig(pseudo_frames=True)) == list(sets)
+
+
+def test_train_arguments_pass_t_fg_only_to_models_with_the_bsm():
+    args = train_arguments(["L"], Path("run"), SelfTrainConfig(t_fg=0.4, seed=3), 7)
+    assert args[args.index("--fg-threshold") + 1] == 0.4 and args[args.index("--epochs") + 1] == 7
+    baseline = train_arguments(["L"], Path("run"), SelfTrainConfig(t_fg=0.4, bsm=False), None)
+    assert "--no-bsm" in baseline and "--fg-threshold" not in baseline and "--epochs" not in baseline

@@ -6,6 +6,7 @@ import pytest
 from click.testing import CliRunner
 
 from sgv3d_cli.sgv3d import sgv3d
+from sgv3d_cli.sgv3d_train import build_config
 from tests.det.fixtures import synthetic_shards
 
 
@@ -68,3 +69,11 @@ def test_predict_shards_format_reads_back(trained, tmp_path):
     rec = reader.record(0)
     assert rec["sample_id"] == "s0000" and all(0 <= o["score"] <= 1 for o in rec["objects"])
     assert np.isfinite([o["x"] for o in rec["objects"]]).all()
+
+
+def test_train_config_overrides():
+    cfg = build_config("tiny", 5, 2, 3, 1e-4, False, 0.4)
+    assert (cfg.train.epochs, cfg.train.seed, cfg.train.batch_size, cfg.train.lr) == (5, 2, 3, 1e-4)
+    assert cfg.bsm.enabled and cfg.bsm.fg_threshold == 0.4
+    assert build_config("tiny", None, None, None, None, False).bsm.fg_threshold == 0.55
+    assert not build_config("tiny", None, None, None, None, True).bsm.enabled
