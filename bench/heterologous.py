@@ -11,10 +11,12 @@ training seed it trains and scores on the new scene's val frames:
 Reports Vehicle / Pedestrian / Cyclist AP3D|R40 moderate (loose IoU), means over seeds
 and per seed, to ``docs/results/heterologous.json`` and a table on stdout.
 
-Usage: python bench/heterologous.py [--seeds 0 1] [--rounds 3] [--frames 60] [--epochs N] [--student-epochs N]
-                                    [--homologous-epochs N] [--t-conf 0.7] [--t-iou 0.25] [--t-fg 0.55]
+Usage: python bench/heterologous.py [--seeds 0 1] [--rounds 2] [--frames 30] [--epochs 18] [--student-epochs 11]
+                                    [--homologous-epochs 54] [--t-conf 0.7] [--t-iou 0.25] [--t-fg 0.55]
                                     [--unlabeled-share 1.0] [--pseudo-frames]
-                                    [--parallel N] [--out bench_out/heterologous]
+                                    [--parallel 2] [--out bench_out/heterologous]
+
+The defaults are the run recorded in docs/results.md (about 75 minutes on 2 CPU cores).
 
 ``--parallel N`` trains N seeds at once, each in its own process with ``cores / N``
 threads (on a 2-core CPU two single-threaded trainings get more done than one
@@ -155,13 +157,13 @@ def mean_over(per_seed: list[dict], method: str) -> dict:
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1])
-    parser.add_argument("--rounds", type=int, default=3)
-    parser.add_argument("--frames", type=int, default=60)
+    parser.add_argument("--rounds", type=int, default=2)
+    parser.add_argument("--frames", type=int, default=30)
     parser.add_argument("--size", default="640x360")
-    parser.add_argument("--epochs", type=int, default=None, help="teacher and baseline epochs")
-    parser.add_argument("--student-epochs", type=int, default=None, help="student epochs (default: --epochs)")
-    parser.add_argument("--homologous-epochs", type=int, default=None,
-                        help="epochs of the reference trained on the new scene's frames (default: --epochs)")
+    parser.add_argument("--epochs", type=int, default=18, help="teacher and baseline epochs")
+    parser.add_argument("--student-epochs", type=int, default=11, help="student epochs")
+    parser.add_argument("--homologous-epochs", type=int, default=54,
+                        help="epochs of the reference trained on the new scene's 20 frames (as many steps as 18 of 60)")
     parser.add_argument("--t-conf", type=float, default=0.7, help="pseudo-label confidence threshold")
     parser.add_argument("--t-iou", type=float, default=0.25, help="compose 2D-IoU gate")
     parser.add_argument("--t-fg", type=float, default=None, help="BSM foreground threshold (default: the preset's)")
@@ -169,7 +171,7 @@ def main(argv=None) -> None:
                         help="share of the new scene's unlabelled frames that SSDG sees")
     parser.add_argument("--pseudo-frames", action="store_true",
                         help="students also train on the pseudo-labelled frames themselves")
-    parser.add_argument("--parallel", type=int, default=1, help="seeds trained at once, one process each")
+    parser.add_argument("--parallel", type=int, default=2, help="seeds trained at once, one process each")
     parser.add_argument("--out", type=Path, default=Path("bench_out/heterologous"))
     parser.add_argument("--json", type=Path, default=Path("docs/results/heterologous.json"))
     parser.add_argument("--figures", type=Path, default=Path("docs/images"),
