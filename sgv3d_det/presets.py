@@ -5,7 +5,7 @@ change fields with :func:`dataclasses.replace`.
 
 >>> cfg = tiny()
 >>> cfg.bev.shape, cfg.image.height, cfg.image.width
-((96, 96), 320, 576)
+((96, 96), 352, 640)
 """
 from __future__ import annotations
 
@@ -20,17 +20,18 @@ _PAPER_Y = (-51.2, 51.2)
 
 
 def tiny() -> DetectorConfig:
-    """CPU preset: pretrained EfficientNet-Lite0, 320x576 input, 0.8 m BEV cells.
+    """CPU preset: pretrained EfficientNet-Lite0, 352x640 input, 0.8 m BEV cells.
 
     The BEV range is the paper's shortened to x in [0, 76.8] m, y in [-38.4, 38.4] m
     (96 x 96 cells; the BEV encoder costs as much as the backbone otherwise). One image
-    per step: on 16 synthetic 640x360 frames, 60 epochs reach Car BEV AP 80 (3D 79) in
-    about 15 minutes on two CPU cores, against 79 (3D 74) with two images per step
-    (``bench/detector_overfit.py``, docs/detector.md). Image-view augmentation is mild
+    per step at 352x640 (a 640x360 frame at nearly full size; stride 16 leaves far cars
+    only a few feature pixels): on 16 synthetic 640x360 frames, 60 epochs reach Car BEV
+    AP 89 (3D 83) in about 15 minutes on two CPU cores, against 80 at 320x576 and 79 with
+    two images per step (docs/benchmarks.md, Detector). Image-view augmentation is mild
     (scale +-3 %, rotation +-2 deg, crop jitter; no flip, which confused headings).
     """
     return DetectorConfig(
-        image=ImageSize(height=320, width=576),
+        image=ImageSize(height=352, width=640),
         backbone=EfficientNetLite0Backbone(pretrained=True),
         fpn_channels=96,
         context_channels=48,
