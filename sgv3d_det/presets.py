@@ -5,7 +5,7 @@ change fields with :func:`dataclasses.replace`.
 
 >>> cfg = tiny()
 >>> cfg.bev.shape, cfg.image.height, cfg.image.width
-((96, 96), 352, 640)
+((104, 96), 352, 640)
 """
 from __future__ import annotations
 
@@ -22,13 +22,14 @@ _PAPER_Y = (-51.2, 51.2)
 def tiny() -> DetectorConfig:
     """CPU preset: pretrained EfficientNet-Lite0, 352x640 input, 0.8 m BEV cells.
 
-    The BEV range is the paper's shortened to x in [0, 76.8] m, y in [-38.4, 38.4] m
-    (96 x 96 cells; the BEV encoder costs as much as the backbone otherwise). One image
+    The BEV range is the paper's shortened to x in [0, 83.2] m, y in [-38.4, 38.4] m
+    (104 x 96 cells; the BEV encoder costs as much as the backbone otherwise). One image
     per step at 352x640 (a 640x360 frame at nearly full size; stride 16 leaves far cars
     only a few feature pixels): on 16 synthetic 640x360 frames, 60 epochs reach Car BEV
-    AP 89 (3D 83) in about 15 minutes on two CPU cores, against 80 at 320x576 and 79 with
-    two images per step (docs/benchmarks.md, Detector). Image-view augmentation is mild
-    (scale +-3 %, rotation +-2 deg, crop jitter; no flip, which confused headings).
+    AP 91.7 (3D 84.0) in about 14 minutes on two CPU cores, against 89.1 with x up to
+    76.8 m, 80.1 at 320x576 and 78.9 with two images per step (docs/benchmarks.md,
+    Detector). Image-view augmentation is mild (scale +-3 %, rotation +-2 deg, crop
+    jitter; no flip, which confused headings).
     """
     return DetectorConfig(
         image=ImageSize(height=352, width=640),
@@ -36,7 +37,7 @@ def tiny() -> DetectorConfig:
         fpn_channels=96,
         context_channels=48,
         height_bins=HeightBins(min_m=-0.5, max_m=3.5, num=16),
-        bev=BevGrid(x_min_m=0.0, x_max_m=76.8, y_min_m=-38.4, y_max_m=38.4, cell_m=0.8),
+        bev=BevGrid(x_min_m=0.0, x_max_m=83.2, y_min_m=-38.4, y_max_m=38.4, cell_m=0.8),
         bev_channels=48,
         head=HeadConfig(channels=48, regression_weight=0.5),
         augment=Augment(scale_min=0.97, scale_max=1.03, rotate_deg=2.0, flip=False, crop_jitter_px=8),

@@ -18,11 +18,13 @@ def small_config(**train):
 
 
 def test_item_shapes_and_targets(tmp_path):
-    ds = ShardDataset(synthetic_shards(tmp_path / "s", n_images=2, size=(160, 96)), small_config(), train=True)
+    cfg = small_config()
+    ds = ShardDataset(synthetic_shards(tmp_path / "s", n_images=2, size=(160, 96)), cfg, train=True)
     item = ds[0]
     assert item["image"].shape == (3, 96, 160) and item["image"].dtype == torch.float32
     assert item["semantic"].shape == (96, 160) and set(item["semantic"].unique().tolist()) <= {0, 1}
-    assert item["heatmap"].shape == (6, 96, 96) and item["mask"].sum() == 3
+    assert cfg.bev.shape == (104, 96)  # x [0, 83.2] by y [-38.4, 38.4] at 0.8 m
+    assert item["heatmap"].shape == (6, 104, 96) and item["mask"].sum() == 3
     batch = collate([ds[0], ds[1]])
     assert batch["K"].shape == (2, 3, 3) and batch["sample_id"] == ["s0000", "s0001"]
 

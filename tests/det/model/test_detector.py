@@ -31,7 +31,7 @@ def test_forward_loss_decode(tmp_path, bsm):
     assert (model.bsm is None) != bsm
     batch = collate([ShardDataset(synthetic_shards(tmp_path / "s", 2, (160, 96)), cfg, train=True)[i] for i in (0, 1)])
     out = model(**model.training_inputs(batch))
-    assert out.head["heatmap"].shape == (2, 6, 96, 96) and out.head["regression"].shape == (2, 8, 96, 96)
+    assert out.head["heatmap"].shape == (2, 6, 104, 96) and out.head["regression"].shape == (2, 8, 104, 96)
     losses = model.loss(out, batch)
     assert ("segmentation" in losses) == bsm and torch.isfinite(losses["total"])
     losses["total"].backward()
