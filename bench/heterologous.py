@@ -100,20 +100,13 @@ def run_seed(out: Path, shards: dict, seed: int, rounds: int, epochs: dict, ssdg
     }
 
 
-def child_command(args, seed: int, result: Path) -> list:
-    """The command line that runs one seed of ``args`` and writes its result to ``result``."""
-    cmd = [sys.executable, __file__, "--seeds", seed, "--rounds", args.rounds, "--frames", args.frames,
-           "--size", args.size, "--t-conf", args.t_conf, "--t-iou", args.t_iou, "--out", args.out,
-           "--unlabeled-share", args.unlabeled_share, "--seed-result", result]
-    for flag, value in (("--epochs", args.epochs), ("--student-epochs", args.student_epochs),
-                        ("--homologous-epochs", args.homologous_epochs), ("--t-fg", args.t_fg)):
-        if value is not None:
-            cmd += [flag, value]
-    return [str(c) for c in cmd] + (["--pseudo-frames"] if args.pseudo_frames else [])
+def run_seeds_in_processes(argv: list, args) -> list[dict]:
+    """Run each seed as a child process, ``args.parallel`` at a time; their per-seed results.
 
-
-def run_seeds_in_processes(args) -> list[dict]:
-    """Run each seed as a child process, ``args.parallel`` at a time; their per-seed results."""
+    A child gets this command's own ``argv`` followed by ``--seeds S --parallel 1
+    --seed-result PATH`` (argparse keeps the last value of a repeated option), so every
+    option reaches it without being listed twice.
+    """
     threads = str(max(1, (os.cpu_count() or 1) // args.parallel))
     env = dict(os.environ, OMP_NUM_THREADS=threads, MKL_NUM_THREADS=threads)
     results, running, pending = {}, [], list(args.seeds)
@@ -123,8 +116,9 @@ def run_seeds_in_processes(args) -> list[dict]:
             (args.out / f"seed{seed}").mkdir(parents=True, exist_ok=True)
             path, log = args.out / f"seed{seed}" / "result.json", args.out / f"seed{seed}" / "bench.log"
             with open(log, "w") as stream:
-                proc = subprocess.Popen(child_command(args, seed, path), env=env, stdout=stream,
-                                        stderr=subprocess.STDOUT)
+                cmd = [sys.executable, __file__, *argv, "--seeds", str(seed), "--parallel", "1",
+                       "--seed-result", str(path)]
+                proc = subprocess.Popen(cmd, env=env, stdout=stream, stderr=subprocess.STDOUT)
             running.append((seed, path, log, proc))
         time.sleep(5)
         for item in [r for r in running if r[3].poll() is not None]:
@@ -189,7 +183,7 @@ def main(argv=None) -> None:
         args.seed_result.write_text(json.dumps(result, indent=2) + "\n")
         return
     if args.parallel > 1:
-        per_seed = run_seeds_in_processes(args)
+        per_seed = run_seeds_in_processes(sys.argv[1:] if argv is None else list(argv), args)
     else:
         per_seed = [run_seed(args.out, shards, seed, args.rounds, epochs, ssdg_options) for seed in args.seeds]
     methods = ("baseline", "bsm", "bsm_ssdg_1round", "bsm_ssdg", "homologous")
