@@ -140,43 +140,69 @@ def _sorted(cand: Candidates, keys) -> Candidates:
     return Candidates(cand.gt[order], cand.det[order], cand.overlap[order])
 
 
+def first_pass(cand: Candidates, data: ClassLevel) -> tuple[np.ndarray, np.ndarray]:
+    """Step 1 (highest score first, ties: lowest index): ``(boxes, dets)`` (P,) of its true positives."""
+    first = _sorted(cand, (cand.det, -data.det_score[cand.det]))
+    boxes, chosen, _ = greedy_assign(first, data.gt_order, data.det_score, len(data.det_score), [-np.inf])
+    got = chosen[0] >= 0
+    tp = got & (data.ignored_gt[boxes] == 0) & (data.ignored_det[np.where(got, chosen[0], 0)] == 0)
+    return boxes[tp], chosen[0][tp]
+
+
+@dataclass(frozen=True)
+class SecondPass:
+    """Step 3 at T score thresholds.
+
+    Attributes:
+        boxes: (B,) boxes with candidates. dets: (T, B) detection each took (0 where none).
+        tp: (T, B) bool true positives. valid_dets: (V,) detections flagged 0.
+        fp: (T, V) bool valid detections with score >= t that no box took.
+    """
+
+    boxes: np.ndarray
+    dets: np.ndarray
+    tp: np.ndarray
+    valid_dets: np.ndarray
+    fp: np.ndarray
+
+
+def second_pass(cand: Candidates, data: ClassLevel, thresholds) -> SecondPass:
+    """Step 3: valid detections by largest IoU (ties: lowest index), then ignored ones by index."""
+    thresholds = np.asarray(thresholds, dtype=np.float64)
+    is_valid = data.ignored_det[cand.det] == 0
+    second = _sorted(cand, (cand.det, np.where(is_valid, -cand.overlap, 0.0), data.ignored_det[cand.det]))
+    boxes, chosen, assigned = greedy_assign(second, data.gt_order, data.det_score, len(data.det_score), thresholds)
+    got = chosen >= 0
+    safe = np.where(got, chosen, 0)
+    tp = got & (data.ignored_gt[boxes] == 0)[None] & (data.ignored_det[safe] == 0)  # (T, B)
+    valid_dets = np.flatnonzero(data.ignored_det == 0)
+    above = data.det_score[valid_dets][None] >= thresholds[:, None]  # (T, V)
+    return SecondPass(boxes, safe, tp, valid_dets, above & ~assigned[:, valid_dets])
+
+
 def precision_curve(cand: Candidates, data: ClassLevel) -> tuple[np.ndarray, np.ndarray, int]:
     """Monotone precision and AOS (41,) of one class / level / threshold, and the valid GT count."""
     num_gt = int((data.ignored_gt == 0).sum())
-    n_det = len(data.det_score)
     precision, aos = np.zeros(NUM_SAMPLE_PTS), np.zeros(NUM_SAMPLE_PTS)
     if num_gt == 0:
         return precision, aos, num_gt
-    # pass 1: highest score first (ties: lowest index)
-    first = _sorted(cand, (cand.det, -data.det_score[cand.det]))
-    boxes, chosen, _ = greedy_assign(first, data.gt_order, data.det_score, n_det, [-np.inf])
-    got = chosen[0] >= 0
-    tp = got & (data.ignored_gt[boxes] == 0) & (data.ignored_det[np.where(got, chosen[0], 0)] == 0)
-    thresholds = score_thresholds(data.det_score[chosen[0][tp]], num_gt)
+    _, tp_dets = first_pass(cand, data)
+    thresholds = score_thresholds(data.det_score[tp_dets], num_gt)
     if len(thresholds) == 0:
         return precision, aos, num_gt
-    # pass 2: valid detections by largest IoU (ties: lowest index), then ignored ones by index
-    is_valid = data.ignored_det[cand.det] == 0
-    second = _sorted(cand, (cand.det, np.where(is_valid, -cand.overlap, 0.0), data.ignored_det[cand.det]))
-    boxes, chosen, assigned = greedy_assign(second, data.gt_order, data.det_score, n_det, thresholds)
-    got = chosen >= 0
-    safe = np.where(got, chosen, 0)
-    tp_mask = got & (data.ignored_gt[boxes] == 0)[None] & (data.ignored_det[safe] == 0)  # (T, B)
-    tp = tp_mask.sum(axis=1)
-    valid_dets = np.flatnonzero(data.ignored_det == 0)
-    above = data.det_score[valid_dets][None] >= thresholds[:, None]  # (T, V)
-    fp = (above & ~assigned[:, valid_dets]).sum(axis=1)
-    similarity = np.where(tp_mask, (1.0 + np.cos(data.gt_alpha[boxes][None] - data.det_alpha[safe])) / 2.0, 0.0)
+    sp = second_pass(cand, data, thresholds)
+    tp, fp = sp.tp.sum(axis=1), sp.fp.sum(axis=1)
+    similarity = np.where(sp.tp, (1.0 + np.cos(data.gt_alpha[sp.boxes][None] - data.det_alpha[sp.dets])) / 2.0, 0.0)
     n = len(thresholds)
     with np.errstate(invalid="ignore", divide="ignore"):
         precision[:n] = tp / (tp + fp)
         aos[:n] = similarity.sum(axis=1) / (tp + fp)
-    return _running_max(precision), _running_max(aos), num_gt
+    return running_max(precision), running_max(aos), num_gt
 
 
-def _running_max(values: np.ndarray) -> np.ndarray:
-    """``out[i] = max(values[i:])`` (NaN propagates, as ``np.max`` in the reference)."""
-    return np.maximum.accumulate(values[::-1])[::-1]
+def running_max(values: np.ndarray) -> np.ndarray:
+    """``out[..., i] = max(values[..., i:])`` (NaN propagates, as ``np.max`` in the reference)."""
+    return np.maximum.accumulate(values[..., ::-1], axis=-1)[..., ::-1]
 
 
 def ap_r40(precision) -> float:

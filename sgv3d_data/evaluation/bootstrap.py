@@ -1,0 +1,254 @@
+"""95 % bootstrap confidence intervals of AP, resampling validation frames (and runs).
+
+A bootstrap resample draws F frames with replacement from the F validation frames (a
+frame drawn twice counts twice) and, when a method has k runs (training seeds), k runs
+with replacement; its AP is the mean over the drawn runs of each run's AP on the drawn
+frames. The interval is the 2.5 / 97.5 percentile of the resampled APs (percentile
+bootstrap); the point estimate is the mean over runs of the AP on all frames.
+
+Differences of two methods are **paired**: both use the same frame draws (and, when they
+have the same number of runs, the same run draws, run i of one with run i of the other),
+so frame-to-frame difficulty cancels. Identical methods give a difference of exactly 0
+in every resample.
+
+Exactness: AP of a resample is the AP :func:`~sgv3d_data.evaluation.evaluate.evaluate`
+returns on the resampled frames (tested against it). The reference's matching couples
+only objects of one frame, so per frame this module records, once, the step-1
+true-positive scores and the step-3 TP / FP counts at every score that can become a
+threshold (:class:`FrameCounts`); a resample then only re-weights frames, recomputes the
+score thresholds (:func:`resampled_thresholds`, the reference's rule on the weighted
+scores, vectorised over resamples) and the precision curve.
+
+>>> w = frame_weights(3, resamples=2, seed=0)
+>>> w.shape, w.sum(axis=1).tolist()
+((2, 3), [3, 3])
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from sgv3d_data.evaluation.evaluate import LEVELS, Prepared, candidates, class_level
+from sgv3d_data.evaluation.kitti_ap import NUM_SAMPLE_PTS, first_pass, running_max, second_pass
+from sgv3d_data.evaluation.protocols import THRESHOLD_SETS
+
+#: Interval bounds (percent) of a 95 % percentile bootstrap.
+PERCENTILES = (2.5, 97.5)
+
+
+@dataclass(frozen=True)
+class FrameCounts:
+    """Per-frame matching results of one run, one class, level and IoU threshold.
+
+    Attributes:
+        tp_scores: (P,) step-1 true-positive scores, descending; ``tp_frames`` (P,) their frames.
+        score_index: (P,) index of each into ``scores``.
+        scores: (S,) distinct step-1 true-positive scores, descending (the possible thresholds).
+        tp, fp: (S + 1, F) step-3 true / false positives of each frame at threshold
+            ``scores[s]``; row S is zeros (padding).
+        num_gt: (F,) boxes that must be found, per frame.
+    """
+
+    tp_scores: np.ndarray
+    tp_frames: np.ndarray
+    score_index: np.ndarray
+    scores: np.ndarray
+    tp: np.ndarray
+    fp: np.ndarray
+    num_gt: np.ndarray
+
+    @property
+    def num_frames(self) -> int:
+        return len(self.num_gt)
+
+
+def _per_frame(mask: np.ndarray, frames: np.ndarray, n_frames: int) -> np.ndarray:
+    """(T, N) bool x (N,) frame index -> (T, F) counts per frame."""
+    order = np.argsort(frames, kind="stable")
+    frames = frames[order]
+    cs = np.zeros((mask.shape[0], mask.shape[1] + 1), dtype=np.int64)
+    np.cumsum(mask[:, order], axis=1, out=cs[:, 1:])
+    ends = np.searchsorted(frames, np.arange(n_frames), side="right")
+    starts = np.searchsorted(frames, np.arange(n_frames), side="left")
+    return cs[:, ends] - cs[:, starts]
+
+
+def frame_counts(prep: Prepared, class_index: int, level: int, metric: str, threshold: float) -> FrameCounts:
+    """:class:`FrameCounts` of a prepared run (``evaluate.prepare``) for one class, level and threshold."""
+    n_frames = len(prep.frame_ids)
+    data, related = class_level(prep, class_index, level)
+    cand = candidates(prep, related, metric, threshold)
+    num_gt = np.bincount(prep.gts.frame[data.ignored_gt == 0], minlength=n_frames)
+    boxes, dets = first_pass(cand, data)
+    order = np.argsort(-data.det_score[dets], kind="stable")
+    tp_scores, tp_frames = data.det_score[dets][order], prep.gts.frame[boxes][order]
+    scores = np.unique(tp_scores)[::-1]
+    score_index = len(scores) - 1 - np.searchsorted(scores[::-1], tp_scores)
+    tp = np.zeros((len(scores) + 1, n_frames), dtype=np.int64)
+    fp = np.zeros_like(tp)
+    if len(scores):
+        sp = second_pass(cand, data, scores)
+        tp[:-1] = _per_frame(sp.tp, prep.gts.frame[sp.boxes], n_frames)
+        fp[:-1] = _per_frame(sp.fp, prep.dets.frame[sp.valid_dets], n_frames)
+    return FrameCounts(tp_scores, tp_frames, score_index, scores, tp, fp, num_gt)
+
+
+def frame_weights(n_frames: int, resamples: int, seed: int) -> np.ndarray:
+    """(R, F) int: how often each frame is drawn in each resample (F draws with replacement)."""
+    rng = np.random.default_rng([seed, 0])
+    draws = rng.integers(n_frames, size=(resamples, n_frames))
+    flat = draws + n_frames * np.arange(resamples)[:, None]
+    return np.bincount(flat.ravel(), minlength=resamples * n_frames).reshape(resamples, n_frames)
+
+
+def run_draws(runs: int, resamples: int, seed: int) -> np.ndarray:
+    """(R, k) int: which of ``runs`` runs each resample uses (k draws with replacement)."""
+    if runs == 1:
+        return np.zeros((resamples, 1), dtype=np.int64)
+    return np.random.default_rng([seed, 1, runs]).integers(runs, size=(resamples, runs))
+
+
+def resampled_thresholds(counts: FrameCounts, weights: np.ndarray) -> np.ndarray:
+    """(R, 41) index into ``counts.scores`` of each resample's score thresholds (S = none).
+
+    The reference's ``get_thresholds`` (``kitti_ap.score_thresholds``) on the multiset
+    where frame f's true-positive scores appear ``weights[r, f]`` times: walking the
+    scores from the highest, position i is kept unless ``r - c < c - l``
+    (``l = (i + 1) / num_gt``, ``r = (i + 2) / num_gt``, c the recall reached); the last is
+    always kept. The comparison is monotone in i, so the first kept position after
+    ``start`` is found from its closed form ``i >= c num_gt - 1.5`` and confirmed with the
+    reference's own float64 expressions on the neighbouring positions.
+    """
+    weights = np.asarray(weights, dtype=np.int64)
+    n_res = len(weights)
+    out = np.full((n_res, NUM_SAMPLE_PTS), len(counts.scores), dtype=np.int64)
+    if len(counts.tp_scores) == 0:
+        return out
+    mult = weights[:, counts.tp_frames]  # (R, P) copies of each score
+    cum = np.cumsum(mult, axis=1)  # (R, P): expanded position of each score's last copy, + 1
+    n = cum[:, -1]  # (R,) expanded list lengths
+    num_gt = weights @ counts.num_gt  # (R,)
+    g = np.maximum(num_gt, 1).astype(np.float64)
+    step = 1 / (NUM_SAMPLE_PTS - 1.0)
+    current = np.zeros(n_res)
+    start = np.zeros(n_res, dtype=np.int64)
+    active = (n > 0) & (num_gt > 0)
+    rows = np.arange(n_res)
+    width = int(n.max()) + 1  # row offsets that make the (R, P) cumulative counts one sorted array
+    flat_cum = (cum + width * rows[:, None]).ravel()
+    for k in range(NUM_SAMPLE_PTS):
+        if not active.any():
+            break
+        guess = np.floor(current * g - 1.5).astype(np.int64) - 1
+        found = np.full(n_res, -1, dtype=np.int64)
+        for offset in range(4):  # the first position that passes, among guess .. guess + 3
+            i = np.maximum(start, guess + offset)
+            left = (i + 2) / g - current
+            right = current - (i + 1) / g
+            ok = (i < n - 1) & ~(left < right)
+            found = np.where((found < 0) & ok, i, found)
+        j = np.where(found >= 0, found, n - 1)  # the last score is always kept
+        position = np.minimum(j, np.maximum(n - 1, 0)) + width * rows
+        source = np.searchsorted(flat_cum, position, side="right") - len(counts.tp_scores) * rows  # (R,) entry
+        source = np.clip(source, 0, len(counts.tp_scores) - 1)
+        out[active, k] = counts.score_index[source[active]]
+        current = np.where(active, current + step, current)
+        start = np.where(active, j + 1, start)
+        active &= start < n
+    return out
+
+
+def resampled_ap(counts: FrameCounts, weights: np.ndarray) -> np.ndarray:
+    """(R,) AP|R40 x 100 of one run on each resample (``weights`` (R, F) frame counts)."""
+    weights = np.asarray(weights, dtype=np.int64)
+    idx = resampled_thresholds(counts, weights)  # (R, 41)
+    tp = np.einsum("rkf,rf->rk", counts.tp[idx], weights)
+    fp = np.einsum("rkf,rf->rk", counts.fp[idx], weights)
+    real = idx < len(counts.scores)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        precision = np.where(real, tp / (tp + fp), 0.0)  # 0 / 0 is NaN, as in the reference
+    precision = running_max(precision)
+    return precision[:, 1:NUM_SAMPLE_PTS].sum(axis=1) / 40 * 100
+
+
+def full_ap(counts: FrameCounts) -> float:
+    """AP|R40 x 100 of the run on all its frames (each once): ``evaluate``'s number."""
+    return float(resampled_ap(counts, np.ones((1, counts.num_frames), dtype=np.int64))[0])
+
+
+@dataclass(frozen=True)
+class Resampling:
+    """The shared draws of a comparison: frames (R, F) and, per run count k, runs (R, k).
+
+    Attributes:
+        weights: (R, F) frame counts of every resample. seed: seed of the run draws.
+    """
+
+    weights: np.ndarray
+    seed: int
+
+    @classmethod
+    def draw(cls, n_frames: int, resamples: int, seed: int) -> "Resampling":
+        if n_frames < 1 or resamples < 1:
+            raise ValueError(f"need at least one frame and one resample, got {n_frames} and {resamples}")
+        return cls(frame_weights(n_frames, resamples, seed), seed)
+
+    @property
+    def resamples(self) -> int:
+        return len(self.weights)
+
+    def samples(self, runs: list[FrameCounts]) -> tuple[float, np.ndarray]:
+        """``(point, samples (R,))`` of a method with ``len(runs)`` runs on the same frames."""
+        if not runs:
+            raise ValueError("a method needs at least one run")
+        if any(c.num_frames != self.weights.shape[1] for c in runs):
+            raise ValueError(f"every run must be scored on the {self.weights.shape[1]} resampled frames")
+        per_run = np.stack([resampled_ap(c, self.weights) for c in runs])  # (k, R)
+        draws = run_draws(len(runs), self.resamples, self.seed)  # (R, k)
+        samples = per_run[draws, np.arange(self.resamples)[:, None]].mean(axis=1)
+        return float(np.mean([full_ap(c) for c in runs])), samples
+
+
+def interval(samples: np.ndarray) -> list[float]:
+    """``[lo, hi]``: the 2.5 and 97.5 percentiles of bootstrap samples."""
+    lo, hi = np.percentile(np.asarray(samples, dtype=np.float64), PERCENTILES)
+    return [float(lo), float(hi)]
+
+
+def method_ci(runs: list[FrameCounts], resampling: Resampling) -> dict:
+    """``{"ap": point, "ci95": [lo, hi]}`` of one method."""
+    point, samples = resampling.samples(runs)
+    return {"ap": point, "ci95": interval(samples)}
+
+
+def difference_ci(runs_a: list[FrameCounts], runs_b: list[FrameCounts], resampling: Resampling) -> dict:
+    """``{"mean": a - b, "ci95": [lo, hi]}``, paired on frames (and runs when both have as many)."""
+    point_a, samples_a = resampling.samples(runs_a)
+    point_b, samples_b = resampling.samples(runs_b)
+    return {"mean": point_a - point_b, "ci95": interval(samples_a - samples_b)}
+
+
+def confidence_intervals(prep: Prepared, resampling: Resampling, metrics=("AP3D", "APBEV")) -> dict:
+    """``{metric: {class: {set: {level: [lo, hi]}}}}`` of one prepared run (``evaluate.prepare``)."""
+    proto = prep.protocol
+    out = {m: {c: {s: {} for s in THRESHOLD_SETS} for c in proto.classes} for m in metrics}
+    for ci, cls in enumerate(proto.classes):
+        for level, lv in enumerate(LEVELS):
+            cache = {}
+            for s in THRESHOLD_SETS:
+                for metric in metrics:
+                    key = (metric, proto.thresholds[s][metric][cls])
+                    if key not in cache:
+                        _, samples = resampling.samples([frame_counts(prep, ci, level, *key)])
+                        cache[key] = interval(samples)
+                    out[metric][cls][s][lv] = cache[key]
+    return out
+
+
+def describe(resampling: Resampling) -> dict:
+    """JSON description of the bootstrap (``result["bootstrap"]``)."""
+    return {"resamples": resampling.resamples, "frames": int(resampling.weights.shape[1]), "seed": resampling.seed,
+            "interval": "95 % percentile bootstrap (2.5 / 97.5 percentiles)",
+            "resampled": "validation frames with replacement, and runs (seeds) with replacement when several",
+            "levels": list(LEVELS)}
