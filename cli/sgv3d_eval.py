@@ -7,12 +7,15 @@ from pathlib import Path
 
 import click
 
+from sgv3d_cli.options import overwrite_option
 from sgv3d_data.atomic import write_text_atomic
 from sgv3d_data.evaluation import (
     FRAMES,
     PROTOCOLS,
+    RULES,
     EvalInputError,
-    evaluate,
+    RoiMasks,
+    evaluate_with_intervals,
     load_frames,
     read_frame_list,
     restrict_frames,
@@ -20,37 +23,66 @@ from sgv3d_data.evaluation import (
 from sgv3d_data.evaluation.report import format_table
 
 
+def _check_out(out_path: Path | None, overwrite: bool) -> None:
+    if out_path is None:
+        return
+    if not out_path.resolve().parent.is_dir():
+        raise click.BadParameter(f"folder {out_path.parent} does not exist", param_hint="--out")
+    if out_path.is_dir():
+        raise click.BadParameter(f"{out_path} is a folder; give a file name", param_hint="--out")
+    if out_path.exists() and not overwrite:
+        raise click.BadParameter(f"{out_path} exists; add --overwrite to replace it", param_hint="--out")
+
+
 @click.command("eval")
 @click.option("--gt", "gt_path", required=True, type=click.Path(exists=True, file_okay=False, path_type=Path),
-              help="Ground truth: a shard set, a KITTI dir with label_2/, or a dir of label .txt files.")
+              help="Ground truth: a shard set, a KITTI dir with label_2/ (or training/label_2/), or a dir of "
+                   "label .txt files.")
 @click.option("--pred", "pred_path", required=True, type=click.Path(exists=True, file_okay=False, path_type=Path),
               help="Predictions: a shard set or a dir of 16-column KITTI .txt files (one per frame).")
-@click.option("--protocol", type=click.Choice(sorted(PROTOCOLS)), default="dair-v2x-i", show_default=True)
+@click.option("--protocol", type=click.Choice(sorted(PROTOCOLS)), default="dair-v2x-i", show_default=True,
+              help="Classes, name mapping and IoU thresholds.")
 @click.option("--frame", "frame_kind", type=click.Choice(FRAMES), default="camera", show_default=True,
               help="camera: the reference's camera-frame IoU; ground: IoU in each frame's ground frame.")
+@click.option("--rules", "rules_name", type=click.Choice(sorted(RULES)), default="toolkit", show_default=True,
+              help="official: GT truncation set to 0 and predictions scoring <= 0.45 dropped, as the official "
+                   "DAIR-V2X-I / Rope3D tools; toolkit: stored truncation, every prediction.")
+@click.option("--roi-masks", "roi_dir", type=click.Path(exists=True, file_okay=False, path_type=Path), default=None,
+              help="Rope3D per-camera ROI mask images (<fx>_*.jpg): keep only objects whose 2D-box centre is on "
+                   "the mask, as the official Rope3D evaluation.")
 @click.option("--split", "split_path", type=click.Path(exists=True, dir_okay=False, path_type=Path), default=None,
               help="Evaluate only the frames listed in this file (one id per line, e.g. ImageSets/val.txt).")
+@click.option("--bootstrap", "resamples", type=click.IntRange(min=0), default=0, show_default=True,
+              help="Add 95 %% bootstrap intervals (ci95) from this many frame resamples (0: none; 1000 is usual).")
+@click.option("--bootstrap-seed", type=int, default=0, show_default=True, help="Seed of the bootstrap draws.")
 @click.option("--json", "json_mode", is_flag=True, help="Print the result as JSON.")
-@click.option("--out", "out_path", type=click.Path(dir_okay=False, path_type=Path), default=None,
-              help="Also write the JSON result to this file (atomically).")
-def command(gt_path, pred_path, protocol, frame_kind, split_path, json_mode, out_path):
+@click.option("--out", "out_path", type=click.Path(path_type=Path), default=None,
+              help="Also write the JSON result to this file (atomically; an existing one needs --overwrite).")
+@overwrite_option
+def command(gt_path, pred_path, protocol, frame_kind, rules_name, roi_dir, split_path, resamples, bootstrap_seed,
+            json_mode, out_path, overwrite):
     """Score predictions PRED against ground truth GT (AP|R40, both IoU threshold sets).
 
     Frames without a prediction file count as frames without detections and are
-    listed (exit 0). Malformed lines, NaN values or predictions for frames that are
-    not in GT exit 1 with the file named; usage errors exit 2.
+    listed (exit 0). Unreadable input (malformed lines, NaN values, a shard set without
+    manifest, predictions for frames that are not in GT) exits 2 with the file named,
+    as do usage errors; Ctrl-C exits 130.
     """
-    if out_path is not None and not out_path.resolve().parent.is_dir():
-        raise click.BadParameter(f"folder {out_path.parent} does not exist", param_hint="--out")
+    _check_out(out_path, overwrite)
     try:
-        gt = load_frames(gt_path, predictions=False)
+        roi_masks = RoiMasks.from_folder(roi_dir) if roi_dir is not None else None
+        gt = load_frames(gt_path, predictions=False, intrinsics=roi_masks is not None)
         pred = load_frames(pred_path, predictions=True)
         if split_path is not None:
             gt, pred = restrict_frames(gt, pred, read_frame_list(split_path), split_source=str(split_path))
-        result = evaluate(gt, pred, protocol=protocol, frame=frame_kind)
+        result = evaluate_with_intervals(gt, pred, protocol=protocol, frame=frame_kind, rules=RULES[rules_name],
+                                         roi_masks=roi_masks, resamples=resamples, seed=bootstrap_seed)
     except EvalInputError as err:
         click.echo(f"sgv3d eval: error: {err}", err=True)
-        sys.exit(1)
+        sys.exit(2)
+    except KeyboardInterrupt:
+        click.echo("sgv3d eval: interrupted", err=True)
+        sys.exit(130)
     result["gt"], result["pred"] = str(gt_path), str(pred_path)
     result["split"] = None if split_path is None else str(split_path)
     text = json.dumps(result, indent=2, sort_keys=True)

@@ -29,9 +29,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sgv3d_data.evaluation.evaluate import LEVELS, Prepared, candidates, class_level
+from sgv3d_data.evaluation.evaluate import LEVELS, Prepared, candidates, class_level, evaluate_prepared, prepare
 from sgv3d_data.evaluation.kitti_ap import NUM_SAMPLE_PTS, first_pass, running_max, second_pass
-from sgv3d_data.evaluation.protocols import THRESHOLD_SETS
+from sgv3d_data.evaluation.protocols import METRICS, THRESHOLD_SETS
+from sgv3d_data.evaluation.roi import RoiMasks
+from sgv3d_data.evaluation.rules import RULES, EvalRules
 
 #: Interval bounds (percent) of a 95 % percentile bootstrap.
 PERCENTILES = (2.5, 97.5)
@@ -229,7 +231,7 @@ def difference_ci(runs_a: list[FrameCounts], runs_b: list[FrameCounts], resampli
     return {"mean": point_a - point_b, "ci95": interval(samples_a - samples_b)}
 
 
-def confidence_intervals(prep: Prepared, resampling: Resampling, metrics=("AP3D", "APBEV")) -> dict:
+def confidence_intervals(prep: Prepared, resampling: Resampling, metrics=METRICS) -> dict:
     """``{metric: {class: {set: {level: [lo, hi]}}}}`` of one prepared run (``evaluate.prepare``)."""
     proto = prep.protocol
     out = {m: {c: {s: {} for s in THRESHOLD_SETS} for c in proto.classes} for m in metrics}
@@ -252,3 +254,22 @@ def describe(resampling: Resampling) -> dict:
             "interval": "95 % percentile bootstrap (2.5 / 97.5 percentiles)",
             "resampled": "validation frames with replacement, and runs (seeds) with replacement when several",
             "levels": list(LEVELS)}
+
+
+def evaluate_with_intervals(gt_frames: dict, pred_frames: dict, *, protocol: str = "dair-v2x-i",
+                            frame: str = "camera", rules: EvalRules = RULES["toolkit"],
+                            roi_masks: RoiMasks | None = None, resamples: int = 0, seed: int = 0) -> dict:
+    """:func:`~sgv3d_data.evaluation.evaluate.evaluate`, plus with ``resamples > 0`` the 95 % intervals.
+
+    Adds ``bootstrap`` (None without resamples, else :func:`describe`) and, with
+    resamples, ``ci95`` as ``{metric: {class: {set: {level: [lo, hi]}}}}`` for AP2D,
+    APBEV and AP3D (AP|R40, frames resampled).
+    """
+    prep = prepare(gt_frames, pred_frames, protocol=protocol, frame=frame, rules=rules, roi_masks=roi_masks)
+    result = evaluate_prepared(prep)
+    result["bootstrap"] = None
+    if resamples > 0 and prep.frame_ids:
+        resampling = Resampling.draw(len(prep.frame_ids), resamples, seed)
+        result["bootstrap"] = describe(resampling)
+        result["ci95"] = confidence_intervals(prep, resampling)
+    return result

@@ -10,9 +10,12 @@ Sources, detected by :func:`load_frames`:
 
 * a shard set (a directory with ``_manifest.json``): one frame per row, id = ``sample_id``;
   objects are ground-frame boxes, converted with ``kitti_from_ground_boxes``;
-* a KITTI directory: ``DIR/label_2/*.txt`` (then ``DIR/denorm/``) or a directory of
-  ``*.txt`` label files (then ``denorm/`` beside it); one frame per file, id = file stem.
-  A ``denorm/<id>.txt`` file holds the ground plane ``a b c d`` in C.
+* a KITTI directory: ``DIR/label_2/*.txt`` (then ``DIR/denorm/``), the root of a
+  KITTI-with-denorm dataset (``DIR/training/label_2``, as ``ssdg export-kitti`` and
+  ``ssdg synth`` write it) or a directory of ``*.txt`` label files (then ``denorm/``
+  beside it); one frame per file, id = file stem. A ``denorm/<id>.txt`` file holds the
+  ground plane ``a b c d`` in C; a ground-truth ``calib/<id>.txt`` (``P2:`` line) gives
+  the frame's intrinsics, read only when asked (the ROI-mask filter needs them).
 """
 from __future__ import annotations
 
@@ -50,6 +53,7 @@ class EvalFrame:
         hwl_xyz_ry: (N, 7) KITTI camera-frame box columns (m, rad).
         score: (N,) confidences; ones for ground truth.
         cam_from_ground: (4, 4) or None when the source has no ground plane.
+        K: (3, 3) intrinsics (px) or None when the source has none (prediction files).
     """
 
     frame_id: str
@@ -62,12 +66,13 @@ class EvalFrame:
     hwl_xyz_ry: np.ndarray
     score: np.ndarray
     cam_from_ground: np.ndarray | None = None
+    K: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.names)
 
 
-def _frame_from_rows(frame_id, source, names, rows, scores, cam_from_ground) -> EvalFrame:
+def _frame_from_rows(frame_id, source, names, rows, scores, cam_from_ground, K=None) -> EvalFrame:
     rows = np.asarray(rows, dtype=np.float64).reshape(-1, 14)
     return EvalFrame(
         frame_id=frame_id,
@@ -80,6 +85,7 @@ def _frame_from_rows(frame_id, source, names, rows, scores, cam_from_ground) -> 
         hwl_xyz_ry=rows[:, 7:14],
         score=np.asarray(scores, dtype=np.float64).reshape(len(names)),
         cam_from_ground=cam_from_ground,
+        K=K,
     )
 
 
@@ -97,7 +103,7 @@ def read_denorm(path: Path) -> np.ndarray:
         raise EvalInputError(f"{path}: {err}") from None
 
 
-def read_label_file(path: Path, *, predictions: bool, cam_from_ground=None) -> EvalFrame:
+def read_label_file(path: Path, *, predictions: bool, cam_from_ground=None, K=None) -> EvalFrame:
     """One KITTI label file: 15 columns (ground truth) or 16 with a score (predictions).
 
     Ground-truth lines that are Rope3D's 2D-only annotations (all-zero size and
@@ -115,26 +121,61 @@ def read_label_file(path: Path, *, predictions: bool, cam_from_ground=None) -> E
         names.append(label.type)
         rows.append([label.truncated, label.occluded, label.alpha, *label.box2d, *label.hwl_xyz_ry])
         scores.append(label.score if predictions else 1.0)
-    return _frame_from_rows(path.stem, str(path), names, rows, scores, cam_from_ground)
+    return _frame_from_rows(path.stem, str(path), names, rows, scores, cam_from_ground, K)
 
 
-def _label_dir_and_denorm(root: Path) -> tuple[Path, Path]:
-    if (root / "label_2").is_dir():
-        return root / "label_2", root / "denorm"
-    return root, root.parent / "denorm"
+def label_dir_of(root: Path) -> Path:
+    """The folder holding ``root``'s label files: ``root/label_2``, ``root/training/label_2``
+    (a KITTI-with-denorm dataset root) or ``root`` itself."""
+    for labels in (root / "label_2", root / "training" / "label_2"):
+        if labels.is_dir():
+            return labels
+    return root
 
 
-def load_kitti_dir(root, *, predictions: bool) -> dict[str, EvalFrame]:
-    """Frames of a KITTI label directory (see the module docstring for the layouts)."""
-    labels, denorm_dir = _label_dir_and_denorm(Path(root))
+def _no_labels_message(root: Path) -> str:
+    """Why ``root`` holds no label files, and where labels were seen one or two levels down."""
+    nearby = sorted(p.parent for p in (*root.glob("*/label_2"), *root.glob("*/*/label_2")) if p.is_dir())
+    hint = f"; point --gt at {nearby[0]}" + (f" (or one of {len(nearby)} such folders)" if len(nearby) > 1 else "") \
+        if nearby else " (expected label_2/<frame>.txt, training/label_2/<frame>.txt or <frame>.txt)"
+    return f"{root}: no *.txt label files{hint}"
+
+
+def read_calib_K(path: Path) -> np.ndarray:
+    """K (3, 3): the left 3x3 block of the ``P2:`` line of a KITTI calib file."""
+    for line in Path(path).read_text().splitlines():
+        key, _, rest = line.partition(":")
+        if key.strip() == "P2":
+            try:
+                values = np.array([float(v) for v in rest.split()])
+            except ValueError:
+                values = np.zeros(0)
+            if values.size != 12 or not np.all(np.isfinite(values)):
+                raise EvalInputError(f"{path}: P2 must hold 12 finite numbers")
+            return values.reshape(3, 4)[:, :3]
+    raise EvalInputError(f"{path}: no P2 line")
+
+
+def load_kitti_dir(root, *, predictions: bool, intrinsics: bool = False) -> dict[str, EvalFrame]:
+    """Frames of a KITTI label directory (see the module docstring for the layouts).
+
+    ``intrinsics``: read each ground-truth frame's ``calib/<id>.txt`` into ``K`` (a
+    missing file is an error); otherwise calib files are not opened.
+    """
+    root = Path(root)
+    labels = label_dir_of(root)
+    denorm_dir, calib_dir = labels.parent / "denorm", labels.parent / "calib"
     files = sorted(labels.glob("*.txt"))
     if not files and not predictions:
-        raise EvalInputError(f"{root}: no *.txt label files (expected {labels}/<frame>.txt)")
+        raise EvalInputError(_no_labels_message(root))
     frames = {}
     for path in files:
-        denorm = denorm_dir / path.name
+        denorm, calib = denorm_dir / path.name, calib_dir / path.name
         cam_from_ground = read_denorm(denorm) if denorm.is_file() else None
-        frames[path.stem] = read_label_file(path, predictions=predictions, cam_from_ground=cam_from_ground)
+        if intrinsics and not predictions and not calib.is_file():
+            raise EvalInputError(f"{calib}: missing calibration file (the ROI-mask filter needs each frame's fx)")
+        K = read_calib_K(calib) if intrinsics and not predictions else None
+        frames[path.stem] = read_label_file(path, predictions=predictions, cam_from_ground=cam_from_ground, K=K)
     return frames
 
 
@@ -152,7 +193,8 @@ def frame_from_sample(sample, *, predictions: bool, source: str | None = None) -
     alpha = alpha_from_ry(hwl_xyz_ry[:, 6], hwl_xyz_ry[:, 3], hwl_xyz_ry[:, 5])
     rows = np.column_stack([obj.truncated, obj.occluded, alpha, obj.box2d, hwl_xyz_ry])
     scores = obj.score if predictions else np.ones(len(obj))
-    return _frame_from_rows(sample.sample_id, source, obj.category, rows, scores, sample.cam_from_ground)
+    return _frame_from_rows(sample.sample_id, source, obj.category, rows, scores, sample.cam_from_ground,
+                            np.asarray(sample.K, dtype=np.float64).reshape(3, 3))
 
 
 def load_shard_set(root, *, predictions: bool) -> dict[str, EvalFrame]:
@@ -170,14 +212,17 @@ def load_shard_set(root, *, predictions: bool) -> dict[str, EvalFrame]:
     return frames
 
 
-def load_frames(root, *, predictions: bool) -> dict[str, EvalFrame]:
-    """Frames of a shard set or a KITTI label directory, keyed by frame id."""
+def load_frames(root, *, predictions: bool, intrinsics: bool = False) -> dict[str, EvalFrame]:
+    """Frames of a shard set or a KITTI label directory, keyed by frame id.
+
+    ``intrinsics``: also read ground-truth calib files (KITTI; shard rows always carry K).
+    """
     root = Path(root)
     if not root.is_dir():
         raise EvalInputError(f"{root}: not a directory")
     if (root / MANIFEST_NAME).exists() or any(root.glob("part-*.parquet")):
         return load_shard_set(root, predictions=predictions)
-    return load_kitti_dir(root, predictions=predictions)
+    return load_kitti_dir(root, predictions=predictions, intrinsics=intrinsics)
 
 
 def read_frame_list(path) -> list[str]:

@@ -14,8 +14,8 @@ def _cell(value) -> str:
 def format_table(result: dict) -> str:
     """Classes x threshold sets x metrics rows, difficulty columns (AP|R40 x 100)."""
     header = (
-        f"protocol {result['protocol']}, frame {result['frame']}, {result['num_frames']} frames "
-        f"({len(result['missing_predictions'])} without predictions), AP|R40"
+        f"protocol {result['protocol']}, rules {result['rules']['name']}, frame {result['frame']}, "
+        f"{result['num_frames']} frames ({len(result['missing_predictions'])} without predictions), AP|R40"
     )
     lines = [header, f"{'class':<12} {'set':<7} {'IoU 2D/BEV/3D':<15} {'metric':<6} " + " ".join(f"{lv:>9}" for lv in LEVELS)]
     for cls in result["num_gt"]:
@@ -37,4 +37,16 @@ def format_table(result: dict) -> str:
             f"{cls} {s} {_cell(result['rope_score'][cls][s]['moderate'])}"
             for cls in result["rope_score"] for s in THRESHOLD_SETS
         ))
+    roi = result.get("roi_filter")
+    if roi:
+        lines.append(f"ROI masks {roi['masks']}: kept {roi['gt_kept']} of {roi['gt_kept'] + roi['gt_dropped']} "
+                     f"GT objects, {roi['pred_kept']} of {roi['pred_kept'] + roi['pred_dropped']} predictions")
+    if result.get("ci95"):
+        lines.append(f"95 % bootstrap intervals ({result['bootstrap']['resamples']} frame resamples), moderate:")
+        for metric in ("AP3D", "APBEV"):
+            for s in THRESHOLD_SETS:
+                cells = ", ".join(f"{cls} [{lo:.2f}, {hi:.2f}]"
+                                  for cls, (lo, hi) in ((c, result["ci95"][metric][c][s]["moderate"])
+                                                        for c in result["ci95"][metric]))
+                lines.append(f"  {metric} {s}: {cells}")
     return "\n".join(lines)

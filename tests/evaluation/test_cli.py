@@ -117,20 +117,20 @@ def test_missing_prediction_file_is_a_warning(kitti_pair):
     ("Car 0 0 0 800 500 1000 600 1.5 1.8 4.2 1 6 20 0.1", "expected 16"),  # no score
     ("Car 0 0 0 800 500 1000 600 1.5 1.8 4.2 1 6 nan 0.1 0.9", "NaN"),
 ])
-def test_malformed_predictions_exit_1_naming_the_file(kitti_pair, line, problem):
+def test_malformed_predictions_exit_2_naming_the_file(kitti_pair, line, problem):
     gt, pred = kitti_pair
     with open(pred / "000003.txt", "a") as f:
         f.write(line + "\n")
     r = run("--gt", gt, "--pred", pred)
-    assert r.exit_code == 1
+    assert r.exit_code == 2
     assert "000003.txt:3" in r.stderr and problem in r.stderr
 
 
-def test_prediction_for_unknown_frame_exits_1(kitti_pair):
+def test_prediction_for_unknown_frame_exits_2(kitti_pair):
     gt, pred = kitti_pair
     (pred / "999999.txt").write_text("")
     r = run("--gt", gt, "--pred", pred)
-    assert r.exit_code == 1 and "999999" in r.stderr and "not in the ground truth" in r.stderr
+    assert r.exit_code == 2 and "999999" in r.stderr and "not in the ground truth" in r.stderr
 
 
 def test_usage_errors_exit_2(kitti_pair, tmp_path):
@@ -147,7 +147,7 @@ def test_ground_frame_needs_denorm(tmp_path):
     pred = write_kitti(tmp_path / "pred", predictions=True)
     assert run("--gt", gt, "--pred", pred).exit_code == 0
     r = run("--gt", gt, "--pred", pred, "--frame", "ground")
-    assert r.exit_code == 1 and "denorm" in r.stderr and "000000" in r.stderr
+    assert r.exit_code == 2 and "denorm" in r.stderr and "000000" in r.stderr
 
 
 def _flat(result):
@@ -193,7 +193,7 @@ def test_split_file_restricts_frames(kitti_pair, tmp_path):
     assert data["num_frames"] == 3 and data["num_gt"]["Car"]["easy"] == 3 and data["split"] == str(split)
     split.write_text("000001\n123456\n")
     r = run("--gt", gt, "--pred", pred, "--split", split)
-    assert r.exit_code == 1 and "val.txt" in r.stderr and "123456" in r.stderr
+    assert r.exit_code == 2 and "val.txt" in r.stderr and "123456" in r.stderr
 
 
 def test_in_memory_samples_give_the_shard_set_result(tmp_path):
@@ -202,3 +202,81 @@ def test_in_memory_samples_give_the_shard_set_result(tmp_path):
     gt = {s.sample_id: frame_from_sample(s, predictions=False) for s in ShardSet(gt_dir)}
     pred = {s.sample_id: frame_from_sample(s, predictions=True) for s in ShardSet(pred_dir)}
     assert evaluate(gt, pred)["AP3D"] == on_disk["AP3D"]
+
+
+def test_official_rules_and_bootstrap_are_stamped_in_the_json(tmp_path):
+    gt = write_kitti(tmp_path / "gt", predictions=False)
+    pred = write_kitti(tmp_path / "pred", predictions=True, shift=0.4)
+    plain = json.loads(run("--gt", gt, "--pred", pred, "--json").stdout)
+    assert plain["rules"]["name"] == "toolkit" and plain["bootstrap"] is None and "ci95" not in plain
+    r = run("--gt", gt, "--pred", pred, "--rules", "official", "--bootstrap", 100, "--json")
+    assert r.exit_code == 0, r.output
+    data = json.loads(r.stdout)
+    assert data["rules"]["name"] == "official" and data["bootstrap"]["resamples"] == 100
+    lo, hi = data["ci95"]["AP3D"]["Car"]["loose"]["moderate"]
+    assert lo <= data["AP3D"]["Car"]["loose"]["moderate"] <= hi
+    again = json.loads(run("--gt", gt, "--pred", pred, "--rules", "official", "--bootstrap", 100, "--json").stdout)
+    assert again["ci95"] == data["ci95"]
+    table = run("--gt", gt, "--pred", pred, "--bootstrap", 20)
+    assert "rules toolkit" in table.stdout and "95 % bootstrap intervals" in table.stdout
+
+
+def test_out_is_not_overwritten_without_overwrite(kitti_pair, tmp_path):
+    gt, pred = kitti_pair
+    out = tmp_path / "metrics.json"
+    out.write_text("keep me\n")
+    r = run("--gt", gt, "--pred", pred, "--out", out)
+    assert r.exit_code == 2 and "--overwrite" in r.output and out.read_text() == "keep me\n"
+    r = run("--gt", gt, "--pred", pred, "--out", out, "--overwrite")
+    assert r.exit_code == 0 and json.loads(out.read_text())["num_frames"] == N_FRAMES
+    assert run("--gt", gt, "--pred", pred, "--out", tmp_path).exit_code == 2  # a folder
+
+
+def test_gt_at_a_kitti_dataset_root_finds_training_labels(tmp_path):
+    write_kitti(tmp_path / "exported" / "training", predictions=False)  # the ssdg export-kitti layout
+    pred = write_kitti(tmp_path / "pred", predictions=True)
+    r = run("--gt", tmp_path / "exported", "--pred", pred, "--frame", "ground", "--json")
+    assert r.exit_code == 0, r.output
+    assert json.loads(r.stdout)["num_gt"]["Car"]["easy"] == N_FRAMES  # denorm/ found beside training/label_2
+
+
+def test_gt_without_labels_says_where_to_point(tmp_path):
+    write_kitti(tmp_path / "rope" / "validation", predictions=False)
+    pred = write_kitti(tmp_path / "pred", predictions=True)
+    r = run("--gt", tmp_path / "rope", "--pred", pred)
+    assert r.exit_code == 2 and f"point --gt at {tmp_path / 'rope' / 'validation'}" in r.stderr
+
+
+def test_shard_set_without_manifest_exits_2(tmp_path):
+    gt = write_shards(tmp_path / "gt_s")
+    (gt / "_manifest.json").unlink()
+    r = run("--gt", gt, "--pred", gt)
+    assert r.exit_code == 2 and "manifest" in r.stderr and str(gt) in r.stderr
+
+
+def test_roi_masks_with_kitti_calib_and_shard_sets(tmp_path):
+    import cv2
+
+    masks = tmp_path / "mask"
+    masks.mkdir()
+    image = np.zeros((1080, 1920, 3), dtype=np.uint8)
+    image[:, :1100] = 255  # the car's centre (900, 550) is on it, the pedestrian's (1220, 505) is not
+    cv2.imwrite(str(masks / "1000.000000_camera1_mask.jpg"), image)
+    gt = write_kitti(tmp_path / "gt", predictions=False)
+    pred = write_kitti(tmp_path / "pred", predictions=True)
+    r = run("--gt", gt, "--pred", pred, "--roi-masks", masks)
+    assert r.exit_code == 2 and "calib" in r.stderr  # KITTI GT needs calib/<frame>.txt for the camera
+    (gt / "calib").mkdir()
+    for i in range(N_FRAMES):
+        (gt / "calib" / f"{i:06d}.txt").write_text("P2: 1000.000000 0 960 0 0 1000.000000 540 0 0 0 1 0\n")
+    for g, p in ((gt, pred), (write_shards(tmp_path / "gt_s"), write_shards(tmp_path / "pred_s"))):
+        r = run("--gt", g, "--pred", p, "--roi-masks", masks, "--json")
+        assert r.exit_code == 0, r.output
+        data = json.loads(r.stdout)
+        assert data["num_gt"]["Pedestrian"]["hard"] == 0 and data["num_gt"]["Car"]["easy"] == N_FRAMES
+        assert data["roi_filter"]["gt_dropped"] == N_FRAMES and data["roi_filter"]["pred_dropped"] == N_FRAMES
+    other = tmp_path / "other"
+    other.mkdir()
+    cv2.imwrite(str(other / "2000_mask.jpg"), image)
+    r = run("--gt", gt, "--pred", pred, "--roi-masks", other)
+    assert r.exit_code == 2 and "no ROI mask for fx 1000.000000" in r.stderr
