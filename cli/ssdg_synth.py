@@ -35,7 +35,9 @@ class ImageSize(click.ParamType):
 @click.option("--image-format", type=click.Choice(["jpeg", "png"]), default="jpeg", show_default=True,
               help="Frame encoding (instance masks and backgrounds are always PNG).")
 @click.option("--frame-interval", type=click.FloatRange(min=0.05), default=1.0, show_default=True,
-              help="Simulated seconds between frames.")
+              help="Simulated seconds between consecutive frames; traffic moves in steps of at most 1 s, "
+                   "so e.g. 30 spreads the frames over several 42 s signal cycles, as frames sampled from "
+                   "hours of video.")
 @click.option("--density", type=click.FloatRange(min=0.0), default=TrafficConfig().density, show_default=True,
               help="Traffic density factor.")
 @click.option("--stopped-vehicle", type=click.FloatRange(0.0, 1.0), default=0.0, show_default=True,

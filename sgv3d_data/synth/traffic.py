@@ -7,6 +7,12 @@ ahead on the same path. At an intersection, vehicles and cyclists obey a signal
 a straight road they wait at the stop line while pedestrians use the zebra crossing. A vehicle may also be *held* (parked) for a
 number of frames. The simulation is deterministic for a given seed; each road user
 has a persistent track id for as long as it is in the world.
+
+Time advances in equal steps of at most ``max_step_s`` (1 s): frames
+``frame_interval_s`` apart are ``substeps`` steps apart, so frames 30 s apart sample the
+same traffic as 1 s frames would, every 30th one (spread over several signal cycles, as
+frames sampled from hours of video are), instead of moving road users in 30 s jumps.
+Holds and the signal are counted in steps.
 """
 from __future__ import annotations
 
@@ -90,18 +96,35 @@ class TrafficConfig:
     """Traffic parameters.
 
     Attributes:
-        frame_interval_s: simulated seconds between frames.
+        frame_interval_s: simulated seconds between consecutive frames.
         density: multiplies every arrival rate (the default 1.5 gives about 8-30 visible road
             users per frame; DAIR-V2X-I averages dozens of labelled objects per frame).
         stopped_vehicle_fraction: if > 0, a vehicle is parked in view for this fraction of
             the frames (from the first frame on), then drives off.
         warmup_s: simulated seconds before the first frame, so roads start populated.
+        max_step_s: longest simulation step (s); frames further apart are simulated in
+            equal steps no longer than this.
     """
 
     frame_interval_s: float = 1.0
     density: float = 1.5
     stopped_vehicle_fraction: float = 0.0
     warmup_s: float = 40.0
+    max_step_s: float = 1.0
+
+    @property
+    def substeps(self) -> int:
+        """Simulation steps per frame interval.
+
+        >>> TrafficConfig(frame_interval_s=30.0).substeps, TrafficConfig(frame_interval_s=0.5).substeps
+        (30, 1)
+        """
+        return max(1, int(np.ceil(self.frame_interval_s / self.max_step_s - 1e-9)))
+
+    @property
+    def step_s(self) -> float:
+        """Length of one simulation step (s): ``frame_interval_s / substeps``."""
+        return self.frame_interval_s / self.substeps
 
 
 def build_paths(layout: Layout) -> list[Path]:
@@ -154,7 +177,10 @@ def _walk_segments(layout: Layout, i: int) -> list[tuple[float, float]]:
 
 
 class Traffic:
-    """Deterministic traffic simulation of one scene; :meth:`states` gives frame t's road users."""
+    """Deterministic traffic simulation of one scene; :meth:`states` gives frame t's road users.
+
+    Internally time is the step index k (frame t is step ``t * config.substeps``).
+    """
 
     def __init__(self, layout: Layout, frames: int, config: TrafficConfig, seed: int, in_view=None):
         self.layout, self.config, self.frames = layout, config, frames
@@ -170,6 +196,13 @@ class Traffic:
     def states(self, t: int) -> list[ActorState]:
         """Road users of frame ``t`` (0 <= t < frames), ordered by track id."""
         return self._frames[t]
+
+    def signal_phase(self, t: int) -> float:
+        """Seconds into the signal cycle (:data:`SIGNAL_CYCLE_S`) at frame ``t``."""
+        return self._phase(t * self.config.substeps)
+
+    def _phase(self, k: int) -> float:
+        return (k * self.config.step_s + self.signal_offset) % SIGNAL_CYCLE_S
 
     # -- simulation -------------------------------------------------------------------------
     def _spawn(self, path_index: int, s: float, hold=(0, 0)) -> Agent:
@@ -214,8 +247,8 @@ class Traffic:
                 busy.add(path.road)
         return busy
 
-    def _must_wait(self, path: Path, t: int, busy: set[int], crossing: set[int]) -> bool:
-        """Whether road users of ``path`` must wait at its stop line this step.
+    def _must_wait(self, path: Path, k: int, busy: set[int], crossing: set[int]) -> bool:
+        """Whether road users of ``path`` must wait at its stop line in step ``k``.
 
         ``busy``: roads whose junction part is occupied; ``crossing``: roads with pedestrians
         on (or about to step onto) a zebra crossing (both at the step's start).
@@ -225,22 +258,21 @@ class Traffic:
         if busy - {path.road}:
             return True
         lo, hi = _GREEN_S[min(path.road, 1)]
-        phase = (t * self.config.frame_interval_s + self.signal_offset) % SIGNAL_CYCLE_S
-        return not lo <= phase < hi
+        return not lo <= self._phase(k) < hi
 
-    def _step(self, t: int) -> None:
-        dt = self.config.frame_interval_s
+    def _step(self, k: int) -> None:
+        dt = self.config.step_s
         busy = self._junction_busy()
         crossing = {self.paths[a.path].road for a in self.agents if self.paths[a.path].kind == "crosser"}
         lanes: dict[int, list[Agent]] = {}
         for a in self.agents:
             lanes.setdefault(a.path, []).append(a)
         for p, path in enumerate(self.paths):
-            wait = path.stop_s is not None and self._must_wait(path, t, busy, crossing)
+            wait = path.stop_s is not None and self._must_wait(path, k, busy, crossing)
             lane = sorted(lanes.get(p, []), key=lambda a: -a.s)
             leader_s, leader_len = None, 0.0
             for a in lane:
-                held = a.hold[0] <= t < a.hold[1]
+                held = a.hold[0] <= k < a.hold[1]
                 target = a.s if held else a.s + a.speed * dt
                 if leader_s is not None:
                     target = min(target, leader_s - (leader_len + a.spec.length) / 2 - _GAP_M[path.kind])
@@ -252,16 +284,16 @@ class Traffic:
                 a.s = target
                 leader_s, leader_len = a.s, a.spec.length
         self.agents = [a for a in self.agents if a.s - a.spec.length / 2 <= self.paths[a.path].length]
-        self._arrivals(t)
+        self._arrivals(k)
 
-    def _arrivals(self, t: int) -> None:
-        dt = self.config.frame_interval_s
+    def _arrivals(self, k: int) -> None:
+        dt = self.config.step_s
         for p, path in enumerate(self.paths):
             if self.rng.random() >= 1.0 - np.exp(-path.rate * self.config.density * dt):
                 continue
             if path.kind == "crosser" and not self._crossing_clear(path):
                 continue
-            hold = (t, t + 3) if path.kind == "crosser" else (0, 0)
+            hold = (k, k + 3) if path.kind == "crosser" else (0, 0)  # 3 steps at the kerb
             agent = self._spawn(p, 0.0, hold)
             if self._blocked_at_spawn(agent, ignore=agent):
                 self.agents.remove(agent)
@@ -309,22 +341,24 @@ class Traffic:
         if best is None:
             raise ValueError("no lane point in view to park a vehicle on")
         _, p, s = best
-        # frames 0 .. held - 1 show it at the same place; it moves off during step held - 1
+        # frames 0 .. held - 1 show it at the same place; it moves off after frame held - 1
         held = max(1, int(round(self.config.stopped_vehicle_fraction * self.frames)))
         self.agents = [a for a in self.agents if not (a.path == p and abs(a.s - s) < a.spec.length + 8.0)]
-        agent = self._spawn(p, s, hold=(-10**9, held - 1))
+        agent = self._spawn(p, s, hold=(-10**9, (held - 1) * self.config.substeps))
         self.parked = agent.track_id
 
     def _run(self, in_view) -> None:
         self._populate()
-        warm = int(round(self.config.warmup_s / self.config.frame_interval_s))
-        for t in range(-warm, 0):
-            self._step(t)
+        warm = int(round(self.config.warmup_s / self.config.step_s))
+        for k in range(-warm, 0):
+            self._step(k)
         if self.config.stopped_vehicle_fraction > 0:
             self._park_vehicle(in_view if in_view is not None else (lambda xy, strict: np.ones(len(xy), dtype=bool)))
+        n = self.config.substeps
         for t in range(self.frames):
             self._frames.append([self._state(a, t) for a in sorted(self.agents, key=lambda a: a.track_id)])
-            self._step(t)
+            for k in range(t * n, (t + 1) * n):
+                self._step(k)
 
     def _state(self, agent: Agent, t: int) -> ActorState:
         path = self.paths[agent.path]

@@ -85,6 +85,7 @@ def scene_record(scene: Scene, config: SynthConfig, frame_ids: list[str]) -> dic
         "ambient": look.ambient,
         "parked_track_id": scene.traffic.parked,
         "frame_interval_s": config.traffic.frame_interval_s,
+        "simulation_step_s": config.traffic.step_s,
         "frames": frame_ids,
     }
 
