@@ -9,12 +9,15 @@ training seed it trains and scores on the new scene's val frames:
 * ``homologous`` — reference trained on labelled frames of the new scene itself.
 
 Reports Vehicle / Pedestrian / Cyclist AP3D|R40 moderate (loose IoU), means over seeds
-and per seed, to ``docs/results/heterologous.json`` and a table on stdout.
+and per seed, with 95 % bootstrap intervals (val frames and seeds resampled) for every
+method and for the paired differences (BSM - baseline, SSDG - BSM, round k - round k-1),
+to ``docs/results/heterologous.json`` (layout: ``sgv3d_data.evaluation.comparison``) and
+a table on stdout.
 
 Usage: python bench/heterologous.py [--seeds 0 1] [--rounds 2] [--frames 30] [--epochs 18] [--student-epochs 11]
                                     [--homologous-epochs 54] [--t-conf 0.7] [--t-iou 0.25] [--t-fg 0.55]
                                     [--unlabeled-share 1.0] [--pseudo-frames]
-                                    [--parallel 2] [--out bench_out/heterologous]
+                                    [--parallel 2] [--bootstrap 1000] [--out bench_out/heterologous]
 
 The defaults are the run recorded in docs/results.md (about 75 minutes on 2 CPU cores).
 
@@ -33,12 +36,13 @@ import time
 from pathlib import Path
 
 import cv2
-import numpy as np
 
 from sgv3d_cli.compare import prediction_sheet
 from sgv3d_cli.selftrain import SelfTrainConfig, checkpoint_of, draw_ap_per_round, self_train
 from sgv3d_cli.ssdg import ssdg
 from sgv3d_cli.steps import run_step
+from sgv3d_data.evaluation import load_frames
+from sgv3d_data.evaluation.comparison import heterologous_results
 
 CLASSES = {"vehicle": "Car", "pedestrian": "Pedestrian", "cyclist": "Cyclist"}
 
@@ -143,9 +147,23 @@ def write_figures(args, shards: dict, rounds: list[dict]) -> None:
                      args.figures / "heterologous_predictions.png")
 
 
-def mean_over(per_seed: list[dict], method: str) -> dict:
-    keys = per_seed[0][method].keys()
-    return {k: float(np.mean([s[method][k] for s in per_seed])) for k in keys}
+def val_predictions(seed_dir: Path, rounds: int) -> dict:
+    """Where one seed's methods wrote their val-frame predictions (``self_train``'s layout)."""
+    return {"baseline": seed_dir / "baseline" / "round-0" / "val-predictions",
+            "rounds": [seed_dir / "bsm_ssdg" / f"round-{k}" / "val-predictions" for k in range(rounds + 1)],
+            "homologous": seed_dir / "homologous" / "round-0" / "val-predictions"}
+
+
+def results_with_intervals(args, shards: dict, settings: dict) -> dict:
+    """The results file: every method's per-frame predictions, scored with bootstrap intervals."""
+    def load(path):
+        return load_frames(path, predictions=True)
+
+    dirs = [val_predictions(args.out / f"seed{seed}", args.rounds) for seed in args.seeds]
+    return heterologous_results(
+        load_frames(shards["val"], predictions=False), seeds=args.seeds, settings=settings,
+        baseline=[load(d["baseline"]) for d in dirs], homologous=[load(d["homologous"]) for d in dirs],
+        rounds=[[load(d["rounds"][k]) for d in dirs] for k in range(args.rounds + 1)], resamples=args.bootstrap)
 
 
 def main(argv=None) -> None:
@@ -166,6 +184,7 @@ def main(argv=None) -> None:
     parser.add_argument("--pseudo-frames", action="store_true",
                         help="students also train on the pseudo-labelled frames themselves")
     parser.add_argument("--parallel", type=int, default=2, help="seeds trained at once, one process each")
+    parser.add_argument("--bootstrap", type=int, default=1000, help="bootstrap resamples of the 95 %% intervals")
     parser.add_argument("--out", type=Path, default=Path("bench_out/heterologous"))
     parser.add_argument("--json", type=Path, default=Path("docs/results/heterologous.json"))
     parser.add_argument("--figures", type=Path, default=Path("docs/images"),
@@ -186,25 +205,23 @@ def main(argv=None) -> None:
         per_seed = run_seeds_in_processes(sys.argv[1:] if argv is None else list(argv), args)
     else:
         per_seed = [run_seed(args.out, shards, seed, args.rounds, epochs, ssdg_options) for seed in args.seeds]
-    methods = ("baseline", "bsm", "bsm_ssdg_1round", "bsm_ssdg", "homologous")
-    result = {"seeds": args.seeds, **{m: mean_over(per_seed, m) for m in methods if per_seed[0][m] is not None},
-              "per_seed": dict(zip(map(str, args.seeds), per_seed)),
-              "rounds_ablation": [{k: float(np.mean([s["rounds"][r][k] for s in per_seed])) for k in
-                                   per_seed[0]["rounds"][r]} for r in range(args.rounds + 1)],
-              "settings": {"frames_per_scene": args.frames, "size": args.size, "rounds": args.rounds,
-                           "epochs": epochs, "preset": "tiny", "unlabeled_share": args.unlabeled_share,
-                           **ssdg_options},
-              "commands": ["python bench/heterologous.py " + " ".join(sys.argv[1:] if argv is None else argv)],
-              "seconds": round(time.monotonic() - start, 1)}
+    settings = {"frames_per_scene": args.frames, "size": args.size, "rounds": args.rounds, "epochs": epochs,
+                "preset": "tiny", "unlabeled_share": args.unlabeled_share, **ssdg_options}
+    result = results_with_intervals(args, shards, settings)
+    result.update(per_seed_steps=dict(zip(map(str, args.seeds), per_seed)),
+                  commands=["python bench/heterologous.py " + " ".join(sys.argv[1:] if argv is None else argv)],
+                  seconds=round(time.monotonic() - start, 1))
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps(result, indent=2) + "\n")
-    write_figures(args, shards, result["rounds_ablation"])
-    print(f"{'method':<18}{'vehicle':>10}{'pedestrian':>12}{'cyclist':>10}")
-    for m in methods:
-        if m in result:
-            r = result[m]
-            print(f"{m:<18}{r['vehicle_ap3d_moderate']:10.2f}{r['pedestrian_ap3d_moderate']:12.2f}"
-                  f"{r['cyclist_ap3d_moderate']:10.2f}")
+    write_figures(args, shards, result["rounds"])
+    print(f"{'method':<12}{'vehicle [95 % CI]':>26}{'pedestrian':>12}{'cyclist':>10}")
+    for m in ("baseline", "bsm", "bsm_ssdg", "homologous"):
+        r = result[m]
+        ci = f"[{r['ci95'][0]:.1f}, {r['ci95'][1]:.1f}]"
+        print(f"{m:<12}{r['vehicle_ap3d_moderate']:10.2f} {ci:>15}{r['pedestrian_ap3d_moderate']:12.2f}"
+              f"{r['cyclist_ap3d_moderate']:10.2f}")
+    for name, d in result["differences"].items():
+        print(f"{name:<24} vehicle {d['mean']:+.2f} [{d['ci95'][0]:+.1f}, {d['ci95'][1]:+.1f}]")
     print(f"wrote {args.json} in {result['seconds']:.0f} s")
 
 

@@ -101,3 +101,26 @@ def test_every_seed_needs_its_runs(benchmark):
     with pytest.raises(ValueError, match="baseline: 1 runs for 2 seeds"):
         heterologous_results(gt, baseline=methods["baseline"][:1], rounds=methods["rounds"],
                              homologous=methods["homologous"], seeds=SEEDS, settings={}, resamples=10)
+
+
+def test_the_benchmark_writes_this_layout_from_its_prediction_folders(tmp_path):
+    """bench/heterologous.py finds every method's val predictions where self_train writes them."""
+    import argparse
+    import importlib.util
+    from pathlib import Path
+
+    from tests.evaluation.test_cli import N_FRAMES, write_kitti, write_shards
+
+    spec = importlib.util.spec_from_file_location("heterologous", Path(__file__).parents[2] / "bench" / "heterologous.py")
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    args = argparse.Namespace(out=tmp_path / "out", seeds=[0, 1], rounds=2, bootstrap=50)
+    for seed in args.seeds:
+        dirs = bench.val_predictions(args.out / f"seed{seed}", args.rounds)
+        for k, path in enumerate([dirs["baseline"], *dirs["rounds"], dirs["homologous"]]):
+            write_kitti(path, predictions=True, shift=0.5 / (k + 1))  # later methods closer to the truth
+    shards = {"val": write_shards(tmp_path / "val")}
+    result = bench.results_with_intervals(args, shards, {"rounds": 2})
+    assert result["val_frames"] == N_FRAMES and result["seeds"] == [0, 1] and len(result["rounds"]) == 3
+    assert result["homologous"]["vehicle_ap3d_moderate"] > result["baseline"]["vehicle_ap3d_moderate"]
+    assert result["differences"]["bsm_minus_baseline"]["mean"] > 0
