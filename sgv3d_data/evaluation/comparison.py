@@ -6,12 +6,12 @@ Cyclist AP3D|R40 moderate (loose IoU: 0.5 / 0.25 / 0.25), mean over seeds, with 
 interval of the Vehicle AP as ``ci95`` (all classes under ``ci95_by_class``); one entry per
 self-training round; and the paired differences that the claims rest on::
 
-    {"seeds": [0, 1, 2], "val_frames": 100, "settings": {...}, "evaluation": {...},
-     "baseline": {"vehicle_ap3d_moderate": 1.9, "ci95": [0.4, 4.1], "pedestrian_ap3d_moderate": ...,
+    {"seeds": [...], "val_frames": N, "settings": {...}, "evaluation": {...},
+     "baseline": {"vehicle_ap3d_moderate": x, "ci95": [lo, hi], "pedestrian_ap3d_moderate": ...,
                   "cyclist_ap3d_moderate": ..., "ci95_by_class": {...}, "per_seed": [...]},
      "bsm": {...}, "bsm_ssdg": {...}, "homologous": {...},
      "rounds": [{"round": 0, "model": "teacher", ...}, {"round": 1, "model": "student", ...}, ...],
-     "differences": {"bsm_minus_baseline": {"mean": 6.1, "ci95": [2.0, 9.9], "by_class": {...}},
+     "differences": {"bsm_minus_baseline": {"mean": d, "ci95": [lo, hi], "by_class": {...}},
                      "bsm_ssdg_minus_bsm": {...}, "round_1_minus_round_0": {...}, ...}}
 
 ``bsm`` is round 0 of the self-training run (the BSM teacher) and ``bsm_ssdg`` its final

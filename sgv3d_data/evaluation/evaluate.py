@@ -22,11 +22,11 @@ import numpy as np
 from sgv3d_data.evaluation import difficulty as diff
 from sgv3d_data.evaluation.inputs import EvalInputError
 from sgv3d_data.evaluation.kitti_ap import Candidates, ClassLevel, ap_r11, ap_r40, precision_curve
-from sgv3d_data.evaluation.protocols import METRICS, THRESHOLD_SETS, get_protocol
+from sgv3d_data.evaluation.protocols import METRICS, THRESHOLD_SETS, Protocol, get_protocol
 from sgv3d_data.evaluation.rules import RULES, EvalRules
 from sgv3d_data.evaluation.roi import RoiMasks, apply_roi_masks
 from sgv3d_data.evaluation.rope3d_similarity import PAIR_IOU, ROPE_WEIGHTS, rope_score, similarity_terms
-from sgv3d_data.evaluation.tables import build_table, ground_calibrations, pair_overlaps
+from sgv3d_data.evaluation.tables import ObjectTable, PairOverlaps, build_table, ground_calibrations, pair_overlaps
 from sgv3d_data.geometry.ground import plane_in_cam_from_cam_from_ground
 
 FRAMES = ("camera", "ground")
@@ -50,14 +50,14 @@ class Prepared:
         stamp: ``rules`` and ``roi_filter`` entries of the result.
     """
 
-    protocol: object
+    protocol: Protocol
     frame: str
     frame_ids: list
     missing: list
     calib: list
-    gts: object
-    dets: object
-    pairs: object
+    gts: ObjectTable
+    dets: ObjectTable
+    pairs: PairOverlaps
     stamp: dict
 
 

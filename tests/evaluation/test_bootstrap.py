@@ -49,7 +49,8 @@ def world():
 def test_full_ap_is_evaluates_number(world):
     gt, pred = world
     result = evaluate(gt, pred)
-    for metric, thr, cls, ci in (("AP3D", 0.5, "Car", 0), ("APBEV", 0.25, "Pedestrian", 1), ("AP2D", 0.5, "Cyclist", 2)):
+    cases = (("AP3D", 0.5, "Car", 0), ("APBEV", 0.25, "Pedestrian", 1), ("AP2D", 0.5, "Cyclist", 2))
+    for metric, thr, cls, ci in cases:
         for level, lv in enumerate(("easy", "moderate", "hard")):
             expected = result[metric][cls]["loose"][lv]  # the loose set's thresholds are the ones above
             assert full_ap(_counts(gt, pred, metric, thr, ci, level)) == pytest.approx(expected, abs=1e-9)

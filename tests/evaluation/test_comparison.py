@@ -111,7 +111,8 @@ def test_the_benchmark_writes_this_layout_from_its_prediction_folders(tmp_path):
 
     from tests.evaluation.test_cli import N_FRAMES, write_kitti, write_shards
 
-    spec = importlib.util.spec_from_file_location("heterologous", Path(__file__).parents[2] / "bench" / "heterologous.py")
+    path = Path(__file__).parents[2] / "bench" / "heterologous.py"
+    spec = importlib.util.spec_from_file_location("heterologous", path)
     bench = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(bench)
     args = argparse.Namespace(out=tmp_path / "out", seeds=[0, 1], rounds=2, bootstrap=50)
