@@ -109,7 +109,7 @@ def evaluate_model(sgv3d, run: Path, val: Path, out_dir: Path, log: Path, quiet:
     run_step(sgv3d, ["predict", checkpoint_of(run), val, pred, "--format", "kitti", "--quiet"], pred, log, quiet,
              OVERWRITE)
     eval_json = out_dir / "eval.json"
-    run_step(sgv3d, ["eval", "--gt", val, "--pred", pred, "--out", eval_json], eval_json, log, quiet)
+    run_step(sgv3d, ["eval", "--gt", val, "--pred", pred, "--out", eval_json], eval_json, log, quiet, OVERWRITE)
     return read_ap(eval_json)
 
 
