@@ -9,9 +9,11 @@ interval (Car AP3D|R40, loose IoU, moderate), 1,000 frame resamples:
 * baseline: the plain route, ``evaluate`` on each resample's frames (drawn frames
   duplicated), timed on ``--baseline-resamples`` resamples and extrapolated linearly.
 
-Both give the same APs (checked here on the baseline's resamples).
+Both give the same APs (checked here on the baseline's resamples). ``--all`` also times
+every interval ``sgv3d eval --bootstrap`` computes (``confidence_intervals``).
 
-    .venv/bin/python bench/bootstrap_speed.py [--frames 100] [--resamples 1000] [--baseline-resamples 20]
+    .venv/bin/python bench/bootstrap_speed.py [--frames 100] [--gt 10] [--pred 15] [--resamples 1000]
+                                              [--baseline-resamples 20] [--all]
 """
 from __future__ import annotations
 
@@ -27,7 +29,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from sgv3d_data.evaluation import evaluate  # noqa: E402
-from sgv3d_data.evaluation.bootstrap import Resampling, frame_counts, interval  # noqa: E402
+from sgv3d_data.evaluation.bootstrap import Resampling, confidence_intervals, frame_counts, interval  # noqa: E402
 from sgv3d_data.evaluation.evaluate import prepare  # noqa: E402
 from tests.evaluation.synthetic import random_frames  # noqa: E402
 
@@ -42,13 +44,17 @@ def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=100)
     parser.add_argument("--resamples", type=int, default=1000)
+    parser.add_argument("--gt", type=int, default=10, help="ground-truth boxes per frame")
+    parser.add_argument("--pred", type=int, default=15, help="predictions per frame")
     parser.add_argument("--baseline-resamples", type=int, default=20)
+    parser.add_argument("--all", action="store_true", help="also time all intervals of sgv3d eval --bootstrap")
     args = parser.parse_args(argv)
-    gt, pred = random_frames(args.frames, 10, 15, seed=2)
+    gt, pred = random_frames(args.frames, args.gt, args.pred, seed=2)
     ids = sorted(gt)
 
+    prep = prepare(gt, pred)
     start = time.perf_counter()
-    counts = frame_counts(prepare(gt, pred), 0, 1, "AP3D", 0.5)
+    counts = frame_counts(prep, 0, 1, "AP3D", 0.5)
     resampling = Resampling.draw(len(ids), args.resamples, seed=0)
     _, samples = resampling.samples([counts])
     fast_s = time.perf_counter() - start
@@ -64,6 +70,10 @@ def main(argv=None) -> None:
     print(f"{'bootstrap (vectorised)':<34}{fast_s:9.2f} s")
     print(f"{'evaluate per resample (baseline)':<34}{plain_s:9.2f} s  (from {args.baseline_resamples} resamples)")
     print(f"{'ratio':<34}{plain_s / fast_s:9.0f} x faster")
+    if args.all:
+        start = time.perf_counter()
+        confidence_intervals(prep, resampling)
+        print(f"{'all intervals of --bootstrap':<34}{time.perf_counter() - start:9.2f} s")
 
 
 if __name__ == "__main__":

@@ -37,6 +37,8 @@ from sgv3d_data.evaluation.rules import RULES, EvalRules
 
 #: Interval bounds (percent) of a 95 % percentile bootstrap.
 PERCENTILES = (2.5, 97.5)
+#: Entries of one (resamples, 41, frames) gather in :func:`resampled_ap` (bounds memory).
+RESAMPLE_CHUNK_ENTRIES = 4_000_000
 
 
 @dataclass(frozen=True)
@@ -67,17 +69,39 @@ class FrameCounts:
 
 def _per_frame(mask: np.ndarray, frames: np.ndarray, n_frames: int) -> np.ndarray:
     """(T, N) bool x (N,) frame index -> (T, F) counts per frame."""
-    order = np.argsort(frames, kind="stable")
-    frames = frames[order]
-    cs = np.zeros((mask.shape[0], mask.shape[1] + 1), dtype=np.int64)
-    np.cumsum(mask[:, order], axis=1, out=cs[:, 1:])
-    ends = np.searchsorted(frames, np.arange(n_frames), side="right")
-    starts = np.searchsorted(frames, np.arange(n_frames), side="left")
-    return cs[:, ends] - cs[:, starts]
+    out = np.zeros((mask.shape[0], n_frames), dtype=np.int64)
+    rows, cols = np.nonzero(mask)
+    np.add.at(out, (rows, frames[cols]), 1)
+    return out
+
+
+def _score_levels(frames: np.ndarray, scores: np.ndarray, n_frames: int) -> tuple[np.ndarray, np.ndarray]:
+    """Each frame's distinct detection scores, descending: ``levels`` (F, J) padded with +inf,
+    and each detection's position ``level`` (D,) among its frame's levels."""
+    order = np.lexsort((-scores, frames))  # by frame, then by score descending
+    f, sc = frames[order], scores[order]
+    new = np.ones(len(order), dtype=bool)
+    new[1:] = (f[1:] != f[:-1]) | (sc[1:] != sc[:-1])
+    first_of_frame = np.searchsorted(f, f, side="left")
+    rank = np.cumsum(new) - 1  # distinct-score index over all frames
+    level_sorted = rank - rank[first_of_frame]
+    level = np.empty(len(order), dtype=np.int64)
+    level[order] = level_sorted
+    width = int(level.max()) + 1 if len(level) else 1
+    levels = np.full((n_frames, width), np.inf)
+    levels[f[new], level_sorted[new]] = sc[new]
+    return levels, level
 
 
 def frame_counts(prep: Prepared, class_index: int, level: int, metric: str, threshold: float) -> FrameCounts:
-    """:class:`FrameCounts` of a prepared run (``evaluate.prepare``) for one class, level and threshold."""
+    """:class:`FrameCounts` of a prepared run (``evaluate.prepare``) for one class, level and threshold.
+
+    Step 3 is matched once per *frame score level*: a frame's matching changes only where
+    the threshold passes one of its own detections' scores, so the frames are matched at
+    their j-th highest own score for j = 0, 1, ... together (``greedy_assign`` with
+    per-box thresholds), and every global threshold t reads, in each frame, the level of
+    the lowest own score >= t.
+    """
     n_frames = len(prep.frame_ids)
     data, related = class_level(prep, class_index, level)
     cand = candidates(prep, related, metric, threshold)
@@ -89,10 +113,23 @@ def frame_counts(prep: Prepared, class_index: int, level: int, metric: str, thre
     score_index = len(scores) - 1 - np.searchsorted(scores[::-1], tp_scores)
     tp = np.zeros((len(scores) + 1, n_frames), dtype=np.int64)
     fp = np.zeros_like(tp)
-    if len(scores):
-        sp = second_pass(cand, data, scores)
-        tp[:-1] = _per_frame(sp.tp, prep.gts.frame[sp.boxes], n_frames)
-        fp[:-1] = _per_frame(sp.fp, prep.dets.frame[sp.valid_dets], n_frames)
+    if len(scores) == 0:
+        return FrameCounts(tp_scores, tp_frames, score_index, scores, tp, fp, num_gt)
+    levels, det_level = _score_levels(prep.dets.frame, data.det_score, n_frames)  # (F, J), (D,)
+    sp = second_pass(cand, data, levels.T[:, prep.gts.frame])  # thresholds (J, G): each box its frame's levels
+    tp_level = _per_frame(sp.tp, prep.gts.frame[sp.boxes], n_frames)  # (J, F)
+    valid = np.flatnonzero(data.ignored_det == 0)
+    taken = _per_frame(sp.assigned[:, valid], prep.dets.frame[valid], n_frames)  # (J, F) valid ones taken
+    above = np.zeros_like(tp_level)  # (J, F) valid detections scoring >= the frame's level j
+    np.add.at(above, (det_level[valid], prep.dets.frame[valid]), 1)
+    fp_level = np.cumsum(above, axis=0) - taken
+    # global threshold s -> in frame f, level (own scores >= scores[s]) - 1; -1: none eligible
+    n_levels = np.isfinite(levels).sum(axis=1)
+    for f in np.flatnonzero(n_levels):
+        j = np.searchsorted(-levels[f, :n_levels[f]], -scores, side="right") - 1  # (S,)
+        ok = j >= 0
+        tp[:-1][ok, f] = tp_level[j[ok], f]
+        fp[:-1][ok, f] = fp_level[j[ok], f]
     return FrameCounts(tp_scores, tp_frames, score_index, scores, tp, fp, num_gt)
 
 
@@ -165,8 +202,12 @@ def resampled_ap(counts: FrameCounts, weights: np.ndarray) -> np.ndarray:
     """(R,) AP|R40 x 100 of one run on each resample (``weights`` (R, F) frame counts)."""
     weights = np.asarray(weights, dtype=np.int64)
     idx = resampled_thresholds(counts, weights)  # (R, 41)
-    tp = np.einsum("rkf,rf->rk", counts.tp[idx], weights)
-    fp = np.einsum("rkf,rf->rk", counts.fp[idx], weights)
+    tp, fp = np.zeros(idx.shape, dtype=np.int64), np.zeros(idx.shape, dtype=np.int64)
+    step = max(1, RESAMPLE_CHUNK_ENTRIES // (NUM_SAMPLE_PTS * counts.num_frames))
+    for lo in range(0, len(weights), step):  # chunks bound the (r, 41, F) gathers
+        rows = slice(lo, lo + step)
+        tp[rows] = np.einsum("rkf,rf->rk", counts.tp[idx[rows]], weights[rows])
+        fp[rows] = np.einsum("rkf,rf->rk", counts.fp[idx[rows]], weights[rows])
     real = idx < len(counts.scores)
     with np.errstate(invalid="ignore", divide="ignore"):
         precision = np.where(real, tp / (tp + fp), 0.0)  # 0 / 0 is NaN, as in the reference

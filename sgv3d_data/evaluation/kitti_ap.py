@@ -103,7 +103,9 @@ def greedy_assign(cand: Candidates, gt_order, det_score, n_det: int, thresholds)
 
     ``cand`` must be sorted by box, then by preference (the first eligible candidate of
     a box is the one the reference picks). A detection is eligible at threshold t when
-    its score is >= t and no earlier box of its frame took it.
+    its score is >= t and no earlier box of its frame took it. ``thresholds`` is (T,), the
+    same for every box, or (T, G): row t's threshold for each box (G = all boxes, indexed
+    like ``cand.gt``), so frames can be matched at thresholds of their own.
 
     Returns:
         ``(boxes, chosen, assigned)``: ``boxes`` (B,) the boxes that have candidates,
@@ -111,6 +113,7 @@ def greedy_assign(cand: Candidates, gt_order, det_score, n_det: int, thresholds)
     """
     thresholds = np.asarray(thresholds, dtype=np.float64)
     n_thr = len(thresholds)
+    per_box = thresholds.ndim == 2
     assigned = np.zeros((n_thr, n_det + 1), dtype=bool)  # column n_det: padding slot
     if len(cand.gt) == 0:
         return np.zeros(0, dtype=np.int64), np.zeros((n_thr, 0), dtype=np.int64), assigned[:, :n_det]
@@ -126,7 +129,8 @@ def greedy_assign(cand: Candidates, gt_order, det_score, n_det: int, thresholds)
     splits = np.flatnonzero(np.diff(order[by_order])) + 1
     for rows in np.split(by_order, splits):  # the k-th box of every frame, k = 0, 1, ...
         sub = table[rows]  # (n, C)
-        eligible = real[rows][None] & ~assigned[:, sub] & (score[sub][None] >= thresholds[:, None, None])  # (T, n, C)
+        thr = thresholds[:, boxes[rows], None] if per_box else thresholds[:, None, None]  # (T, n or 1, 1)
+        eligible = real[rows][None] & ~assigned[:, sub] & (score[sub][None] >= thr)  # (T, n, C)
         has = eligible.any(axis=2)
         pick = np.where(has, sub[np.arange(len(rows))[None, :], eligible.argmax(axis=2)], -1)  # (T, n)
         t_idx, r_idx = np.nonzero(has)
@@ -155,29 +159,27 @@ class SecondPass:
 
     Attributes:
         boxes: (B,) boxes with candidates. dets: (T, B) detection each took (0 where none).
-        tp: (T, B) bool true positives. valid_dets: (V,) detections flagged 0.
-        fp: (T, V) bool valid detections with score >= t that no box took.
+        tp: (T, B) bool true positives. assigned: (T, D) bool detections some box took.
     """
 
     boxes: np.ndarray
     dets: np.ndarray
     tp: np.ndarray
-    valid_dets: np.ndarray
-    fp: np.ndarray
+    assigned: np.ndarray
 
 
 def second_pass(cand: Candidates, data: ClassLevel, thresholds) -> SecondPass:
-    """Step 3: valid detections by largest IoU (ties: lowest index), then ignored ones by index."""
-    thresholds = np.asarray(thresholds, dtype=np.float64)
+    """Step 3: valid detections by largest IoU (ties: lowest index), then ignored ones by index.
+
+    ``thresholds``: (T,) or per box (T, G), as :func:`greedy_assign`.
+    """
     is_valid = data.ignored_det[cand.det] == 0
     second = _sorted(cand, (cand.det, np.where(is_valid, -cand.overlap, 0.0), data.ignored_det[cand.det]))
     boxes, chosen, assigned = greedy_assign(second, data.gt_order, data.det_score, len(data.det_score), thresholds)
     got = chosen >= 0
     safe = np.where(got, chosen, 0)
     tp = got & (data.ignored_gt[boxes] == 0)[None] & (data.ignored_det[safe] == 0)  # (T, B)
-    valid_dets = np.flatnonzero(data.ignored_det == 0)
-    above = data.det_score[valid_dets][None] >= thresholds[:, None]  # (T, V)
-    return SecondPass(boxes, safe, tp, valid_dets, above & ~assigned[:, valid_dets])
+    return SecondPass(boxes, safe, tp, assigned)
 
 
 def precision_curve(cand: Candidates, data: ClassLevel) -> tuple[np.ndarray, np.ndarray, int]:
@@ -191,7 +193,9 @@ def precision_curve(cand: Candidates, data: ClassLevel) -> tuple[np.ndarray, np.
     if len(thresholds) == 0:
         return precision, aos, num_gt
     sp = second_pass(cand, data, thresholds)
-    tp, fp = sp.tp.sum(axis=1), sp.fp.sum(axis=1)
+    valid_dets = np.flatnonzero(data.ignored_det == 0)
+    above = data.det_score[valid_dets][None] >= thresholds[:, None]  # (T, V)
+    tp, fp = sp.tp.sum(axis=1), (above & ~sp.assigned[:, valid_dets]).sum(axis=1)
     similarity = np.where(sp.tp, (1.0 + np.cos(data.gt_alpha[sp.boxes][None] - data.det_alpha[sp.dets])) / 2.0, 0.0)
     n = len(thresholds)
     with np.errstate(invalid="ignore", divide="ignore"):
