@@ -293,8 +293,7 @@ def describe(resampling: Resampling) -> dict:
     """JSON description of the bootstrap (``result["bootstrap"]``)."""
     return {"resamples": resampling.resamples, "frames": int(resampling.weights.shape[1]), "seed": resampling.seed,
             "interval": "95 % percentile bootstrap (2.5 / 97.5 percentiles)",
-            "resampled": "validation frames with replacement, and runs (seeds) with replacement when several",
-            "levels": list(LEVELS)}
+            "resampled": "validation frames with replacement, and runs (seeds) with replacement when several"}
 
 
 def evaluate_with_intervals(gt_frames: dict, pred_frames: dict, *, protocol: str = "dair-v2x-i",
