@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from sgv3d_data.errors import DataError
 from sgv3d_data.atomic import write_text_atomic
 from sgv3d_data.categories import EVAL_CLASS, canonical_category
 from sgv3d_data.geometry.camera import Camera
@@ -107,7 +108,7 @@ def write_sample_files(training: Path, sample: Sample) -> None:
     """Write the five files of ``sample`` under ``training/``; ValueError when it cannot be exported."""
     stem = file_stem(sample.sample_id)
     if sample.image_format not in IMAGE_SUFFIX:
-        raise ValueError(f"image_format {sample.image_format!r} is not one of {sorted(IMAGE_SUFFIX)}")
+        raise DataError(f"image_format {sample.image_format!r} is not one of {sorted(IMAGE_SUFFIX)}")
     camera = sample.camera  # validates K and cam_from_ground (GeometryError, GroundPlaneError)
     fine, evaluated = label_texts(sample, camera)
     (training / "image_2" / f"{stem}{IMAGE_SUFFIX[sample.image_format]}").write_bytes(sample.image)
@@ -137,7 +138,7 @@ def export_kitti(shards_path, out, *, overwrite: bool = False, progress: bool = 
         for sample in shards:
             try:
                 if sample.sample_id in camera_ids:
-                    raise ValueError(f"duplicate sample id {sample.sample_id!r}")
+                    raise DataError(f"duplicate sample id {sample.sample_id!r}")
                 split = file_stem(sample.split) if sample.split is not None else None
                 write_sample_files(training, sample)
             except ValueError as err:

@@ -8,8 +8,10 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from sgv3d_data.errors import DataError
 
-class ImageDecodeError(ValueError):
+
+class ImageDecodeError(DataError):
     """Bytes that are not a decodable JPEG/PNG image (truncated, empty, another format)."""
 
 

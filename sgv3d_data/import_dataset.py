@@ -3,6 +3,7 @@ from __future__ import annotations
 
 from dataclasses import asdict
 from functools import partial
+from operator import attrgetter
 from pathlib import Path
 
 from sgv3d_data.jobs import JobOptions, JobResult, RejectLog, run_shard_job
@@ -26,5 +27,5 @@ def import_dataset(src: Path, out: Path, config: ImportConfig, options: JobOptio
     for where, reason in listing.problems:
         problems.add(Path(where).stem, where, reason)
     result = run_shard_job(out, listing.frames, partial(_load, config=config), options=options, command="ssdg import",
-                           arguments=arguments, describe=lambda ref: ref.sample_id, listing_rejects=problems.entries)
+                           arguments=arguments, describe=attrgetter("sample_id"), listing_rejects=problems.entries)
     return result, listing.notes

@@ -2,8 +2,8 @@
 
 A *job* turns a deterministic list of work items into rows of one shard set::
 
-    items ──chunks of items_per_part──► chunk c ──process(item)──► rows ──► part-{c % num_shards:05d}-{c:05d}.parquet
-                                                  └─ Rejected ─► _progress/chunk-c.json ─► _rejected.jsonl
+    items ──chunks of items_per_part──► chunk c ──work(item, ctx)──► rows ──► part-{c % num_shards:05d}-{c:05d}.parquet
+                                                  └─ DataError ─► _progress/chunk-c.json ─► _rejected.jsonl
 
 * Chunk ``c`` belongs to piece ``c % num_shards``; ``--shard-index`` runs one piece, so
   any batch scheduler can fan a command out and the pieces' files form one shard set.
@@ -14,20 +14,26 @@ A *job* turns a deterministic list of work items into rows of one shard set::
   ``_manifest.json``.
 * Randomness: ``ctx.rng`` is seeded from ``(seed, item index)``, so an item's output
   does not depend on how the work was split or on the number of workers.
+* The per-item ``work`` is a picklable callable holding its config (a frozen dataclass
+  with ``__call__`` at module level, as every ``*_step`` module defines); an *engine*
+  (:mod:`sgv3d_data.engines`: local processes or Ray) maps :meth:`JobSpec.run_chunk`
+  over the chunks, so every engine writes the same files.
+* Only input problems (:class:`~sgv3d_data.errors.DataError`) reject an item; any other
+  exception is a bug and stops the run.
 """
 from __future__ import annotations
 
 import json
-import multiprocessing
 import shutil
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from sgv3d_data.atomic import write_text_atomic
+from sgv3d_data.engines import ENGINES, make_engine
+from sgv3d_data.errors import DataError, Rejected
 from sgv3d_data.progress import Progress
 from sgv3d_data.sample import Sample
 from sgv3d_data.shards.manifest import build_manifest, write_manifest
@@ -42,26 +48,22 @@ class OutputExistsError(Exception):
     """The output exists and holds something else; ``--overwrite`` replaces it."""
 
 
-class Rejected(Exception):
-    """Raised by a job's ``process`` to reject one item: ``where`` names the file or sample."""
-
-    def __init__(self, where: str, reason: str):
-        super().__init__(f"{where}: {reason}")
-        self.where, self.reason = str(where), str(reason)
-
-
 @dataclass(frozen=True)
 class JobOptions:
     """How to run a job (none of these change its output, except ``seed``).
 
     Attributes:
         overwrite: replace an existing output that came from other arguments.
-        workers: local worker processes (forked).
+        workers: local worker processes (started with ``spawn``; the local engine only).
         num_shards: number of pieces the work is split into across machines.
         shard_index: which piece this run computes, in [0, num_shards).
         seed: base of every item's random generator.
         progress: show a progress bar on a terminal.
         items_per_part: work items per chunk / part file.
+        engine: ``"local"`` (this machine's processes) or ``"ray"`` (a Ray cluster);
+            see :mod:`sgv3d_data.engines`.
+        ray_address: the Ray cluster to join (None: the one this process already
+            joined, else a local one).
     """
 
     overwrite: bool = False
@@ -71,17 +73,21 @@ class JobOptions:
     seed: int = 0
     progress: bool = True
     items_per_part: int = 64
+    engine: str = "local"
+    ray_address: str | None = None
 
     def __post_init__(self):
         if self.num_shards < 1 or not 0 <= self.shard_index < self.num_shards:
             raise ValueError(f"--shard-index must be in [0, {self.num_shards}), got {self.shard_index}")
         if self.workers < 1 or self.items_per_part < 1:
             raise ValueError("--workers and items_per_part must be at least 1")
+        if self.engine not in ENGINES:
+            raise ValueError(f"engine must be one of {ENGINES}, got {self.engine!r}")
 
 
 @dataclass(frozen=True)
 class ItemContext:
-    """What ``process`` knows about its item: global index, seed and a generator from both."""
+    """What ``work`` knows about its item: global index, seed and a generator from both."""
 
     index: int
     seed: int
@@ -160,72 +166,93 @@ def prepare_output_dir(out: Path, *, overwrite: bool, fingerprint: dict) -> bool
     return False
 
 
-# The job a forked worker runs; set by run_shard_job before the pool forks.
-_ACTIVE_JOB: "_Job | None" = None
+@dataclass(frozen=True)
+class JobSpec:
+    """What every chunk of a job needs; picklable, so an engine can ship it to any process.
 
+    Attributes:
+        out: the shard set folder (shared by every process that runs a chunk).
+        work: the per-item work, ``work(item, ctx) -> list[Sample]``: a top-level
+            callable holding its config (e.g. a frozen dataclass with ``__call__``).
+        describe: names an item in ``_rejected.jsonl`` (picklable too).
+        seed: base of every item's random generator.
+        num_shards: number of pieces (part files are named by piece).
+        created_by: the ``sgv3d.created_by`` stamp of the part files.
+    """
 
-@dataclass
-class _Job:
     out: Path
-    items: Sequence
-    process: Callable
-    describe: Callable
-    options: JobOptions
+    work: Callable[[object, ItemContext], list[Sample]]
+    describe: Callable[[object], str]
+    seed: int
+    num_shards: int
     created_by: str
 
-    @property
-    def num_chunks(self) -> int:
-        return -(-len(self.items) // self.options.items_per_part)
-
     def chunk_record_path(self, chunk: int) -> Path:
-        return self.out / PROGRESS_DIR / f"chunk-{chunk:05d}.json"
+        return chunk_record_path(self.out, chunk)
 
-    def run_chunk(self, chunk: int, bar: Progress | None = None) -> dict:
-        """Process every item of ``chunk``, write its part file, then its record."""
-        per = self.options.items_per_part
+    def run_chunk(self, chunk: "Chunk", on_item: Callable[[], None] | None = None) -> dict:
+        """Run ``work`` over every item of ``chunk``, write its part file, then its record.
+
+        A :class:`~sgv3d_data.errors.DataError` raised by one item (``Rejected``
+        included) rejects that item; any other exception is a bug and propagates.
+        ``on_item`` is called after each item (progress). Returns the chunk's record.
+        """
         rows: list[Sample] = []
         rejects = RejectLog()
-        for index in range(chunk * per, min((chunk + 1) * per, len(self.items))):
-            item = self.items[index]
+        for offset, item in enumerate(chunk.items):
             try:
-                rows.extend(self.process(item, ItemContext.create(index, self.options.seed)))
+                rows.extend(self.work(item, ItemContext.create(chunk.first + offset, self.seed)))
             except Rejected as err:
                 rejects.add(self.describe(item), err.where, err.reason)
-            except ValueError as err:  # every data error of this package is a ValueError
+            except DataError as err:
                 rejects.add(self.describe(item), self.describe(item), f"{type(err).__name__}: {err}")
-            if bar is not None:
-                bar.update()
-        record = {"chunk": chunk, "file": None, "rejected": rejects.entries}
+            if on_item is not None:
+                on_item()
+        record = {"chunk": chunk.index, "file": None, "rejected": rejects.entries}
         if rows:
-            name = part_file_name(chunk % self.options.num_shards, chunk)
-            record["file"] = write_part(self.out / name, rows, self.created_by)
-        write_text_atomic(self.chunk_record_path(chunk), json.dumps(record, sort_keys=True) + "\n")
+            name = part_file_name(chunk.index % self.num_shards, chunk.index)
+            record["file"] = write_part(Path(self.out) / name, rows, self.created_by)
+        write_text_atomic(self.chunk_record_path(chunk.index), json.dumps(record, sort_keys=True) + "\n")
         return record
 
 
-def _run_chunk_in_worker(chunk: int) -> dict:
-    return _ACTIVE_JOB.run_chunk(chunk)
+@dataclass(frozen=True)
+class Chunk:
+    """One chunk of the plan: its number, the global index of its first item, its items."""
+
+    index: int
+    first: int
+    items: tuple
+
+    def __len__(self) -> int:
+        return len(self.items)
 
 
-def _finish_if_complete(job: _Job, command: str, arguments: dict, listing_rejects: list[dict]) -> bool:
+def chunk_record_path(out: Path, chunk: int) -> Path:
+    """``OUT/_progress/chunk-<c>.json``: written last, it marks chunk ``c`` as finished."""
+    return Path(out) / PROGRESS_DIR / f"chunk-{chunk:05d}.json"
+
+
+def _finish_if_complete(out: Path, num_chunks: int, command: str, arguments: dict,
+                        listing_rejects: list[dict]) -> bool:
     records = []
-    for chunk in range(job.num_chunks):
-        path = job.chunk_record_path(chunk)
+    for chunk in range(num_chunks):
+        path = chunk_record_path(out, chunk)
         if not path.exists():
             return False
         records.append(json.loads(path.read_text()))
     rejects = RejectLog()
     rejects.entries = listing_rejects + [e for r in records for e in r["rejected"]]
-    rejects.write(job.out / REJECTED_NAME)
+    rejects.write(out / REJECTED_NAME)
     files = [r["file"] for r in records if r["file"]]
-    write_manifest(job.out, build_manifest(files, command=command, arguments=arguments, rejected=len(rejects)))
+    write_manifest(out, build_manifest(files, command=command, arguments=arguments, rejected=len(rejects)))
     return True
 
 
 def run_shard_job(
     out,
     items: Sequence,
-    process: Callable[[object, ItemContext], list[Sample]],
+    work: Callable[[object, ItemContext], list[Sample]],
     *,
     options: JobOptions,
     command: str,
@@ -233,15 +260,17 @@ def run_shard_job(
     describe: Callable[[object], str] = str,
     listing_rejects: Sequence[dict] = (),
 ) -> JobResult:
-    """Run ``process`` over this piece's items and write the shard set ``out``.
+    """Run ``work`` over this piece's items and write the shard set ``out``.
 
-    ``arguments`` (JSON-able) identify the job: together with ``command``, the seed,
-    the item count and the split they form the fingerprint a resumed run must match.
-    ``listing_rejects`` are inputs rejected before any item ran (``RejectLog`` entries,
-    e.g. a label file without an image); they are reported by piece 0 and logged once.
+    ``work`` and ``describe`` must be picklable (top-level functions, ``functools.partial``
+    of them, or instances of top-level classes) when ``options`` asks for more than one
+    worker or for Ray: the engine ships them to other processes. ``arguments``
+    (JSON-able) identify the job: together with ``command``, the seed, the item count
+    and the split they form the fingerprint a resumed run must match. ``listing_rejects``
+    are inputs rejected before any item ran (``RejectLog`` entries, e.g. a label file
+    without an image); they are reported by piece 0 and logged once.
     Raises OutputExistsError when ``out`` holds something else and not ``overwrite``.
     """
-    global _ACTIVE_JOB
     out = Path(out)
     fingerprint = {
         "command": command,
@@ -253,34 +282,22 @@ def run_shard_job(
     }
     prepare_output_dir(out, overwrite=options.overwrite, fingerprint=fingerprint)
     (out / PROGRESS_DIR).mkdir(exist_ok=True)
-    job = _Job(out, items, process, describe, options, created_by=f"{command} {json.dumps(arguments, sort_keys=True)}")
-    mine = [c for c in range(job.num_chunks) if c % options.num_shards == options.shard_index]
-    todo = [c for c in mine if not job.chunk_record_path(c).exists()]
+    spec = JobSpec(out, work, describe, options.seed, options.num_shards,
+                   created_by=f"{command} {json.dumps(arguments, sort_keys=True)}")
     per = options.items_per_part
-
-    def chunk_size(c: int) -> int:
-        return min(per, len(items) - c * per)
-
-    with Progress(sum(map(chunk_size, todo)), command, options.progress) as bar:
-        if options.workers > 1 and len(todo) > 1:
-            _ACTIVE_JOB = job
-            try:
-                ctx = multiprocessing.get_context("fork")
-                with ProcessPoolExecutor(min(options.workers, len(todo)), mp_context=ctx) as pool:
-                    for c, _ in zip(todo, pool.map(_run_chunk_in_worker, todo)):
-                        bar.update(chunk_size(c))
-            finally:
-                _ACTIVE_JOB = None
-        else:
-            for c in todo:
-                job.run_chunk(c, bar)
-    records = [json.loads(job.chunk_record_path(c).read_text()) for c in mine]
+    num_chunks = -(-len(items) // per)
+    mine = [Chunk(c, c * per, tuple(items[c * per:(c + 1) * per]))
+            for c in range(num_chunks) if c % options.num_shards == options.shard_index]
+    todo = [chunk for chunk in mine if not spec.chunk_record_path(chunk.index).exists()]
+    with Progress(sum(map(len, todo)), command, options.progress) as bar:
+        make_engine(options.engine, options.workers, options.ray_address).run(spec, todo, bar)
+    records = [json.loads(spec.chunk_record_path(chunk.index).read_text()) for chunk in mine]
     listing_rejects = list(listing_rejects)
-    complete = _finish_if_complete(job, command, arguments, listing_rejects) or (out / MANIFEST_NAME).exists()
+    complete = _finish_if_complete(out, num_chunks, command, arguments, listing_rejects) or (out / MANIFEST_NAME).exists()
     return JobResult(
         out=out,
         command=command,
-        items=sum(map(chunk_size, mine)),
+        items=sum(map(len, mine)),
         rows=sum(r["file"]["rows"] for r in records if r["file"]),
         rejected=(listing_rejects if options.shard_index == 0 else []) + [e for r in records for e in r["rejected"]],
         complete=complete,

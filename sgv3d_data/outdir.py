@@ -11,6 +11,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
+from sgv3d_data.errors import DataError
 from sgv3d_data.jobs import OutputExistsError
 
 
@@ -47,11 +48,14 @@ def staged_output_dir(out, *, overwrite: bool) -> Iterator[Path]:
 
 
 def file_stem(sample_id: str) -> str:
-    """``sample_id`` if it can name a file in a flat folder, else ValueError.
+    """``sample_id`` (or a camera id) if it can name a file in a flat folder, else DataError.
+
+    The one rule for turning an id into a file name: ids are used as they are (so file
+    names map back to ids without loss) and an id that cannot name a file is refused.
 
     >>> file_stem("000123"), file_stem("1632_fa2sd4a11North_420_1612431546_1612432197_1_obstacle")[:4]
     ('000123', '1632')
     """
     if not sample_id or sample_id.startswith(".") or any(c in sample_id for c in '/\\\0\n'):
-        raise ValueError(f"sample id {sample_id!r} cannot be used as a file name")
+        raise DataError(f"id {sample_id!r} cannot be used as a file name")
     return sample_id

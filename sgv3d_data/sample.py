@@ -19,9 +19,20 @@ from sgv3d_data.geometry.ground import camera_height
 KINDS = ("labeled", "unlabeled", "pseudo", "background", "rectified", "composed")
 
 
-@dataclass
+def _frozen_array(value, dtype, shape: tuple) -> np.ndarray:
+    """A read-only copy of ``value`` as ``dtype`` with ``shape`` (-1 = any length)."""
+    array = np.array(value, dtype=dtype).reshape(shape)
+    array.flags.writeable = False
+    return array
+
+
+@dataclass(frozen=True)
 class Objects:
-    """N objects of one image, as parallel arrays.
+    """N objects of one image, as parallel arrays; immutable.
+
+    The arrays are read-only copies and the fields cannot be reassigned: derive a
+    changed set with :meth:`replace` (one or more fields), :meth:`select` (a subset) or
+    :meth:`concatenate`, each of which validates the result again.
 
     Attributes:
         category: canonical categories (N,) (``categories.CATEGORIES``).
@@ -32,30 +43,43 @@ class Objects:
         truncated: (N,) fraction in [0, 1].
         occluded: (N,) KITTI level 0, 1 or 2.
         origin: (N,) ``source_sample_id#index`` for pasted objects, else None.
+
+    >>> two = Objects(category=["car", "van"], source_category=["Car", "Van"], boxes=np.ones((2, 7)))
+    >>> two.replace(score=[0.9, 0.4]).select([1]).score.tolist(), two.score.tolist()
+    ([0.4], [0.0, 0.0])
     """
 
     category: list[str] = field(default_factory=list)
     source_category: list[str] = field(default_factory=list)
     boxes: np.ndarray = field(default_factory=lambda: np.zeros((0, 7)))
-    score: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    box2d: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
-    truncated: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    occluded: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int8))
+    score: np.ndarray | None = None
+    box2d: np.ndarray | None = None
+    truncated: np.ndarray | None = None
+    occluded: np.ndarray | None = None
     origin: list[str | None] = field(default_factory=list)
 
     def __post_init__(self):
-        self.boxes = np.asarray(self.boxes, dtype=np.float64).reshape(-1, 7)
-        n = len(self.boxes)
-        self.score = np.asarray(self.score, dtype=np.float64).reshape(n)
-        self.box2d = np.asarray(self.box2d, dtype=np.float64).reshape(n, 4)
-        self.truncated = np.asarray(self.truncated, dtype=np.float64).reshape(n)
-        self.occluded = np.asarray(self.occluded, dtype=np.int8).reshape(n)
-        self.category = list(self.category)
-        self.source_category = list(self.source_category)
-        self.origin = list(self.origin) if self.origin else [None] * n
+        boxes = _frozen_array(self.boxes, np.float64, (-1, 7))
+        n = len(boxes)
+        fields = {
+            "boxes": boxes,
+            "score": _frozen_array(np.zeros(n) if self.score is None else self.score, np.float64, (n,)),
+            "box2d": _frozen_array(np.zeros((n, 4)) if self.box2d is None else self.box2d, np.float64, (n, 4)),
+            "truncated": _frozen_array(np.zeros(n) if self.truncated is None else self.truncated, np.float64, (n,)),
+            "occluded": _frozen_array(np.zeros(n) if self.occluded is None else self.occluded, np.int8, (n,)),
+            "category": list(self.category),
+            "source_category": list(self.source_category),
+            "origin": list(self.origin) if self.origin else [None] * n,
+        }
+        for name, value in fields.items():
+            object.__setattr__(self, name, value)
         for name in ("category", "source_category", "origin"):
             if len(getattr(self, name)) != n:
                 raise ValueError(f"Objects.{name} has {len(getattr(self, name))} entries for {n} boxes")
+
+    def replace(self, **changes) -> "Objects":
+        """A copy with the named fields replaced (validated like a new ``Objects``)."""
+        return replace(self, **changes)
 
     def __len__(self) -> int:
         return len(self.boxes)
@@ -136,3 +160,10 @@ class Sample:
     def with_changes(self, **changes) -> "Sample":
         """A copy with some fields replaced."""
         return replace(self, **changes)
+
+    @staticmethod
+    def in_camera_of(camera_row: "Sample", **fields) -> "Sample":
+        """A new row seen by ``camera_row``'s camera: its camera id, image size, ``K`` and
+        ``cam_from_ground``, with the other ``fields`` (sample_id, kind, image, ...) given."""
+        return Sample(camera_id=camera_row.camera_id, width=camera_row.width, height=camera_row.height,
+                      K=camera_row.K, cam_from_ground=camera_row.cam_from_ground, **fields)

@@ -125,7 +125,7 @@ def test_import_of_export_reproduces_the_shard_set(tmp_path):
 def test_a_nan_2d_box_is_written_as_the_clipped_projection(tmp_path):
     sample = roadside_sample("n0", categories=("car", "car"))
     stored = sample.objects.box2d.copy()
-    sample.objects.box2d[1] = np.nan
+    sample = sample.with_changes(objects=sample.objects.replace(box2d=np.r_[stored[:1], [[np.nan] * 4]]))
     result, out = _export(tmp_path, [sample])
     assert result.exit_code == 0, result.output
     labels = [parse_kitti_line(line) for line in (out / "training" / "label_2" / "n0.txt").read_text().splitlines()]

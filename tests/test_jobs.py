@@ -2,12 +2,17 @@
 from __future__ import annotations
 
 import json
+import pickle
+from dataclasses import dataclass
 
+import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
+from sgv3d_data.errors import DataError
 from sgv3d_data.jobs import JobOptions, OutputExistsError, Rejected, run_shard_job
 from sgv3d_data.shards import MANIFEST_NAME, REJECTED_NAME, ShardSet, ShardSetError
+from tests.shard_fixtures import roadside_sample
 
 
 def _content(out):
@@ -15,18 +20,28 @@ def _content(out):
     return sorted((s.sample_id, s.image, tuple(s.objects.boxes.ravel())) for s in ShardSet(out))
 
 
-@pytest.fixture
-def job(make_sample):
-    items = [f"s{i:03d}" for i in range(10)]
+@dataclass(frozen=True)
+class ToyWork:
+    """Per-item work at module level (picklable): item ``bad`` is rejected, ``bug`` is a bug."""
 
-    def process(item, ctx):
-        if item == "s004":
+    bad: str = "s004"
+    bug: str = ""
+
+    def __call__(self, item, ctx):
+        if item == self.bad:
             raise Rejected(where=f"images/{item}.png", reason="corrupt PNG")
-        sample = make_sample(item, n_objects=1 + ctx.index % 3)
+        if item == self.bug:
+            np.zeros(3).reshape(2, 2)  # a NumPy ValueError: a bug, not an input problem
+        if item == "s008" and self.bad == "none":
+            raise DataError("label file has NaN")  # any DataError rejects its item
+        sample = roadside_sample(item, categories=("car", "truck", "pedestrian")[: 1 + ctx.index % 3])
         sample.provenance = {"draw": int(ctx.rng.integers(1 << 30))}
         return [sample]
 
-    return items, process
+
+@pytest.fixture
+def job():
+    return [f"s{i:03d}" for i in range(10)], ToyWork()
 
 
 def test_run_writes_set_with_rejects(tmp_path, job):
@@ -57,11 +72,35 @@ def test_pieces_and_workers_give_the_same_rows(tmp_path, job):
     assert provenance == {s.sample_id: s.provenance for s in ShardSet(tmp_path / "workers")}
 
 
+def test_workers_run_under_spawn_with_picklable_work(tmp_path, job):
+    items, work = job
+    assert pickle.loads(pickle.dumps(work)) == work
+    opts = JobOptions(items_per_part=3, workers=2, progress=False)  # the local engine starts with spawn
+    result = run_shard_job(tmp_path / "w", items, work, options=opts, command="test", arguments={})
+    assert result.complete and result.rows == 9 and len(result.rejected) == 1
+    serial = run_shard_job(tmp_path / "s", items, work, options=JobOptions(items_per_part=3, progress=False),
+                           command="test", arguments={})
+    assert _content(tmp_path / "w") == _content(tmp_path / "s") and serial.rejected == result.rejected
+
+
+def test_a_data_error_rejects_its_item_but_a_numpy_value_error_is_a_bug(tmp_path, job):
+    items, _ = job
+    opts = JobOptions(items_per_part=3, progress=False)
+    result = run_shard_job(tmp_path / "d", items, ToyWork(bad="none"), options=opts, command="test", arguments={})
+    assert result.rejected == [{"item": "s008", "where": "s008", "reason": "DataError: label file has NaN"}]
+    with pytest.raises(ValueError, match="reshape"):
+        run_shard_job(tmp_path / "b", items, ToyWork(bug="s005"), options=opts, command="test", arguments={})
+    with pytest.raises(ValueError, match="reshape"):  # also from a worker process
+        run_shard_job(tmp_path / "c", items, ToyWork(bug="s005"), command="test", arguments={},
+                      options=JobOptions(items_per_part=3, workers=2, progress=False))
+    assert not (tmp_path / "b" / MANIFEST_NAME).exists() and not (tmp_path / "c" / MANIFEST_NAME).exists()
+
+
 def test_interrupted_run_resumes_to_the_same_result(tmp_path, job):
     items, process = job
     calls = []
 
-    def flaky(item, ctx):
+    def flaky(item, ctx):  # a closure is fine for the in-process engine (one worker)
         calls.append(item)
         if item == "s007" and len(calls) < 10:
             raise KeyboardInterrupt  # the user pressed Ctrl-C halfway

@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from sgv3d_data.errors import DataError
 from sgv3d_data.geometry.ground import GroundPlaneError, cam_from_ground_from_plane
 from sgv3d_data.geometry.kitti_label import (
     LabelFormatError,
@@ -31,7 +32,7 @@ from sgv3d_data.geometry.kitti_label import (
 from sgv3d_data.shards import MANIFEST_NAME, METADATA_COLUMNS, ShardSet, ShardSetError
 
 
-class EvalInputError(ValueError):
+class EvalInputError(DataError):
     """Unreadable evaluation input; the message names the file and the problem."""
 
 

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from sgv3d_data.errors import DataError
 from sgv3d_data.geometry.checks import as_array
 
 # Unit-box corner signs (l, w, h) in the order drawn above: bottom 0-3, top 4-7.
@@ -77,9 +78,9 @@ def validate_boxes(boxes) -> np.ndarray:
     boxes = as_array(boxes, "boxes", (-1, 7))
     bad = ~np.isfinite(boxes).all(axis=1)
     if bad.any():
-        raise ValueError(f"box {int(np.flatnonzero(bad)[0])} has NaN or infinite values")
+        raise DataError(f"box {int(np.flatnonzero(bad)[0])} has NaN or infinite values")
     small = (boxes[:, 3:6] <= 0).any(axis=1)
     if small.any():
         i = int(np.flatnonzero(small)[0])
-        raise ValueError(f"box {i} has a non-positive size (l, w, h) = {tuple(boxes[i, 3:6])}")
+        raise DataError(f"box {i} has a non-positive size (l, w, h) = {tuple(boxes[i, 3:6])}")
     return boxes

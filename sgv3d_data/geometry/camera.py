@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sgv3d_data.errors import DataError
 from sgv3d_data.geometry.checks import as_array, require_finite
 from sgv3d_data.geometry.ground import GroundPlaneError, camera_height
 
@@ -27,7 +28,7 @@ from sgv3d_data.geometry.ground import GroundPlaneError, camera_height
 NEAR_PLANE_M = 0.1
 
 
-class GeometryError(ValueError):
+class GeometryError(DataError):
     """Calibration that cannot describe a real camera (singular K, not a rotation, ...)."""
 
 

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from sgv3d_data.errors import DataError
 from sgv3d_data.geometry.checks import as_array, require_finite
 
 # How close the optical axis may come to the plane normal before the ground x axis
@@ -36,7 +37,7 @@ from sgv3d_data.geometry.checks import as_array, require_finite
 _MIN_AXIS_PROJECTION = 1e-6
 
 
-class GroundPlaneError(ValueError):
+class GroundPlaneError(DataError):
     """A ground plane that cannot define a ground frame (camera on or under it, zero normal)."""
 
 

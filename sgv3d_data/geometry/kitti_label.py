@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from sgv3d_data.errors import DataError
 from sgv3d_data.geometry.boxes import wrap_angle
 from sgv3d_data.geometry.checks import as_array
 from sgv3d_data.geometry.heading import theta_for_ground_yaw, yaw_in_ground
@@ -85,7 +86,7 @@ class KittiLabel:
         return abs(sum(self.hwl_xyz_ry[:3])) < 1e-9 and abs(sum(self.hwl_xyz_ry[3:6])) < 1e-9
 
 
-class LabelFormatError(ValueError):
+class LabelFormatError(DataError):
     """A label line that is not a KITTI line (wrong column count, not numbers, NaN).
 
     ``where`` (``"<file>:<line>"``, or None for a bare line) and ``reason`` are kept apart

@@ -1,12 +1,13 @@
 """``ssdg extract-bg``: one ``kind=background`` row per camera from a shard set of frames.
 
-Work item = one camera. Its frames (sorted by sample id) are sampled evenly, decoded
+Work item = one camera with its frame locations (:class:`CameraFrames`). Its frames (sorted by sample id) are sampled evenly, decoded
 once into a :class:`~sgv3d_data.pipeline.background.FrameStack` and reduced by the
 (masked) temporal median. A PNG of each background goes to ``OUT/previews/<camera>.png``.
 """
 from __future__ import annotations
 
 from collections import defaultdict
+from dataclasses import dataclass
 from pathlib import Path
 
 import cv2
@@ -14,11 +15,19 @@ import numpy as np
 
 from sgv3d_data.atomic import write_bytes_atomic
 from sgv3d_data.imageio import encode_rgb
-from sgv3d_data.jobs import JobOptions, JobResult, Rejected, run_shard_job
+from sgv3d_data.errors import DataError, Rejected
+from sgv3d_data.jobs import JobOptions, JobResult, ItemContext, run_shard_job
+from sgv3d_data.outdir import file_stem
 from sgv3d_data.pipeline.background import BackgroundConfig, FrameStack, evenly_sampled, temporal_median
-from sgv3d_data.pipeline.common import decoded_image, decoded_instance_mask, decoded_valid_mask, safe_file_stem
 from sgv3d_data.pipeline.masks import hull_masks
-from sgv3d_data.pipeline.rows import RowLocation, read_row, row_index
+from sgv3d_data.pipeline.rows import (
+    RowLocation,
+    decoded_image,
+    decoded_instance_mask,
+    decoded_valid_mask,
+    read_row,
+    row_index,
+)
 from sgv3d_data.sample import Objects, Sample
 from sgv3d_data.shards.reader import ShardSet
 
@@ -59,7 +68,7 @@ def camera_background(frames: list[RowLocation], config: BackgroundConfig) -> tu
             try:
                 image = decoded_image(sample)
                 mask = object_pixels(sample, config.dilate_px) if config.mask_objects else None
-            except ValueError as err:
+            except DataError as err:
                 raise Rejected(loc.sample_id, str(err)) from None
             stack.put(t, image, mask)
         estimate = temporal_median(stack, use_masks=config.mask_objects, band_bytes=config.band_bytes)
@@ -86,6 +95,32 @@ def camera_background(frames: list[RowLocation], config: BackgroundConfig) -> tu
     return row, estimate.never_free_fraction
 
 
+@dataclass(frozen=True)
+class CameraFrames:
+    """One work item: a camera and its frames, sorted by sample id."""
+
+    camera_id: str
+    frames: tuple[RowLocation, ...]
+
+
+@dataclass(frozen=True)
+class BackgroundWork:
+    """The per-item work of ``ssdg extract-bg``: one camera's background row and preview PNG."""
+
+    config: BackgroundConfig
+    out: Path
+
+    def __call__(self, item: CameraFrames, ctx: ItemContext) -> list[Sample]:
+        row, _ = camera_background(list(item.frames), self.config)
+        preview = Path(self.out) / PREVIEW_DIR
+        preview.mkdir(exist_ok=True)
+        write_bytes_atomic(preview / f"{file_stem(item.camera_id)}.png", row.image)
+        return [row]
+
+    def describe(self, item: CameraFrames) -> str:
+        return f"camera {item.camera_id}"
+
+
 def extract_backgrounds(shards, out, config: BackgroundConfig, options: JobOptions) -> JobResult:
     """Write one background row per camera of ``shards`` to the shard set ``out``.
 
@@ -94,18 +129,10 @@ def extract_backgrounds(shards, out, config: BackgroundConfig, options: JobOptio
     by_camera: dict[str, list[RowLocation]] = defaultdict(list)
     for loc in row_index(ShardSet(shards)):
         by_camera[loc.camera_id].append(loc)
-    cameras = sorted(by_camera)
-    for cam in cameras:
-        by_camera[cam].sort(key=lambda loc: loc.sample_id)
-    out = Path(out)
-
-    def process(camera_id: str, ctx) -> list[Sample]:
-        row, _ = camera_background(by_camera[camera_id], config)
-        (out / PREVIEW_DIR).mkdir(exist_ok=True)
-        write_bytes_atomic(out / PREVIEW_DIR / f"{safe_file_stem(camera_id)}.png", row.image)
-        return [row]
-
+    items = [CameraFrames(cam, tuple(sorted(by_camera[cam], key=lambda loc: loc.sample_id)))
+             for cam in sorted(by_camera)]
+    work = BackgroundWork(config, Path(out))
     arguments = {"shards": str(shards), "max_frames": config.max_frames, "mask_objects": config.mask_objects,
                  "dilate_px": config.dilate_px}
-    return run_shard_job(out, cameras, process, options=options, command=COMMAND, arguments=arguments,
-                         describe=lambda cam: f"camera {cam}")
+    return run_shard_job(out, items, work, options=options, command=COMMAND, arguments=arguments,
+                         describe=work.describe)

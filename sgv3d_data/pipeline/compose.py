@@ -10,7 +10,7 @@ recomputed and objects left with no visible pixel are dropped.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
@@ -131,65 +131,134 @@ def _alpha(mask: np.ndarray, feather_px: int) -> np.ndarray:
     return np.clip(dist / (feather_px + 1), 0.0, 1.0) * mask
 
 
-def compose_layers(background: np.ndarray, layers: list[SourceLayer], config: ComposeConfig,
-                   rng: np.random.Generator | None = None, camera: Camera | None = None) -> Composite:
-    """Paste the accepted instances of ``layers`` onto ``background`` (H, W, 3) uint8.
+@dataclass(frozen=True)
+class Candidate:
+    """Object ``index`` of layer ``layer``, with its pixels in a window of the image.
 
-    Candidates are every object of every layer with at least one valid mask pixel, in
-    layer-then-object order, shuffled by ``rng`` when given, then gated by
-    :func:`accept_instances`. With ``camera`` (the background's), each accepted mask is
-    clipped to its object's projected hull grown by ``HULL_TOLERANCE_PX`` before pasting,
-    so no pasted pixel lies outside its 3D box. An object's occlusion level is the larger of its
-    source level (its mask already lacks what hid it there) and the level left by
-    nearer pastes.
+    Attributes:
+        layer, index: which source layer and which of its objects.
+        rows, cols: the window (slices of the (H, W) image) around its 2D box.
+        mask: (h', w') bool, its valid instance pixels inside the window.
     """
-    h, w = background.shape[:2]
-    margin = config.feather_px + 1
-    cands, windows = [], {}
+
+    layer: int
+    index: int
+    rows: slice
+    cols: slice
+    mask: np.ndarray
+
+
+def candidates(layers: list[SourceLayer], h: int, w: int, margin: int,
+               rng: np.random.Generator | None = None) -> list[Candidate]:
+    """Stage 1: every object of every layer with at least one valid mask pixel.
+
+    In layer-then-object order, shuffled by ``rng`` when given. Windows reach ``margin``
+    pixels beyond each 2D box (room for a feathered edge).
+    """
+    out = []
     for j, layer in enumerate(layers):
         for k in range(len(layer.objects)):
             rows, cols = box_window(layer.objects.box2d[k], h, w, margin)
-            local = (layer.instance[rows, cols] == k + 1) & layer.valid[rows, cols]  # (h', w') crop
-            if local.any():
-                cands.append((j, k))
-                windows[j, k] = (rows, cols, local)
+            mask = (layer.instance[rows, cols] == k + 1) & layer.valid[rows, cols]  # (h', w') crop
+            if mask.any():
+                out.append(Candidate(j, k, rows, cols, mask))
     if rng is not None:
-        cands = [cands[i] for i in rng.permutation(len(cands))]
-    boxes2d = np.array([layers[j].objects.box2d[k] for j, k in cands]).reshape(-1, 4)
-    feet = bev_footprints(np.array([layers[j].objects.boxes[k] for j, k in cands]).reshape(-1, 7))
-    accepted, n_iou, n_bev = accept_instances(boxes2d, feet, config.t_iou)
-    picks = [cands[i] for i in accepted]
-    picks.sort(key=lambda c: -layers[c[0]].depths[c[1]])  # far to near
-    if camera is not None:
-        for j, k in picks:
-            proj = project_boxes(camera, layers[j].objects.boxes[k:k + 1])
-            if (proj.depth[0] > NEAR_PLANE_M).all():
-                rows, cols, local = windows[j, k]
-                local &= grown_hull_in_window(proj.corners_uv[0], rows, cols, HULL_TOLERANCE_PX)
+        out = [out[i] for i in rng.permutation(len(out))]
+    return out
+
+
+def accepted(cands: list[Candidate], layers: list[SourceLayer], t_iou: float) -> tuple[list[Candidate], int, int]:
+    """Stage 2: the candidates passing the IoU and BEV gates (:func:`accept_instances`), in order.
+
+    Also returns the numbers refused by each gate.
+    """
+    boxes2d = np.array([layers[c.layer].objects.box2d[c.index] for c in cands]).reshape(-1, 4)
+    feet = bev_footprints(np.array([layers[c.layer].objects.boxes[c.index] for c in cands]).reshape(-1, 7))
+    keep, n_iou, n_bev = accept_instances(boxes2d, feet, t_iou)
+    return [cands[i] for i in keep], n_iou, n_bev
+
+
+def clipped_to_hulls(cands: list[Candidate], layers: list[SourceLayer], camera: Camera) -> list[Candidate]:
+    """Stage 3: each mask clipped to its object's projected hull grown by ``HULL_TOLERANCE_PX``.
+
+    So no pasted pixel lies outside its 3D box. Objects reaching behind the near plane
+    keep their masks.
+    """
+    out = []
+    for c in cands:
+        proj = project_boxes(camera, layers[c.layer].objects.boxes[c.index:c.index + 1])
+        if (proj.depth[0] > NEAR_PLANE_M).all():
+            c = replace(c, mask=c.mask & grown_hull_in_window(proj.corners_uv[0], c.rows, c.cols, HULL_TOLERANCE_PX))
+        out.append(c)
+    return out
+
+
+def far_to_near(cands: list[Candidate], layers: list[SourceLayer]) -> list[Candidate]:
+    """The candidates sorted by decreasing distance from the camera (stable)."""
+    return sorted(cands, key=lambda c: -layers[c.layer].depths[c.index])
+
+
+def pasted(background: np.ndarray, picks: list[Candidate], layers: list[SourceLayer],
+           config: ComposeConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Stage 4: ``picks`` pasted onto a copy of ``background`` in the given order (far to near).
+
+    Returns the image (H, W, 3) uint8, the instance mask (H, W) uint16 with id p + 1 where
+    ``picks[p]`` stays on top, and each pick's pasted pixel count (P,).
+    """
+    h, w = background.shape[:2]
     sources = [layer.image for layer in layers]
     if config.harmonise:
-        for j in {c[0] for c in picks}:
+        for j in {c.layer for c in picks}:
             sources[j] = match_histograms(layers[j].image, background, channel_axis=-1).astype(np.uint8)
     image = background.copy()
     instance = np.zeros((h, w), np.uint16)
     full = np.zeros(len(picks), np.int64)
-    for p, (j, k) in enumerate(picks):
-        rows, cols, local = windows[j, k]
-        full[p] = local.sum()
-        dst, src = image[rows, cols], sources[j][rows, cols]  # views / crops (h', w', 3)
+    for p, c in enumerate(picks):
+        full[p] = c.mask.sum()
+        dst, src = image[c.rows, c.cols], sources[c.layer][c.rows, c.cols]  # views / crops (h', w', 3)
         if config.feather_px:
-            a = _alpha(local, config.feather_px)[..., None]
-            dst[local] = np.round(dst * (1 - a) + src * a)[local].astype(np.uint8)
+            a = _alpha(c.mask, config.feather_px)[..., None]
+            dst[c.mask] = np.round(dst * (1 - a) + src * a)[c.mask].astype(np.uint8)
         else:
-            dst[local] = src[local]
-        instance[rows, cols][local] = p + 1
+            dst[c.mask] = src[c.mask]
+        instance[c.rows, c.cols][c.mask] = p + 1
+    return image, instance, full
+
+
+def visible_objects(instance: np.ndarray, picks: list[Candidate], layers: list[SourceLayer],
+                    full: np.ndarray) -> tuple[np.ndarray, Objects, list[Candidate]]:
+    """Stage 5: the picks left with visible pixels, their 2D boxes and occlusion recomputed.
+
+    Returns the instance mask renumbered to the kept objects, the kept objects and their
+    picks. An object's occlusion level is the larger of its source level (its mask already
+    lacks what hid it there) and the level left by nearer pastes.
+    """
     box2d, visible = boxes_from_instance(instance, len(picks))
     keep = np.flatnonzero(visible > 0)
     remap = np.zeros(len(picks) + 1, np.uint16)
     remap[keep + 1] = np.arange(1, len(keep) + 1)
-    instance = remap[instance]
-    parts = [layers[j].objects.select([k]) for j, k in picks]
+    parts = [layers[c.layer].objects.select([c.index]) for c in picks]
     objects = Objects.concatenate(parts).select(keep) if parts else Objects()
-    objects.box2d = box2d[keep]
-    objects.occluded = np.maximum(objects.occluded, occlusion_level(visible[keep], full[keep]))
-    return Composite(image, instance, objects, [picks[i] for i in keep], n_iou, n_bev)
+    objects = objects.replace(box2d=box2d[keep],
+                              occluded=np.maximum(objects.occluded, occlusion_level(visible[keep], full[keep])))
+    return remap[instance], objects, [picks[i] for i in keep]
+
+
+def compose_layers(background: np.ndarray, layers: list[SourceLayer], config: ComposeConfig,
+                   rng: np.random.Generator | None = None, camera: Camera | None = None) -> Composite:
+    """Paste the accepted instances of ``layers`` onto ``background`` (H, W, 3) uint8.
+
+    The five stages: :func:`candidates` (shuffled by ``rng`` when given) ->
+    :func:`accepted` by the IoU and BEV gates -> :func:`clipped_to_hulls` (with
+    ``camera``, the background's) -> :func:`pasted` far to near -> :func:`visible_objects`
+    recomputed. The inputs are not changed.
+    """
+    h, w = background.shape[:2]
+    cands = candidates(layers, h, w, config.feather_px + 1, rng)
+    picks, n_iou, n_bev = accepted(cands, layers, config.t_iou)
+    if camera is not None:
+        picks = clipped_to_hulls(picks, layers, camera)
+    picks = far_to_near(picks, layers)
+    image, instance, full = pasted(background, picks, layers, config)
+    instance, objects, placed = visible_objects(instance, picks, layers, full)
+    return Composite(image, instance, objects, [(c.layer, c.index) for c in placed], n_iou, n_bev)

@@ -9,17 +9,24 @@ with the item's generator, so it depends only on ``--seed`` and its index.
 from __future__ import annotations
 
 from collections import defaultdict
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from sgv3d_data.errors import DataError, Rejected
 from sgv3d_data.imageio import encode_instance_mask, encode_rgb
-from sgv3d_data.jobs import JobOptions, JobResult, Rejected, run_shard_job
-from sgv3d_data.pipeline.backgrounds import load_backgrounds
-from sgv3d_data.pipeline.common import decoded_image, decoded_instance_mask, decoded_valid_mask
+from sgv3d_data.jobs import ItemContext, JobOptions, JobResult, run_shard_job
 from sgv3d_data.pipeline.compose import ComposeConfig, SourceLayer, compose_layers
 from sgv3d_data.pipeline.masks import object_depths
-from sgv3d_data.pipeline.rows import RowLocation, read_row, row_index
+from sgv3d_data.pipeline.rows import (
+    RowLocation,
+    decoded_image,
+    decoded_instance_mask,
+    decoded_valid_mask,
+    load_backgrounds,
+    read_row,
+    row_index,
+)
 from sgv3d_data.sample import Sample
 from sgv3d_data.shards.reader import ShardSet
 
@@ -68,7 +75,7 @@ def layer_of(sample: Sample) -> SourceLayer:
     """The :class:`SourceLayer` of a rectified row (decoded)."""
     instance = decoded_instance_mask(sample)
     if instance is None:
-        raise ValueError("source has no instance masks; run `ssdg segment` before rectify/compose")
+        raise DataError("source has no instance masks; run `ssdg segment` before rectify/compose")
     return SourceLayer(decoded_image(sample), decoded_valid_mask(sample), instance, sample.objects,
                        object_depths(sample.camera, sample.objects.boxes))
 
@@ -83,22 +90,18 @@ def compose_image(background: Sample, sources: list[Sample], config: ComposeConf
     for s in sources:
         try:
             layers.append(layer_of(s))
-        except ValueError as err:
+        except DataError as err:
             raise Rejected(s.sample_id, str(err)) from None
     if background_image is None:
         background_image = decoded_image(background)
     comp = compose_layers(background_image, layers, config, rng, background.camera)
-    return Sample(
+    return Sample.in_camera_of(
+        background,
         sample_id=f"composed@{background.camera_id}#{index:05d}",
-        camera_id=background.camera_id,
         kind="composed",
         split="train",
         image=encode_rgb(comp.image, config.image_format),
         image_format=config.image_format,
-        width=background.width,
-        height=background.height,
-        K=background.K,
-        cam_from_ground=background.cam_from_ground,
         objects=comp.objects,
         instance_mask=encode_instance_mask(comp.instance),
         provenance={
@@ -116,26 +119,45 @@ def compose_image(background: Sample, sources: list[Sample], config: ComposeConf
     )
 
 
+@dataclass(frozen=True)
+class ComposeWork:
+    """The per-item work of ``ssdg compose``: one composed image, or one rejected input.
+
+    Attributes:
+        backgrounds: ``{camera_id: background row}``.
+        pools: ``{camera_id: usable rectified sources}`` (from :func:`plan_items`).
+        config: the composition settings.
+        decoded: memo of decoded backgrounds, per process (not configuration).
+    """
+
+    backgrounds: dict[str, Sample]
+    pools: dict[str, list[RowLocation]]
+    config: ComposeConfig
+    decoded: dict[str, np.ndarray] = field(default_factory=dict, compare=False, repr=False)
+
+    def __call__(self, item: ComposeItem, ctx: ItemContext) -> list[Sample]:
+        if item.problem:
+            raise Rejected(item.where, item.problem)
+        pool = self.pools[item.camera_id]
+        picked = ctx.rng.choice(len(pool), size=min(self.config.sources_per_image, len(pool)), replace=False)
+        sources = [read_row(pool[i]) for i in sorted(picked)]
+        background = self.backgrounds[item.camera_id]
+        if item.camera_id not in self.decoded:
+            self.decoded[item.camera_id] = decoded_image(background)
+        return [compose_image(background, sources, self.config, ctx.rng, item.index, self.decoded[item.camera_id])]
+
+    def describe(self, item: ComposeItem) -> str:
+        return item.where or f"{item.camera_id} image {item.index}"
+
+
 def compose_shards(rectified, backgrounds_path, out, config: ComposeConfig, options: JobOptions) -> JobResult:
     """Compose images from the rectified shard set onto each background; write ``out``."""
     backgrounds = load_backgrounds(backgrounds_path)
     items, pools = plan_items(row_index(ShardSet(rectified)), backgrounds, config)
-    decoded: dict[str, np.ndarray] = {}  # per worker process: each background is decoded once
-
-    def process(item: ComposeItem, ctx) -> list[Sample]:
-        if item.problem:
-            raise Rejected(item.where, item.problem)
-        pool = pools[item.camera_id]
-        picked = ctx.rng.choice(len(pool), size=min(config.sources_per_image, len(pool)), replace=False)
-        sources = [read_row(pool[i]) for i in sorted(picked)]
-        background = backgrounds[item.camera_id]
-        if item.camera_id not in decoded:
-            decoded[item.camera_id] = decoded_image(background)
-        return [compose_image(background, sources, config, ctx.rng, item.index, decoded[item.camera_id])]
-
+    work = ComposeWork(backgrounds, pools, config)
     arguments = {"rectified": str(rectified), "backgrounds": str(backgrounds_path), "t_iou": config.t_iou,
                  "sources_per_image": config.sources_per_image,
                  "images_per_background": config.images_per_background, "feather_px": config.feather_px,
                  "harmonise": config.harmonise, "image_format": config.image_format}
-    return run_shard_job(out, items, process, options=options, command=COMMAND, arguments=arguments,
-                         describe=lambda it: it.where or f"{it.camera_id} image {it.index}")
+    return run_shard_job(out, items, work, options=options, command=COMMAND, arguments=arguments,
+                         describe=work.describe)

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from sgv3d_data.errors import DataError
 from sgv3d_data.categories import canonical_category
 from sgv3d_data.geometry.boxes import validate_boxes
 from sgv3d_data.geometry.camera import Camera
@@ -64,14 +65,12 @@ def with_projection(objects: Objects, camera: Camera) -> Objects:
     """``objects`` in view of ``camera``, with 2D boxes and truncation from their projection."""
     validate_boxes(objects.boxes)
     proj = project_boxes(camera, objects.boxes)
-    out = objects.select(proj.visible)
-    out.box2d = proj.box2d[proj.visible]
-    out.truncated = proj.truncation[proj.visible]
-    return out
+    return objects.select(proj.visible).replace(box2d=proj.box2d[proj.visible],
+                                                truncated=proj.truncation[proj.visible])
 
 
 def confident(objects: Objects, config: PseudoLabelConfig) -> Objects:
     """The objects with ``score > t_conf``; scores must be finite and in [0, 1]."""
     if not (np.isfinite(objects.score).all() and ((objects.score >= 0) & (objects.score <= 1)).all()):
-        raise ValueError(f"prediction scores must be finite and in [0, 1], got {objects.score.tolist()}")
+        raise DataError(f"prediction scores must be finite and in [0, 1], got {objects.score.tolist()}")
     return objects.select(objects.score > config.t_conf)

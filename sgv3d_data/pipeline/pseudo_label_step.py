@@ -11,7 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
-from sgv3d_data.jobs import JobOptions, JobResult, Rejected, run_shard_job
+from sgv3d_data.errors import DataError, Rejected
+from sgv3d_data.jobs import ItemContext, JobOptions, JobResult, run_shard_job
 from sgv3d_data.pipeline.pseudo_label import PseudoLabelConfig, confident, objects_from_kitti_file, with_projection
 from sgv3d_data.pipeline.rows import RowLocation, read_row, row_index
 from sgv3d_data.sample import Sample
@@ -36,7 +37,7 @@ class Predictions:
         if (path / MANIFEST_NAME).exists():
             return Predictions(path, {}, {loc.sample_id: loc for loc in row_index(ShardSet(path))})
         if not path.is_dir():
-            raise ValueError(f"{path}: predictions must be a folder of KITTI label files or a shard set")
+            raise DataError(f"{path}: predictions must be a folder of KITTI label files or a shard set")
         return Predictions(path, {p.stem: p for p in sorted(path.glob("*.txt"))}, {})
 
     @property
@@ -51,13 +52,13 @@ def pseudo_sample(sample: Sample, predictions: Predictions, config: PseudoLabelC
         path = predictions.kitti_files[sample.sample_id]
         try:
             objects = objects_from_kitti_file(path, camera)
-        except ValueError as err:
+        except DataError as err:
             raise Rejected(str(path), str(err)) from None
         source = str(path)
     elif sample.sample_id in predictions.shard_rows:
         pred = read_row(predictions.shard_rows[sample.sample_id])
         if not np.allclose(pred.cam_from_ground, sample.cam_from_ground, atol=1e-6):
-            raise Rejected(sample.sample_id, f"prediction row has another calibration than the frame")
+            raise Rejected(sample.sample_id, "prediction row has another calibration than the frame")
         objects = with_projection(pred.objects, camera)
         source = f"{predictions.path}:{pred.sample_id}"
     else:
@@ -70,17 +71,28 @@ def pseudo_sample(sample: Sample, predictions: Predictions, config: PseudoLabelC
     return sample.with_changes(kind="pseudo", objects=kept, instance_mask=None, provenance=provenance)
 
 
+@dataclass(frozen=True)
+class PseudoLabelWork:
+    """The per-item work of ``ssdg pseudo-label``: one frame's pseudo row."""
+
+    predictions: Predictions
+    config: PseudoLabelConfig
+
+    def __call__(self, loc: RowLocation, ctx: ItemContext) -> list[Sample]:
+        return [pseudo_sample(read_row(loc), self.predictions, self.config)]
+
+    def describe(self, loc: RowLocation) -> str:
+        return loc.sample_id
+
+
 def pseudo_label_shards(shards, predictions_path, out, config: PseudoLabelConfig,
                         options: JobOptions) -> tuple[JobResult, int]:
     """Write pseudo rows for every frame of ``shards``; returns the result and the number of unmatched predictions."""
     items = row_index(ShardSet(shards))
     predictions = Predictions.open(predictions_path)
     unmatched = len(predictions.sample_ids - {loc.sample_id for loc in items})
-
-    def process(loc, ctx) -> list[Sample]:
-        return [pseudo_sample(read_row(loc), predictions, config)]
-
+    work = PseudoLabelWork(predictions, config)
     arguments = {"shards": str(shards), "predictions": str(predictions_path), "t_conf": config.t_conf}
-    result = run_shard_job(out, items, process, options=options, command=COMMAND, arguments=arguments,
-                           describe=lambda loc: loc.sample_id)
+    result = run_shard_job(out, items, work, options=options, command=COMMAND, arguments=arguments,
+                           describe=work.describe)
     return result, unmatched

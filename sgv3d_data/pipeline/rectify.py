@@ -115,9 +115,5 @@ def rectify_arrays(image, valid, instance, objects: Objects, src: Camera, dst: C
         new_instance = remap[inst_w]
         box2d = mask_boxes
     kept = np.flatnonzero(keep)
-    out = objects.select(kept)
-    out = Objects(
-        category=out.category, source_category=out.source_category, boxes=boxes[kept], score=out.score,
-        box2d=box2d[kept], truncated=proj.truncation[kept], occluded=out.occluded, origin=out.origin,
-    )
+    out = objects.select(kept).replace(boxes=boxes[kept], box2d=box2d[kept], truncated=proj.truncation[kept])
     return Rectified(warped, valid_w, new_instance, out, kept)

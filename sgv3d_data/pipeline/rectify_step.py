@@ -7,18 +7,25 @@ counted in :class:`RectifyPlan`.
 from __future__ import annotations
 
 from collections import Counter
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from sgv3d_data.errors import DataError, Rejected
 from sgv3d_data.imageio import encode_instance_mask, encode_rgb, encode_valid_mask
-from sgv3d_data.jobs import JobOptions, JobResult, Rejected, run_shard_job
-from sgv3d_data.pipeline.backgrounds import load_backgrounds
-from sgv3d_data.pipeline.common import decoded_image, decoded_instance_mask, decoded_valid_mask
+from sgv3d_data.jobs import ItemContext, JobOptions, JobResult, run_shard_job
 from sgv3d_data.pipeline.rectify import RectifyConfig, rectify_arrays
-from sgv3d_data.pipeline.rows import RowLocation, read_row, row_index
-from sgv3d_data.sample import Objects, Sample
+from sgv3d_data.pipeline.rows import (
+    RowLocation,
+    decoded_image,
+    decoded_instance_mask,
+    decoded_valid_mask,
+    load_backgrounds,
+    read_row,
+    row_index,
+)
+from sgv3d_data.sample import Sample
 from sgv3d_data.shards.reader import ShardSet
 
 COMMAND = "ssdg rectify"
@@ -77,21 +84,14 @@ def rectify_sample(source: Sample, background: Sample, config: RectifyConfig,
     image = decoded_image(source)
     rect = rectify_arrays(image, decoded_valid_mask(source), decoded_instance_mask(source), source.objects,
                           source.camera, background.camera)
-    origins = [f"{source.sample_id}#{int(i)}" for i in rect.kept]
-    o = rect.objects
-    objects = Objects(category=o.category, source_category=o.source_category, boxes=o.boxes, score=o.score,
-                      box2d=o.box2d, truncated=o.truncated, occluded=o.occluded, origin=origins)
-    return Sample(
+    objects = rect.objects.replace(origin=[f"{source.sample_id}#{int(i)}" for i in rect.kept])
+    return Sample.in_camera_of(
+        background,
         sample_id=f"{source.sample_id}@{background.camera_id}",
-        camera_id=background.camera_id,
         kind="rectified",
         split=source.split,
         image=encode_rgb(rect.image, config.image_format),
         image_format=config.image_format,
-        width=background.width,
-        height=background.height,
-        K=background.K,
-        cam_from_ground=background.cam_from_ground,
         objects=objects,
         instance_mask=None if rect.instance is None else encode_instance_mask(rect.instance),
         valid_mask=(valid_masks.get(source, background, rect.valid)
@@ -107,6 +107,28 @@ def rectify_sample(source: Sample, background: Sample, config: RectifyConfig,
     )
 
 
+@dataclass(frozen=True)
+class RectifyWork:
+    """The per-item work of ``ssdg rectify``: one (source row, background camera) pair.
+
+    ``valid_masks`` is a memo of encoded valid masks, per process (not configuration).
+    """
+
+    backgrounds: dict[str, Sample]
+    config: RectifyConfig
+    valid_masks: EncodedValidMasks = field(default_factory=EncodedValidMasks, compare=False, repr=False)
+
+    def __call__(self, pair: tuple[RowLocation, str], ctx: ItemContext) -> list[Sample]:
+        loc, cam = pair
+        try:
+            return [rectify_sample(read_row(loc), self.backgrounds[cam], self.config, self.valid_masks)]
+        except DataError as err:
+            raise Rejected(loc.sample_id, f"into camera {cam!r}: {err}") from None
+
+    def describe(self, pair: tuple[RowLocation, str]) -> str:
+        return f"{pair[0].sample_id} -> {pair[1]}"
+
+
 def rectify_shards(shards, backgrounds_path, out, config: RectifyConfig, options: JobOptions) -> tuple[JobResult, RectifyPlan]:
     """Rectify every row of the shard sets ``shards`` (one path or a list) into each camera
     of ``backgrounds_path``; write ``out``. Sample ids must be unique across the sets."""
@@ -115,20 +137,12 @@ def rectify_shards(shards, backgrounds_path, out, config: RectifyConfig, options
     sources = [loc for path in shards for loc in row_index(ShardSet(path))]
     duplicated = sorted(sid for sid, n in Counter(loc.sample_id for loc in sources).items() if n > 1)
     if duplicated:
-        raise ValueError(f"sample ids occur in more than one source set: {', '.join(duplicated[:5])}")
+        raise DataError(f"sample ids occur in more than one source set: {', '.join(duplicated[:5])}")
     plan = plan_pairs(sources, backgrounds, config)
-    valid_masks = EncodedValidMasks()  # per worker process (forked copies)
-
-    def process(pair, ctx) -> list[Sample]:
-        loc, cam = pair
-        try:
-            return [rectify_sample(read_row(loc), backgrounds[cam], config, valid_masks)]
-        except ValueError as err:
-            raise Rejected(loc.sample_id, f"into camera {cam!r}: {err}") from None
-
+    work = RectifyWork(backgrounds, config)
     arguments = {"shards": [str(p) for p in shards], "backgrounds": str(backgrounds_path),
                  "max_height_diff": config.max_height_diff, "include_own_camera": config.include_own_camera,
                  "image_format": config.image_format}
-    result = run_shard_job(out, plan.pairs, process, options=options, command=COMMAND, arguments=arguments,
-                           describe=lambda pair: f"{pair[0].sample_id} -> {pair[1]}")
+    result = run_shard_job(out, plan.pairs, work, options=options, command=COMMAND, arguments=arguments,
+                           describe=work.describe)
     return result, plan

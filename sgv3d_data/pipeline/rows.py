@@ -1,18 +1,26 @@
-"""Random access to shard rows by location, for steps whose work items are rows.
+"""Reading rows for the pipeline steps: where rows are, one row, its decoded arrays, backgrounds.
 
-Work items must be built deterministically from the inputs without decoding images;
-:func:`row_index` reads only a few small columns. :func:`read_row` reads the one row
-group holding a row and keeps the last two groups cached (per process).
+* Planning: work items must be built deterministically from the inputs without decoding
+  images; :func:`row_index` reads only a few small columns into :class:`RowLocation` items.
+* Working: :func:`read_row` reads the one row group holding a row and keeps the last
+  two groups cached (per process); ``decoded_image`` / ``decoded_instance_mask`` /
+  ``decoded_valid_mask`` decode its arrays and check them against the row.
+* :func:`load_backgrounds`: the ``kind=background`` rows of a set, one per camera.
+
+Every problem with the input raises :class:`~sgv3d_data.errors.DataError`.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import lru_cache
 
+import numpy as np
 import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
+from sgv3d_data.errors import DataError
+from sgv3d_data.imageio import decode_instance_mask, decode_rgb, decode_valid_mask
 from sgv3d_data.sample import Sample
 from sgv3d_data.shards.reader import ShardSet
 from sgv3d_data.shards.schema import sample_from_row
@@ -70,3 +78,51 @@ def _row_group(file: str, group: int) -> pa.Table:
 def read_row(location: RowLocation) -> Sample:
     """The :class:`Sample` at ``location``."""
     return sample_from_row(_row_group(location.file, location.group).slice(location.row, 1).to_pylist()[0])
+
+
+def decoded_image(sample: Sample) -> np.ndarray:
+    """(H, W, 3) uint8 RGB of ``sample``; raises DataError when its size disagrees with the row."""
+    image = decode_rgb(sample.image)
+    if image.shape[:2] != (sample.height, sample.width):
+        raise DataError(
+            f"image is {image.shape[1]}x{image.shape[0]} but the row says {sample.width}x{sample.height}"
+        )
+    return image
+
+
+def decoded_instance_mask(sample: Sample) -> np.ndarray | None:
+    """(H, W) uint16 instance ids of ``sample`` or None; ids beyond its objects raise DataError."""
+    if sample.instance_mask is None:
+        return None
+    mask = decode_instance_mask(sample.instance_mask)
+    if mask.shape != (sample.height, sample.width):
+        raise DataError(f"instance mask is {mask.shape[::-1]} but the image is {sample.width}x{sample.height}")
+    if int(mask.max(initial=0)) > len(sample.objects):
+        raise DataError(f"instance mask has id {int(mask.max())} but the row has {len(sample.objects)} objects")
+    return mask
+
+
+def decoded_valid_mask(sample: Sample) -> np.ndarray:
+    """(H, W) bool real-content pixels of ``sample`` (all True when the row stores none)."""
+    if sample.valid_mask is None:
+        return np.ones((sample.height, sample.width), bool)
+    mask = decode_valid_mask(sample.valid_mask)
+    if mask.shape != (sample.height, sample.width):
+        raise DataError(f"valid mask is {mask.shape[::-1]} but the image is {sample.width}x{sample.height}")
+    return mask
+
+
+def load_backgrounds(path) -> dict[str, Sample]:
+    """``{camera_id: background row}`` of a shard set of ``kind=background`` rows.
+
+    Raises DataError when a row is not a background or a camera has two backgrounds.
+    """
+    out: dict[str, Sample] = {}
+    for sample in ShardSet(path):
+        if sample.kind != "background":
+            raise DataError(f"{path}: row {sample.sample_id!r} is kind={sample.kind!r}, expected background rows")
+        if sample.camera_id in out:
+            raise DataError(f"{path}: camera {sample.camera_id!r} has two backgrounds "
+                            f"({out[sample.camera_id].sample_id!r}, {sample.sample_id!r})")
+        out[sample.camera_id] = sample
+    return out

@@ -10,12 +10,13 @@ silhouettes). Objects keep their rows either way. Scores go to the provenance.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
+from sgv3d_data.errors import DataError, Rejected
 from sgv3d_data.imageio import decode_rgb, encode_instance_mask
-from sgv3d_data.jobs import JobOptions, JobResult, Rejected, run_shard_job
-from sgv3d_data.pipeline.backgrounds import load_backgrounds
-from sgv3d_data.pipeline.common import decoded_image
+from sgv3d_data.jobs import ItemContext, JobOptions, JobResult, run_shard_job
 from sgv3d_data.pipeline.masks import (
     box_rectangle_mask,
     boxes_from_instance,
@@ -24,7 +25,7 @@ from sgv3d_data.pipeline.masks import (
     object_depths,
     occlusion_level,
 )
-from sgv3d_data.pipeline.rows import read_row, row_index
+from sgv3d_data.pipeline.rows import RowLocation, decoded_image, load_backgrounds, read_row, row_index
 from sgv3d_data.pipeline.segmenters import Segmenter, checked_segmentation
 from sgv3d_data.sample import Objects, Sample
 from sgv3d_data.shards.reader import ShardSet
@@ -47,12 +48,13 @@ def segment_arrays(segmenter: Segmenter, image, objects: Objects, camera, backgr
     depths = object_depths(camera, objects.boxes)
     instance = instance_mask_by_depth(masks, depths)
     box2d, visible = boxes_from_instance(instance, n)
-    out = objects.select(np.arange(n))
-    out.box2d = np.where((visible > 0)[:, None], box2d, objects.box2d)
     hulls = hull_masks(camera, objects.boxes)
     _, hull_visible = boxes_from_instance(instance_mask_by_depth(hulls, depths), n)
     hull_full = hulls.reshape(n, h * w).sum(axis=1)
-    out.occluded = np.where(hull_full > 0, occlusion_level(hull_visible, hull_full), objects.occluded).astype(np.int8)
+    out = objects.replace(
+        box2d=np.where((visible > 0)[:, None], box2d, objects.box2d),
+        occluded=np.where(hull_full > 0, occlusion_level(hull_visible, hull_full), objects.occluded),
+    )
     return instance, out, result.scores
 
 
@@ -63,7 +65,7 @@ def segment_sample(sample: Sample, segmenter: Segmenter, background: Sample | No
     if background is not None:
         bg_image = decode_rgb(background.image)
         if bg_image.shape != image.shape:
-            raise ValueError(f"background {background.sample_id!r} is {bg_image.shape[1]}x{bg_image.shape[0]}, "
+            raise DataError(f"background {background.sample_id!r} is {bg_image.shape[1]}x{bg_image.shape[0]}, "
                              f"image is {image.shape[1]}x{image.shape[0]}")
     instance, objects, scores = segment_arrays(segmenter, image, sample.objects, sample.camera, bg_image)
     provenance = dict(sample.provenance)
@@ -73,23 +75,41 @@ def segment_sample(sample: Sample, segmenter: Segmenter, background: Sample | No
     return sample.with_changes(objects=objects, instance_mask=encode_instance_mask(instance), provenance=provenance)
 
 
+@dataclass(frozen=True)
+class SegmentWork:
+    """The per-item work of ``ssdg segment``: one row with its instance mask.
+
+    Attributes:
+        segmenter: the mask maker (picklable: built-ins hold only their settings).
+        backgrounds: ``{camera_id: background row}`` (empty when none were given).
+        backgrounds_path: where they came from, for messages.
+    """
+
+    segmenter: Segmenter
+    backgrounds: dict[str, Sample]
+    backgrounds_path: str | None = None
+
+    def __call__(self, loc: RowLocation, ctx: ItemContext) -> list[Sample]:
+        background = self.backgrounds.get(loc.camera_id)
+        if self.segmenter.needs_background and background is None:
+            raise Rejected(loc.sample_id, f"no background for camera {loc.camera_id!r} in {self.backgrounds_path}")
+        try:
+            return [segment_sample(read_row(loc), self.segmenter, background)]
+        except DataError as err:
+            raise Rejected(loc.sample_id, str(err)) from None
+
+    def describe(self, loc: RowLocation) -> str:
+        return loc.sample_id
+
+
 def segment_shards(shards, out, segmenter: Segmenter, options: JobOptions, backgrounds_path=None) -> JobResult:
     """Segment every row of ``shards`` into the shard set ``out``."""
     backgrounds = load_backgrounds(backgrounds_path) if backgrounds_path else {}
     if segmenter.needs_background and not backgrounds:
         raise ValueError(f"segmenter {segmenter.name!r} needs --backgrounds (a shard set from `ssdg extract-bg`)")
     items = row_index(ShardSet(shards))
-
-    def process(loc, ctx) -> list[Sample]:
-        background = backgrounds.get(loc.camera_id)
-        if segmenter.needs_background and background is None:
-            raise Rejected(loc.sample_id, f"no background for camera {loc.camera_id!r} in {backgrounds_path}")
-        try:
-            return [segment_sample(read_row(loc), segmenter, background)]
-        except ValueError as err:
-            raise Rejected(loc.sample_id, str(err)) from None
-
+    work = SegmentWork(segmenter, backgrounds, None if backgrounds_path is None else str(backgrounds_path))
     arguments = {"shards": str(shards), "segmenter": segmenter.name,
                  "backgrounds": None if backgrounds_path is None else str(backgrounds_path)}
-    return run_shard_job(out, items, process, options=options, command=COMMAND, arguments=arguments,
-                         describe=lambda loc: loc.sample_id)
+    return run_shard_job(out, items, work, options=options, command=COMMAND, arguments=arguments,
+                         describe=work.describe)

@@ -7,6 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
+from sgv3d_data.errors import DataError
+
 CAMERA_IDS_FILE = "camera_ids.json"
 
 
@@ -28,7 +30,7 @@ def camera_id_overrides(root: Path) -> dict[str, str]:
         return {}
     content = json.loads(path.read_text())
     if not isinstance(content, dict):
-        raise ValueError(f"{path}: expected an object mapping sample id to camera id")
+        raise DataError(f"{path}: expected an object mapping sample id to camera id")
     return {str(k): str(v) for k, v in content.items()}
 
 

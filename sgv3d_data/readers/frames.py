@@ -9,10 +9,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from sgv3d_data.jobs import Rejected
+from sgv3d_data.errors import Rejected
 
 
-class FrameError(Rejected, ValueError):
+class FrameError(Rejected):
     """A frame that cannot be imported; ``where`` names the file, ``reason`` the problem.
 
     A :class:`~sgv3d_data.jobs.Rejected`, so the job runner records it as it is.

@@ -14,8 +14,10 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from sgv3d_data.errors import DataError
 
-class SplitError(ValueError):
+
+class SplitError(DataError):
     """A split that names no file, or a file that is not a split."""
 
 

@@ -7,11 +7,12 @@ from pathlib import Path
 
 import pyarrow.parquet as pq
 
+from sgv3d_data.errors import DataError
 from sgv3d_data.sample import Sample
 from sgv3d_data.shards.schema import MANIFEST_NAME, SCHEMA_VERSION, sample_from_row
 
 
-class ShardSetError(ValueError):
+class ShardSetError(DataError):
     """A directory that is not a complete shard set of a schema version this code reads."""
 
 

@@ -105,8 +105,8 @@ def test_masks_are_clipped_to_the_projected_box_when_the_camera_is_given():
     v, u = np.nonzero(fat.instance == 1)
     grown = fat.instance.copy()
     grown[max(v.min() - 4, 0):v.max() + 5, max(u.min() - 4, 0):u.max() + 5] = 1  # a sloppy mask: its whole box + 4 px
-    sloppy = SourceLayer(fat.image, fat.valid, grown, fat.objects, fat.depths)
-    sloppy.objects.box2d[0] = [u.min() - 4, v.min() - 4, u.max() + 4, v.max() + 4]
+    sloppy_box = fat.objects.replace(box2d=[[u.min() - 4, v.min() - 4, u.max() + 4, v.max() + 4]])
+    sloppy = SourceLayer(fat.image, fat.valid, grown, sloppy_box, fat.depths)
     loose = compose_layers(background, [sloppy], ComposeConfig())
     tight = compose_layers(background, [sloppy], ComposeConfig(), camera=CAMERA)
     hull = cv2.dilate(silhouette(CAM, box[0]).astype(np.uint8), np.ones((3, 3), np.uint8)) > 0
@@ -145,8 +145,7 @@ def rectified_rows(with_masks=True):
     rows = []
     for sid, (boxes, colours) in SOURCES.items():
         row = toy_sample(sid, CAM, boxes, colours, kind="rectified", with_instance_mask=with_masks, ground=False)
-        objects = row.objects.select(np.arange(len(boxes)))
-        objects.origin = [f"{sid}#{k}" for k in range(len(boxes))]
+        objects = row.objects.replace(origin=[f"{sid}#{k}" for k in range(len(boxes))])
         rows.append(row.with_changes(objects=objects))
     return rows
 

@@ -20,10 +20,11 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from sgv3d_data.errors import DataError
 from sgv3d_data.geometry.camera import Camera
 
 
-class SegmenterError(ValueError):
+class SegmenterError(DataError):
     """A segmenter that cannot run (missing input or backend) or returned a malformed result."""
 
 
