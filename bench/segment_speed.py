@@ -11,7 +11,7 @@ import time
 
 import numpy as np
 
-from sgv3d_data.pipeline.segment_step import segment_arrays
+from sgv3d_data.pipeline.segment import segment_arrays
 from sgv3d_data.pipeline.segmenters import create_segmenter
 from sgv3d_data.sample import Objects
 from sgv3d_data.synth import SceneRenderer, make_scene

@@ -1,61 +1,23 @@
 """``ssdg segment``: instance masks for every row's objects with a chosen segmenter.
 
-Work item = one row. Masks are clipped to each object's 2D box, overlaps go to the
-nearer object (:func:`~sgv3d_data.pipeline.masks.instance_mask_by_depth`), and the
-stored 16-bit instance mask is the visible part of each object. Objects with visible
-pixels get their 2D box from them; every object in view gets its occlusion level from
-the share of its projected-cuboid hull that nearer objects' hulls leave visible (an
-amodal measure that does not depend on whether a segmenter returns whole or visible
-silhouettes). Objects keep their rows either way. Scores go to the provenance.
+Work item = one row, segmented by :func:`~sgv3d_data.pipeline.segment.segment_arrays`
+(against its camera's background when the segmenter needs one); the stored 16-bit
+instance mask is the visible part of each object. Scores go to the provenance.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-
 from sgv3d_data.errors import DataError, Rejected
 from sgv3d_data.imageio import decode_rgb, encode_instance_mask
 from sgv3d_data.jobs import ItemContext, JobOptions, JobResult, run_shard_job
-from sgv3d_data.pipeline.masks import (
-    box_rectangle_mask,
-    boxes_from_instance,
-    hull_masks,
-    instance_mask_by_depth,
-    object_depths,
-    occlusion_level,
-)
 from sgv3d_data.pipeline.rows import RowLocation, decoded_image, load_backgrounds, read_row, row_index
-from sgv3d_data.pipeline.segmenters import Segmenter, checked_segmentation
-from sgv3d_data.sample import Objects, Sample
+from sgv3d_data.pipeline.segment import segment_arrays
+from sgv3d_data.pipeline.segmenters import Segmenter
+from sgv3d_data.sample import Sample
 from sgv3d_data.shards.reader import ShardSet
 
 COMMAND = "ssdg segment"
-
-
-def segment_arrays(segmenter: Segmenter, image, objects: Objects, camera, background=None):
-    """Run ``segmenter`` on one image: returns ``(instance (H, W) uint16, objects, scores (N,))``.
-
-    ``objects`` come back with 2D boxes and occlusion levels from the visible masks.
-    Raises SegmenterError when the segmenter's output has the wrong shape.
-    """
-    h, w = image.shape[:2]
-    n = len(objects)
-    result = checked_segmentation(
-        segmenter.segment(image, objects.box2d, boxes3d=objects.boxes, camera=camera, background=background),
-        n, h, w, segmenter.name)
-    masks = result.masks & np.stack([box_rectangle_mask(b, h, w) for b in objects.box2d]) if n else result.masks
-    depths = object_depths(camera, objects.boxes)
-    instance = instance_mask_by_depth(masks, depths)
-    box2d, visible = boxes_from_instance(instance, n)
-    hulls = hull_masks(camera, objects.boxes)
-    _, hull_visible = boxes_from_instance(instance_mask_by_depth(hulls, depths), n)
-    hull_full = hulls.reshape(n, h * w).sum(axis=1)
-    out = objects.replace(
-        box2d=np.where((visible > 0)[:, None], box2d, objects.box2d),
-        occluded=np.where(hull_full > 0, occlusion_level(hull_visible, hull_full), objects.occluded),
-    )
-    return instance, out, result.scores
 
 
 def segment_sample(sample: Sample, segmenter: Segmenter, background: Sample | None) -> Sample:

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from sgv3d_data.pipeline.segment_step import segment_arrays
+from sgv3d_data.pipeline.segment import segment_arrays
 from sgv3d_data.pipeline.segmenters.registry import create_segmenter
 from sgv3d_data.sample import Objects
 

@@ -12,7 +12,7 @@ from click.testing import CliRunner
 from sgv3d_cli.ssdg import ssdg
 from sgv3d_data.geometry.camera import Camera
 from sgv3d_data.imageio import decode_instance_mask
-from sgv3d_data.pipeline.segment_step import segment_arrays
+from sgv3d_data.pipeline.segment import segment_arrays
 from sgv3d_data.pipeline.segmenters import (
     Segmentation,
     SegmenterError,

@@ -18,7 +18,7 @@ from sgv3d_data.pipeline.masks import hull_masks, object_depths
 from sgv3d_data.pipeline.overlap import box_iou, footprints_overlap
 from sgv3d_data.pipeline.rectify import RectifyConfig, dst_pix_from_src_pix, rectify_arrays
 from sgv3d_data.pipeline.rectify_step import rectify_sample
-from sgv3d_data.pipeline.segment_step import segment_arrays
+from sgv3d_data.pipeline.segment import segment_arrays
 from sgv3d_data.pipeline.segmenters import create_segmenter
 from sgv3d_data.synth import SceneRenderer, TrafficConfig, make_scene
 
