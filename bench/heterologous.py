@@ -36,9 +36,13 @@ import cv2
 import numpy as np
 
 from sgv3d_cli.compare import prediction_sheet
-from sgv3d_cli.selftrain import SelfTrainConfig, checkpoint_of, draw_ap_per_round, self_train
-from sgv3d_cli.ssdg import ssdg
-from sgv3d_cli.steps import run_step
+from sgv3d_cli.selftrain import checkpoint_of, self_train, selftrain_config
+from sgv3d_cli.steps import Steps
+from sgv3d_cli.viz import draw_ap_per_round
+from sgv3d_data.import_dataset import import_dataset
+from sgv3d_data.jobs import JobOptions
+from sgv3d_data.readers import ImportConfig
+from sgv3d_data.synth import SynthConfig, generate
 
 CLASSES = {"vehicle": "Car", "pedestrian": "Pedestrian", "cyclist": "Cyclist"}
 
@@ -51,8 +55,15 @@ def make_world(out: Path, frames: int, size: str, log: Path, unlabeled_share: fl
     always trains on all of them.
     """
     world = out / "world"
-    run_step(ssdg, ["synth", world, "--scenes", 3, "--heldout-scenes", 1, "--frames", frames, "--size", size,
-                    "--seed", 0, "--quiet"], world, log, if_unfinished=("--overwrite",))
+    steps = Steps(log, quiet=True)
+    width, height = (int(v) for v in size.lower().split("x"))
+    synth = SynthConfig(scenes=3, heldout_scenes=1, frames=frames, width=width, height=height, seed=0)
+
+    def render(resuming: bool) -> int:
+        generate(world, synth, overwrite=resuming)
+        return 0
+
+    steps.run("synth", world, render)
     unlabeled_split = "unlabeled"
     if unlabeled_share < 1.0:
         ids = (world / "ImageSets" / "unlabeled.txt").read_text().split()
@@ -65,8 +76,9 @@ def make_world(out: Path, frames: int, size: str, log: Path, unlabeled_share: fl
     (out / "shards").mkdir(parents=True, exist_ok=True)
     for role, (split, kind) in roles.items():
         shards[role] = out / "shards" / role
-        run_step(ssdg, ["import", world, shards[role], "--split", split, "--kind", kind, "--allow-empty-labels",
-                        "--quiet"], shards[role], log)
+        config = ImportConfig(split=split, kind=kind, allow_empty_labels=True)
+        steps.run("import", shards[role], lambda _: import_dataset(world, shards[role], config,
+                                                                   JobOptions(progress=False))[0].exit_code)
     shards["unlabeled"] = shards.pop(unlabeled_split)
     return shards
 
@@ -79,17 +91,17 @@ def run_seed(out: Path, shards: dict, seed: int, rounds: int, epochs: dict, ssdg
     """Every method for one training seed: ``{method: {class_ap3d_moderate: x}}``.
 
     ``epochs``: ``{"teacher", "student", "homologous"}`` epochs (None: the preset's);
-    ``ssdg_options``: :class:`SelfTrainConfig` fields of the SSDG rounds (t_conf, ...).
+    ``ssdg_options``: :func:`~sgv3d_cli.selftrain.selftrain_config` knobs of the SSDG rounds (t_conf, ...).
     """
     base = dict(seed=seed, epochs=epochs["teacher"], student_epochs=epochs["student"])
     baseline = self_train(shards["labeled"], shards["unlabeled"], shards["val"], out / f"seed{seed}" / "baseline",
-                          SelfTrainConfig(rounds=0, bsm=False, **base), quiet=True)
+                          selftrain_config(rounds=0, bsm=False, **base), quiet=True)
     ssdg_dir = out / f"seed{seed}" / "bsm_ssdg"
     table = self_train(shards["labeled"], shards["unlabeled"], shards["val"], ssdg_dir,
-                       SelfTrainConfig(rounds=rounds, **base, **ssdg_options), quiet=True)
+                       selftrain_config(rounds=rounds, **base, **ssdg_options), quiet=True)
     homologous = self_train(shards["homologous"], shards["unlabeled"], shards["val"],
                             out / f"seed{seed}" / "homologous",
-                            SelfTrainConfig(rounds=0, seed=seed, epochs=epochs["homologous"]), quiet=True)
+                            selftrain_config(rounds=0, seed=seed, epochs=epochs["homologous"]), quiet=True)
     return {
         "baseline": scores(baseline[0]),
         "bsm": scores(table[0]),

@@ -20,8 +20,18 @@ from pathlib import Path
 import click
 
 from sgv3d_cli.compare import prediction_sheet
-from sgv3d_cli.selftrain import SelfTrainConfig, checkpoint_of, format_ap_table, self_train
-from sgv3d_cli.steps import run_step
+from sgv3d_cli.selftrain import checkpoint_of, format_ap_table, self_train, selftrain_config
+from sgv3d_cli.steps import Steps
+from sgv3d_data.import_dataset import import_dataset
+from sgv3d_data.jobs import JobOptions
+from sgv3d_data.readers import ImportConfig
+from sgv3d_data.synth import SynthConfig, generate
+from sgv3d_data.viz.preview import write_previews
+
+
+def preview_exit_code(shards: Path, out: Path) -> int:
+    """Previews of the first 8 samples of ``shards`` into ``out``; 1 when some could not be drawn."""
+    return 1 if write_previews(shards, out, limit=8, overwrite=True, progress=False)["rejected"] else 0
 
 
 @click.command()
@@ -38,25 +48,30 @@ from sgv3d_cli.steps import run_step
 def main(out: Path, frames: int, size: str, epochs: int, student_epochs: int, images_per_background: int, rounds: int,
          seed: int):
     """Run the demo into OUT (rerunning resumes; delete OUT to start over)."""
-    from sgv3d_cli.ssdg import ssdg
-
     out.mkdir(parents=True, exist_ok=True)
-    log = out / "steps.log"
+    steps = Steps(out / "steps.log")
     world = out / "world"
-    run_step(ssdg, ["synth", world, "--scenes", 3, "--heldout-scenes", 1, "--frames", frames, "--size", size,
-                    "--seed", seed, "--quiet"], world, log, if_unfinished=("--overwrite",))
+    width, height = (int(v) for v in size.lower().split("x"))
+    synth = SynthConfig(scenes=3, heldout_scenes=1, frames=frames, width=width, height=height, seed=seed)
+
+    def render(resuming: bool) -> int:
+        generate(world, synth, overwrite=resuming)
+        return 0
+
+    steps.run("synth", world, render)
     shards = {}
     for split, kind in (("train", "labeled"), ("unlabeled", "unlabeled"), ("val", "labeled")):
         shards[split] = out / "shards" / split
         shards[split].parent.mkdir(exist_ok=True)
-        run_step(ssdg, ["import", world, shards[split], "--split", split, "--kind", kind, "--allow-empty-labels",
-                        "--quiet"], shards[split], log)
-    config = SelfTrainConfig(rounds=rounds, epochs=epochs, student_epochs=student_epochs,
-                             images_per_background=images_per_background, seed=seed)
+        config = ImportConfig(split=split, kind=kind, allow_empty_labels=True)
+        steps.run("import", shards[split], lambda _: import_dataset(world, shards[split], config,
+                                                                    JobOptions(progress=False))[0].exit_code)
+    config = selftrain_config(rounds=rounds, epochs=epochs, student_epochs=student_epochs,
+                              images_per_background=images_per_background, seed=seed)
     table = self_train(shards["train"], shards["unlabeled"], shards["val"], out / "selftrain", config)
     for name, source in (("composed", out / "selftrain" / "round-1" / "composed"), ("val", shards["val"])):
-        run_step(ssdg, ["preview", source, out / "previews" / name, "--limit", 8, "--quiet"],
-                 out / "previews" / name, log, if_unfinished=("--overwrite",))
+        preview = out / "previews" / name
+        steps.run("preview", preview, lambda _: preview_exit_code(source, preview))
     rounds_dir = out / "selftrain"
     sheet = prediction_sheet(shards["val"], {"teacher": checkpoint_of(rounds_dir / "round-0" / "teacher"),
                                              "student": checkpoint_of(rounds_dir / f"round-{rounds}" / "student")},

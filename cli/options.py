@@ -20,6 +20,8 @@ JOB_OPTION_NAMES = ("overwrite", "workers", "num_shards", "shard_index", "seed",
 quiet_option = click.option("--quiet", "-q", is_flag=True, help="No progress bar.")
 json_option = click.option("--json", "json_mode", is_flag=True, help="Print the summary as JSON.")
 overwrite_option = click.option("--overwrite", is_flag=True, help="Replace an existing output.")
+device_option = click.option("--device", default=None,
+                             help="Torch device of the model (default: CUDA when available, else CPU).")
 
 
 def job_options(func):

@@ -1,19 +1,20 @@
-"""The multi-round self-training loop (paper Sec. 3.2, STAC-style), built from the CLI steps.
+"""The multi-round self-training loop (paper Sec. 3.2, STAC-style), as a sequence of library calls.
 
-::
+Each output below is one step: the library function behind the command named next to
+it, called with the matching part of :class:`SelfTrainConfig`::
 
-    backgrounds/labeled        ssdg extract-bg L      (masked by the labels)
-    labeled-masked             ssdg segment L --backgrounds backgrounds/labeled
-    round-0/teacher            sgv3d train labeled-masked            (the first teacher)
-    round-k/predictions        sgv3d predict teacher U --format kitti
-    round-k/pseudo             ssdg pseudo-label U predictions --t-conf
-    backgrounds/unlabeled      ssdg extract-bg pseudo (masked by pseudo boxes; round 1 only)
-    round-k/pseudo-masked      ssdg segment pseudo --backgrounds backgrounds/unlabeled
-    round-k/rectified          ssdg rectify labeled-masked pseudo-masked backgrounds/unlabeled
-                                   --include-own-camera  (pseudo instances stay where they were seen)
-    round-k/composed           ssdg compose rectified backgrounds/unlabeled --t-iou
-    round-k/student            sgv3d train labeled-masked composed   (the next teacher)
-    round-k/eval.json          sgv3d eval V                          (every model, round 0 too)
+    backgrounds/labeled        extract_backgrounds(L)          ssdg extract-bg (masked by the labels)
+    labeled-masked             segment_shards(L, backgrounds/labeled)        ssdg segment
+    round-0/teacher            train(labeled-masked, teacher)  sgv3d train   (the first teacher)
+    round-k/predictions        predict_kitti(teacher, U)       sgv3d predict --format kitti
+    round-k/pseudo             pseudo_label_shards(U, predictions)           ssdg pseudo-label
+    backgrounds/unlabeled      extract_backgrounds(pseudo)     (masked by pseudo boxes; round 1 only)
+    round-k/pseudo-masked      segment_shards(pseudo, backgrounds/unlabeled)
+    round-k/rectified          rectify_shards([labeled-masked, pseudo-masked], backgrounds/unlabeled)
+                                   (own cameras included: pseudo instances stay where they were seen)
+    round-k/composed           compose_shards(rectified, backgrounds/unlabeled)  ssdg compose
+    round-k/student            train(labeled-masked + composed, student)     (the next teacher)
+    round-k/eval.json          evaluate(V, val-predictions)    sgv3d eval    (every model, round 0 too)
 
 The student learns the new camera from composed images only: clean backgrounds with
 every pasted instance labelled (rectified labelled ones and the teacher's confident
@@ -22,69 +23,120 @@ teacher missed, unlabelled, which teaches the student that the new camera's road
 are background; ``pseudo_frames=True`` adds them anyway (STAC-style).
 
 The BSM learns from instance masks, so every training set is segmented first.
-Every artefact lives under ``DIR``; each step is skipped when it finished before.
+Every artefact lives under ``DIR``; each step is skipped when it finished before
+(``<output>.done``, see :mod:`sgv3d_cli.steps`), and a step interrupted halfway resumes.
 """
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import cv2
-import numpy as np
 
-from sgv3d_cli.steps import run_step
+from sgv3d_cli.sgv3d_predict import kitti_lines
+from sgv3d_cli.steps import Steps
+from sgv3d_cli.viz import EVAL_CLASSES, draw_ap_per_round
+from sgv3d_data.atomic import write_text_atomic
+from sgv3d_data.evaluation import evaluate, load_frames
+from sgv3d_data.jobs import JobOptions
+from sgv3d_data.outdir import staged_output_dir
+from sgv3d_data.pipeline.background import BackgroundConfig
+from sgv3d_data.pipeline.background_step import extract_backgrounds
+from sgv3d_data.pipeline.compose import ComposeConfig
+from sgv3d_data.pipeline.compose_step import compose_shards
+from sgv3d_data.pipeline.pseudo_label import PseudoLabelConfig
+from sgv3d_data.pipeline.pseudo_label_step import pseudo_label_shards
+from sgv3d_data.pipeline.rectify import RectifyConfig
+from sgv3d_data.pipeline.rectify_step import rectify_shards
+from sgv3d_data.pipeline.segment_step import SegmentConfig, segment_shards
+from sgv3d_det.config import DetectorConfig
+from sgv3d_det.model.detector import Detector
+from sgv3d_det.predict import predict_shards
+from sgv3d_det.presets import PRESETS, tiny
+from sgv3d_det.train.loop import train
 
-EVAL_CLASSES = ("Car", "Pedestrian", "Cyclist")
-RESUME, OVERWRITE = ("--resume",), ("--overwrite",)
+#: Score threshold of the predictions the loop writes (that of ``sgv3d predict``).
+PREDICTION_SCORE_THRESHOLD = 0.1
 
 
 @dataclass(frozen=True)
 class SelfTrainConfig:
-    """Parameters of the loop.
+    """Parameters of the loop: one typed config per step.
 
     Attributes:
         rounds: student rounds after the teacher (round 0).
-        preset: detector preset of every model.
-        epochs: training epochs of the teacher (None: the preset's default).
-        student_epochs: training epochs of each student (None: as ``epochs``); a student's
-            set is larger (labelled + composed), so fewer epochs give it as many steps as
-            the teacher.
-        t_conf: pseudo-label confidence threshold (paper T_conf).
-        t_iou: compose 2D-IoU gate (paper T_iou).
-        segmenter: mask maker for the pasted instances.
-        max_height_diff: largest |H_bg - H_src| (m) of a source rectified into a new camera.
-        images_per_background: composed images per new-camera background and round.
-        seed: seed of every step.
-        bsm: train with the background-suppression module (off = the BEVHeight baseline).
+        teacher: detector and training config of the teacher (round 0).
+        student: detector and training config of every student; its set is larger
+            (labelled + composed), so fewer epochs give it as many steps as the teacher.
+        pseudo_label: pseudo-label threshold (paper T_conf).
+        background: background extraction (labelled and new cameras).
+        segment: mask maker for every training set and the pasted instances.
+        rectify: rectification into the new cameras (``max_height_diff``: largest
+            |H_bg - H_src| in metres; own cameras included).
+        compose: composition (paper T_iou, images per new-camera background and round).
+        seed: seed of every SSDG step.
         pseudo_frames: also train each student on the pseudo-labelled frames themselves.
-        t_fg: BSM foreground threshold of every model (paper T_fg; None: the preset's).
+        workers: local worker processes of every SSDG step.
+        device: torch device of training and prediction (None: CUDA when available).
     """
 
     rounds: int = 5
-    preset: str = "tiny"
-    epochs: int | None = None
-    student_epochs: int | None = None
-    t_conf: float = 0.7
-    t_iou: float = 0.25
-    segmenter: str = "bgdiff"
-    max_height_diff: float = 0.5
-    images_per_background: int = 40
+    teacher: DetectorConfig = field(default_factory=tiny)
+    student: DetectorConfig = field(default_factory=tiny)
+    pseudo_label: PseudoLabelConfig = field(default_factory=PseudoLabelConfig)
+    background: BackgroundConfig = field(default_factory=BackgroundConfig)
+    segment: SegmentConfig = field(default_factory=SegmentConfig)
+    rectify: RectifyConfig = field(default_factory=lambda: RectifyConfig(max_height_diff=0.5,
+                                                                         include_own_camera=True))
+    compose: ComposeConfig = field(default_factory=lambda: ComposeConfig(images_per_background=40))
     seed: int = 0
-    bsm: bool = True
     pseudo_frames: bool = False
-    t_fg: float | None = None
+    workers: int = 1
+    device: str | None = None
 
 
-def train_arguments(sources, out: Path, config: SelfTrainConfig, epochs: int | None) -> list:
-    args = ["train", *sources, "--out", out, "--preset", config.preset, "--seed", config.seed, "--quiet"]
-    if epochs is not None:
-        args += ["--epochs", epochs]
-    if not config.bsm:
-        args.append("--no-bsm")
-    elif config.t_fg is not None:
-        args += ["--fg-threshold", config.t_fg]
-    return args
+def detector_config(preset: str, *, epochs: int | None = None, seed: int = 0, bsm: bool = True,
+                    t_fg: float | None = None) -> DetectorConfig:
+    """The preset's config with the loop's overrides; ``t_fg`` applies only with the BSM.
+
+    >>> cfg = detector_config("tiny", epochs=3, bsm=False, t_fg=0.4)
+    >>> cfg.train.epochs, cfg.bsm.enabled, cfg.bsm.fg_threshold == detector_config("tiny").bsm.fg_threshold
+    (3, False, True)
+    """
+    cfg = PRESETS[preset]()
+    cfg = replace(cfg, train=replace(cfg.train, seed=seed, **({} if epochs is None else {"epochs": epochs})))
+    if not bsm:
+        return replace(cfg, bsm=replace(cfg.bsm, enabled=False))
+    return cfg if t_fg is None else replace(cfg, bsm=replace(cfg.bsm, fg_threshold=t_fg))
+
+
+def selftrain_config(*, rounds: int = 5, preset: str = "tiny", epochs: int | None = None,
+                     student_epochs: int | None = None, t_conf: float = 0.7, t_iou: float = 0.25,
+                     segmenter: str = "bgdiff", max_height_diff: float = 0.5, images_per_background: int = 40,
+                     seed: int = 0, bsm: bool = True, pseudo_frames: bool = False, t_fg: float | None = None,
+                     workers: int = 1, device: str | None = None) -> SelfTrainConfig:
+    """A :class:`SelfTrainConfig` from the loop's command-line knobs (``sgv3d selftrain``).
+
+    ``epochs`` (None: the preset's) trains the teacher, ``student_epochs`` (None: as
+    ``epochs``) each student; ``bsm=False`` trains the BEVHeight baseline.
+    """
+    def model(n_epochs):
+        return detector_config(preset, epochs=n_epochs, seed=seed, bsm=bsm, t_fg=t_fg)
+
+    return SelfTrainConfig(
+        rounds=rounds,
+        teacher=model(epochs),
+        student=model(epochs if student_epochs is None else student_epochs),
+        pseudo_label=PseudoLabelConfig(t_conf=t_conf),
+        segment=SegmentConfig(segmenter=segmenter),
+        rectify=RectifyConfig(max_height_diff=max_height_diff, include_own_camera=True),
+        compose=ComposeConfig(t_iou=t_iou, images_per_background=images_per_background),
+        seed=seed,
+        pseudo_frames=pseudo_frames,
+        workers=workers,
+        device=device,
+    )
 
 
 def student_sources(labeled_masked: Path, composed: Path, pseudo_masked: Path, config: SelfTrainConfig) -> list:
@@ -103,60 +155,94 @@ def read_ap(eval_json: Path, metric: str = "AP3D", thresholds: str = "loose", di
     return {c: float(result[metric][c][thresholds][difficulty]) for c in EVAL_CLASSES if c in result[metric]}
 
 
-def evaluate_model(sgv3d, run: Path, val: Path, out_dir: Path, log: Path, quiet: bool) -> dict:
+def predict_kitti(checkpoint: Path, shards: Path, out: Path, device: str | None = None) -> int:
+    """KITTI label files (``sgv3d predict --format kitti``) of ``checkpoint`` for every row of ``shards``.
+
+    The loop's one call into prediction; ``out`` appears whole (an earlier partial
+    ``out`` is replaced). Returns exit code 0.
+    """
+    model = Detector.from_checkpoint(checkpoint, device=device)
+    with staged_output_dir(out, overwrite=True) as tmp:
+        for sample in predict_shards(model, [shards], PREDICTION_SCORE_THRESHOLD):
+            h, w = sample.image.shape[:2]
+            lines = kitti_lines(sample.prediction, sample.K, sample.cam_from_ground, w, h, fine_classes=False)
+            (tmp / f"{sample.sample_id}.txt").write_text("".join(line + "\n" for line in lines))
+    return 0
+
+
+def evaluate_to_file(gt: Path, pred: Path, out_json: Path) -> int:
+    """Score ``pred`` against ``gt`` (``sgv3d eval`` defaults) into ``out_json``; returns 0."""
+    result = evaluate(load_frames(gt, predictions=False), load_frames(pred, predictions=True))
+    result.update(gt=str(gt), pred=str(pred), split=None)
+    write_text_atomic(out_json, json.dumps(result, indent=2, sort_keys=True) + "\n")
+    return 0
+
+
+def train_step(sources: list, run: Path, config: DetectorConfig, device: str | None):
+    """A step call training ``config`` on ``sources`` into ``run``; continues an interrupted run."""
+    def call(resuming: bool) -> int:
+        resume = resuming and checkpoint_of(run).exists()
+        result = train([str(s) for s in sources], run, config, resume=resume, overwrite=resuming and not resume,
+                       progress=False, device=device)
+        return 0 if result.loss == result.loss and abs(result.loss) != float("inf") else 1
+
+    return call
+
+
+def evaluate_model(steps: Steps, run: Path, val: Path, out_dir: Path, device: str | None) -> dict:
     """Predict ``val`` with ``run``'s checkpoint and score it; returns ``{class: AP3D}``."""
-    pred = out_dir / "val-predictions"
-    run_step(sgv3d, ["predict", checkpoint_of(run), val, pred, "--format", "kitti", "--quiet"], pred, log, quiet,
-             OVERWRITE)
-    eval_json = out_dir / "eval.json"
-    run_step(sgv3d, ["eval", "--gt", val, "--pred", pred, "--out", eval_json], eval_json, log, quiet)
+    pred, eval_json = out_dir / "val-predictions", out_dir / "eval.json"
+    steps.run("predict val", pred, lambda _: predict_kitti(checkpoint_of(run), val, pred, device))
+    steps.run("eval", eval_json, lambda _: evaluate_to_file(val, pred, eval_json))
     return read_ap(eval_json)
 
 
 def self_train(labeled: Path, unlabeled: Path, val: Path, out: Path, config: SelfTrainConfig,
                quiet: bool = False) -> list[dict]:
-    """Run (or resume) the loop; returns one ``{"round", "model", class: AP3D...}`` per round."""
-    # Imported here: the `sgv3d` group registers the selftrain command, which imports this module.
-    from sgv3d_cli.sgv3d import sgv3d
-    from sgv3d_cli.ssdg import ssdg
+    """Run (or resume) the loop; returns one ``{"round", "model", class: AP3D...}`` per round.
 
+    Raises StepFailed when a step cannot run on its input (see ``OUT/steps.log``).
+    """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "config.json").write_text(json.dumps(asdict(config), indent=2) + "\n")
-    log = out / "steps.log"
-    seed = ["--seed", config.seed]
+    (out / "config.json").write_text(json.dumps(asdict(config), indent=2, default=str) + "\n")
+    steps = Steps(out / "steps.log", quiet)
+    jobs = JobOptions(seed=config.seed, workers=config.workers, progress=False)
+    segmenter = config.segment.create()
+
+    def extract_bg(shards, bg):
+        steps.run("extract-bg", bg, lambda _: extract_backgrounds(shards, bg, config.background, jobs).exit_code)
+
+    def segment(shards, bg, masked):
+        steps.run("segment", masked, lambda _: segment_shards(shards, masked, segmenter, jobs, bg).exit_code)
+
     bg_labeled, masked = out / "backgrounds" / "labeled", out / "labeled-masked"
     bg_labeled.parent.mkdir(exist_ok=True)
-    segment = ["--segmenter", config.segmenter, "--quiet"]
-    run_step(ssdg, ["extract-bg", labeled, bg_labeled, "--quiet"], bg_labeled, log, quiet)
-    run_step(ssdg, ["segment", labeled, masked, "--backgrounds", bg_labeled, *segment], masked, log, quiet)
+    extract_bg(labeled, bg_labeled)
+    segment(labeled, bg_labeled, masked)
     teacher = out / "round-0" / "teacher"
     teacher.parent.mkdir(exist_ok=True)
-    run_step(sgv3d, train_arguments([masked], teacher, config, config.epochs), teacher, log, quiet, RESUME)
-    table = [{"round": 0, "model": "teacher", **evaluate_model(sgv3d, teacher, val, teacher.parent, log, quiet)}]
+    steps.run("train teacher", teacher, train_step([masked], teacher, config.teacher, config.device))
+    table = [{"round": 0, "model": "teacher", **evaluate_model(steps, teacher, val, teacher.parent, config.device)}]
     bg_new = out / "backgrounds" / "unlabeled"
     for k in range(1, config.rounds + 1):
         rd = out / f"round-{k}"
         rd.mkdir(exist_ok=True)
         pred, pseudo, pseudo_masked = rd / "predictions", rd / "pseudo", rd / "pseudo-masked"
-        run_step(sgv3d, ["predict", checkpoint_of(teacher), unlabeled, pred, "--format", "kitti", "--quiet"],
-                 pred, log, quiet, OVERWRITE)
-        run_step(ssdg, ["pseudo-label", unlabeled, pred, pseudo, "--t-conf", config.t_conf, "--quiet"],
-                 pseudo, log, quiet)
-        run_step(ssdg, ["extract-bg", pseudo, bg_new, "--quiet"], bg_new, log, quiet)
-        run_step(ssdg, ["segment", pseudo, pseudo_masked, "--backgrounds", bg_new, *segment], pseudo_masked, log,
-                 quiet)
+        steps.run("predict", pred, lambda _: predict_kitti(checkpoint_of(teacher), unlabeled, pred, config.device))
+        steps.run("pseudo-label", pseudo, lambda _: pseudo_label_shards(unlabeled, pred, pseudo, config.pseudo_label,
+                                                                        jobs)[0].exit_code)
+        extract_bg(pseudo, bg_new)
+        segment(pseudo, bg_new, pseudo_masked)
         rectified, composed = rd / "rectified", rd / "composed"
-        run_step(ssdg, ["rectify", masked, pseudo_masked, bg_new, rectified, "--include-own-camera",
-                        "--max-height-diff", config.max_height_diff, "--quiet", *seed], rectified, log, quiet)
-        run_step(ssdg, ["compose", rectified, bg_new, composed, "--t-iou", config.t_iou,
-                        "--images-per-background", config.images_per_background, "--quiet", *seed],
-                 composed, log, quiet)
+        steps.run("rectify", rectified, lambda _: rectify_shards([masked, pseudo_masked], bg_new, rectified,
+                                                                 config.rectify, jobs)[0].exit_code)
+        steps.run("compose", composed, lambda _: compose_shards(rectified, bg_new, composed, config.compose,
+                                                                jobs).exit_code)
         student = rd / "student"
-        student_epochs = config.epochs if config.student_epochs is None else config.student_epochs
-        run_step(sgv3d, train_arguments(student_sources(masked, composed, pseudo_masked, config), student, config,
-                                    student_epochs), student, log, quiet, RESUME)
-        table.append({"round": k, "model": "student", **evaluate_model(sgv3d, student, val, rd, log, quiet)})
+        steps.run("train student", student, train_step(student_sources(masked, composed, pseudo_masked, config),
+                                                       student, config.student, config.device))
+        table.append({"round": k, "model": "student", **evaluate_model(steps, student, val, rd, config.device)})
         teacher = student
     (out / "ap_per_round.json").write_text(json.dumps(table, indent=2) + "\n")
     cv2.imwrite(str(out / "ap_per_round.png"), draw_ap_per_round(table))
@@ -171,38 +257,3 @@ def format_ap_table(table: list[dict]) -> str:
         lines.append(f"{row['round']:>5}  {row['model']:<8}" + "".join(f"{row.get(c, float('nan')):12.2f}"
                                                                        for c in EVAL_CLASSES))
     return "\n".join(lines)
-
-
-def draw_ap_per_round(table: list[dict], size=(720, 420)) -> np.ndarray:
-    """(H, W, 3) BGR line chart of AP3D per round and class (linear axes, 0-100)."""
-    w, h = size
-    left, right, top, bottom = 60, 150, 30, 50
-    img = np.full((h, w, 3), 255, np.uint8)
-    cv2.rectangle(img, (left, top), (w - right, h - bottom), (0, 0, 0), 1)
-    rounds = [r["round"] for r in table]
-    span = max(max(rounds), 1)
-
-    def px(k, ap):
-        return (int(left + k / span * (w - left - right)), int(h - bottom - ap / 100 * (h - top - bottom)))
-
-    for ap in range(0, 101, 20):
-        _, y = px(0, ap)
-        cv2.line(img, (left - 4, y), (w - right, y), (225, 225, 225), 1)
-        cv2.putText(img, str(ap), (20, y + 4), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (0, 0, 0), 1, cv2.LINE_AA)
-    for k in rounds:
-        x, _ = px(k, 0)
-        cv2.putText(img, str(k), (x - 4, h - bottom + 18), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 0, 0), 1, cv2.LINE_AA)
-    cv2.putText(img, "round (0 = teacher)", (w // 2 - 90, h - 12), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 1,
-                cv2.LINE_AA)
-    cv2.putText(img, "AP3D|R40 moderate, loose IoU", (left, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 1,
-                cv2.LINE_AA)
-    colours = {"Car": (40, 40, 200), "Pedestrian": (40, 160, 40), "Cyclist": (200, 90, 30)}
-    for n, cls in enumerate(EVAL_CLASSES):
-        pts = [px(r["round"], r[cls]) for r in table if np.isfinite(r.get(cls, np.nan))]
-        for p in pts:
-            cv2.circle(img, p, 4, colours[cls], -1, cv2.LINE_AA)
-        if len(pts) > 1:
-            cv2.polylines(img, [np.array(pts, np.int32)], False, colours[cls], 2, cv2.LINE_AA)
-        cv2.putText(img, cls, (w - right + 12, top + 20 + 22 * n), cv2.FONT_HERSHEY_SIMPLEX, 0.55, colours[cls], 1,
-                    cv2.LINE_AA)
-    return img

@@ -10,7 +10,7 @@ import click
 import cv2
 import numpy as np
 
-from sgv3d_cli.options import json_option, overwrite_option, quiet_option, report
+from sgv3d_cli.options import device_option, json_option, overwrite_option, quiet_option, report
 from sgv3d_data.categories import EVAL_CLASS
 from sgv3d_data.geometry.camera import Camera
 from sgv3d_data.geometry.kitti_label import format_kitti_line, kitti_from_ground_boxes
@@ -66,7 +66,7 @@ def _write_viz(out: Path, sample, model) -> None:
 @click.option("--score-threshold", type=click.FloatRange(0, 1), default=0.1, show_default=True)
 @click.option("--fine-classes", is_flag=True, help="KITTI types as canonical fine names (car, van, ...).")
 @click.option("--batch-size", type=click.IntRange(min=1), default=4, show_default=True)
-@click.option("--device", help="torch device (default: CUDA when available, else CPU).")
+@device_option
 @overwrite_option
 @quiet_option
 @json_option

@@ -5,9 +5,11 @@ from pathlib import Path
 
 import click
 
-from sgv3d_cli.options import quiet_option
-from sgv3d_cli.selftrain import SelfTrainConfig, format_ap_table, self_train
+from sgv3d_cli.options import device_option, quiet_option
+from sgv3d_cli.selftrain import format_ap_table, self_train, selftrain_config
 from sgv3d_cli.steps import StepFailed
+from sgv3d_data.pipeline.segmenters import SegmenterError, available_segmenters
+from sgv3d_det.presets import PRESETS
 
 _shards = click.Path(exists=True, file_okay=False, path_type=Path)
 
@@ -18,7 +20,7 @@ _shards = click.Path(exists=True, file_okay=False, path_type=Path)
 @click.option("--val", required=True, type=_shards, help="Labelled shard set of the new camera(s) to evaluate on.")
 @click.option("--out", required=True, type=click.Path(file_okay=False, path_type=Path))
 @click.option("--rounds", type=click.IntRange(min=0), default=5, show_default=True)
-@click.option("--preset", default="tiny", show_default=True)
+@click.option("--preset", type=click.Choice(sorted(PRESETS)), default="tiny", show_default=True)
 @click.option("--epochs", type=click.IntRange(min=1), default=None, help="Teacher epochs (default: the preset's).")
 @click.option("--student-epochs", type=click.IntRange(min=1), default=None, help="Student epochs (default: --epochs).")
 @click.option("--t-conf", type=click.FloatRange(0, 1), default=0.7, show_default=True)
@@ -33,9 +35,12 @@ _shards = click.Path(exists=True, file_okay=False, path_type=Path)
 @click.option("--pseudo-frames", is_flag=True,
               help="Also train students on the pseudo-labelled frames (their missed road users count as background).")
 @click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--workers", type=click.IntRange(min=1), default=1, show_default=True,
+              help="Local worker processes of every SSDG step.")
+@device_option
 @quiet_option
 def command(labeled, unlabeled, val, out, rounds, preset, epochs, student_epochs, t_conf, t_iou, segmenter, max_height_diff,
-            images_per_background, no_bsm, t_fg, pseudo_frames, seed, quiet):
+            images_per_background, no_bsm, t_fg, pseudo_frames, seed, workers, device, quiet):
     """Self-train a detector for new cameras: teacher, SSDG, student (paper section 3.2).
 
     Round 0 trains the teacher on LABELED; each round predicts UNLABELED, keeps
@@ -44,11 +49,15 @@ def command(labeled, unlabeled, val, out, rounds, preset, epochs, student_epochs
     a student on labelled + composed data, which becomes the next teacher. Every
     model is scored on VAL. Rerunning with the same --out resumes.
     """
-    config = SelfTrainConfig(rounds=rounds, preset=preset, epochs=epochs, student_epochs=student_epochs,
-                             t_conf=t_conf, t_iou=t_iou,
-                             segmenter=segmenter, max_height_diff=max_height_diff,
-                             images_per_background=images_per_background, seed=seed,
-                             bsm=not no_bsm, pseudo_frames=pseudo_frames, t_fg=t_fg)
+    config = selftrain_config(rounds=rounds, preset=preset, epochs=epochs, student_epochs=student_epochs,
+                              t_conf=t_conf, t_iou=t_iou, segmenter=segmenter, max_height_diff=max_height_diff,
+                              images_per_background=images_per_background, seed=seed, bsm=not no_bsm,
+                              pseudo_frames=pseudo_frames, t_fg=t_fg, workers=workers, device=device)
+    try:
+        config.segment.create()
+    except SegmenterError as err:
+        raise click.BadParameter(f"{err} (available: {', '.join(available_segmenters())})",
+                                 param_hint="--segmenter") from None
     try:
         table = self_train(labeled, unlabeled, val, out, config, quiet=quiet)
     except StepFailed as err:

@@ -7,7 +7,7 @@ from dataclasses import replace
 
 import click
 
-from sgv3d_cli.options import json_option, overwrite_option, quiet_option, report
+from sgv3d_cli.options import device_option, json_option, overwrite_option, quiet_option, report
 from sgv3d_det.data.shards import ShardSetError
 from sgv3d_det.model.lift import CalibrationError
 from sgv3d_det.presets import PRESETS
@@ -38,7 +38,7 @@ def build_config(preset: str, epochs, seed, batch_size, lr, no_bsm: bool, fg_thr
 @click.option("--no-bsm", is_flag=True, help="BEVHeight baseline: no Background-Suppressed Module.")
 @click.option("--fg-threshold", type=click.FloatRange(0, 1, min_open=True, max_open=True),
               help="BSM foreground threshold T_fg [default: the preset's, 0.55].")
-@click.option("--device", help="torch device (default: CUDA when available, else CPU).")
+@device_option
 @overwrite_option
 @quiet_option
 @json_option

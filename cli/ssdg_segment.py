@@ -5,7 +5,7 @@ from pathlib import Path
 
 import click
 
-from sgv3d_cli.options import fail_on_existing_output, job_options, job_options_from, report
+from sgv3d_cli.options import device_option, fail_on_existing_output, job_options, job_options_from, report
 from sgv3d_data.pipeline.segment_step import segment_shards
 from sgv3d_data.pipeline.segmenters import SegmenterError, SegmenterOptions, available_segmenters, create_segmenter
 
@@ -19,7 +19,7 @@ from sgv3d_data.pipeline.segmenters import SegmenterError, SegmenterOptions, ava
               help="Background shard set from `ssdg extract-bg` (needed by bgdiff).")
 @click.option("--sam-checkpoint", type=click.Path(path_type=Path), default=None,
               help="Local segment-anything checkpoint (vit_b / vit_l / vit_h).")
-@click.option("--device", default=None, help="Torch device for sam (default: CUDA when available, else CPU).")
+@device_option
 @job_options
 @fail_on_existing_output
 def command(shards, out, name, backgrounds, sam_checkpoint, device, **kwargs):

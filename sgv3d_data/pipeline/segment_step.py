@@ -6,18 +6,35 @@ instance mask is the visible part of each object. Scores go to the provenance.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from sgv3d_data.errors import DataError, Rejected
 from sgv3d_data.imageio import decode_rgb, encode_instance_mask
 from sgv3d_data.jobs import ItemContext, JobOptions, JobResult, run_shard_job
 from sgv3d_data.pipeline.rows import RowLocation, decoded_image, load_backgrounds, read_row, row_index
 from sgv3d_data.pipeline.segment import segment_arrays
-from sgv3d_data.pipeline.segmenters import Segmenter
+from sgv3d_data.pipeline.segmenters import Segmenter, SegmenterOptions, create_segmenter
 from sgv3d_data.sample import Sample
 from sgv3d_data.shards.reader import ShardSet
 
 COMMAND = "ssdg segment"
+
+
+@dataclass(frozen=True)
+class SegmentConfig:
+    """Which segmenter ``ssdg segment`` runs.
+
+    Attributes:
+        segmenter: a built-in (hull, bgdiff, grabcut, sam) or an installed plug-in.
+        options: what its factory may use (SAM checkpoint, device).
+    """
+
+    segmenter: str = "bgdiff"
+    options: SegmenterOptions = field(default_factory=SegmenterOptions)
+
+    def create(self) -> Segmenter:
+        """The segmenter (SegmenterError when it is unknown or its backend is missing)."""
+        return create_segmenter(self.segmenter, self.options)
 
 
 def segment_sample(sample: Sample, segmenter: Segmenter, background: Sample | None) -> Sample:

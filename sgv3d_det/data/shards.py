@@ -14,12 +14,14 @@ import cv2
 import numpy as np
 import pyarrow.parquet as pq
 
+from sgv3d_det.errors import InputError
+
 SUPPORTED_SCHEMA_VERSIONS = (1,)
 _COLUMNS = ["sample_id", "camera_id", "kind", "image", "width", "height", "K", "cam_from_ground",
             "objects", "instance_mask"]
 
 
-class ShardSetError(ValueError):
+class ShardSetError(InputError):
     """A directory that is not a complete, readable shard set."""
 
 

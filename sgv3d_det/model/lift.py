@@ -17,8 +17,10 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from sgv3d_det.errors import InputError
 
-class CalibrationError(ValueError):
+
+class CalibrationError(InputError):
     """Calibration with which no pixel of the image can see the ground."""
 
 

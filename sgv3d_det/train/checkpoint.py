@@ -12,13 +12,14 @@ from pathlib import Path
 
 import torch
 
+from sgv3d_det.errors import InputError
 from sgv3d_det import __version__
 from sgv3d_det.config import config_from_dict, config_to_dict
 
 CHECKPOINT_FORMAT = "sgv3d_det.checkpoint/1"
 
 
-class CheckpointError(ValueError):
+class CheckpointError(InputError):
     """A file that is not a usable detector checkpoint for the request."""
 
 

@@ -1,60 +1,60 @@
-"""The self-training loop's plumbing: resumable steps, the AP table and plot."""
+"""The self-training loop's plumbing: resumable steps, typed configs, the AP table and plot."""
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 
-import click
 import numpy as np
 import pytest
 
 from sgv3d_cli.selftrain import (
-    SelfTrainConfig, draw_ap_per_round, format_ap_table, read_ap, student_sources, train_arguments,
+    SelfTrainConfig, detector_config, format_ap_table, read_ap, selftrain_config, student_sources,
 )
-from sgv3d_cli.steps import StepFailed, run_step
+from sgv3d_cli.steps import StepFailed, Steps
+from sgv3d_cli.viz import draw_ap_per_round
+from sgv3d_data.errors import DataError
+from sgv3d_det.presets import tiny
 
 
-def make_group(calls):
-    @click.group()
-    def grp():
-        pass
-
-    @grp.command("make")
-    @click.argument("out")
-    @click.option("--code", type=int, default=0)
-    @click.option("--resume", is_flag=True)
-    def make(out, code, resume):
-        calls.append((out, resume))
-        sys.exit(code)
-
-    return grp
+def recording(calls, code=0):
+    """A step call that records whether it was told it resumes, then returns ``code``."""
+    def call(resuming):
+        calls.append(resuming)
+        return code
+    return call
 
 
 def test_step_runs_once_and_is_skipped_when_done(tmp_path):
     calls = []
-    grp = make_group(calls)
+    steps = Steps(tmp_path / "log", quiet=True)
     out = tmp_path / "a"
-    assert run_step(grp, ["make", out], out, tmp_path / "log", quiet=True)
-    assert not run_step(grp, ["make", out], out, tmp_path / "log", quiet=True)
-    assert calls == [(str(out), False)]
+    assert steps.run("make", out, recording(calls))
+    assert not steps.run("make", out, recording(calls))
+    assert calls == [False]
     assert (tmp_path / "a.done").exists() and "make" in (tmp_path / "log").read_text()
 
 
-def test_rerun_over_an_unfinished_output_adds_the_resume_flag(tmp_path):
+def test_rerun_over_an_unfinished_output_is_told_it_resumes(tmp_path):
     calls = []
     out = tmp_path / "run"
     out.mkdir()  # left behind by an interrupted run, no .done marker
-    run_step(make_group(calls), ["make", out], out, tmp_path / "log", quiet=True, if_unfinished=("--resume",))
-    assert calls == [(str(out), True)]
+    Steps(tmp_path / "log", quiet=True).run("make", out, recording(calls))
+    assert calls == [True]
 
 
-def test_exit_1_counts_as_done_and_exit_2_fails(tmp_path):
-    grp = make_group([])
-    assert run_step(grp, ["make", tmp_path / "x", "--code", 1], tmp_path / "x", tmp_path / "log", quiet=True)
-    with pytest.raises(StepFailed, match="exit code 2"):
-        run_step(grp, ["make", tmp_path / "y", "--code", 2], tmp_path / "y", tmp_path / "log", quiet=True)
+def test_exit_1_counts_as_done_an_input_error_fails_and_a_bug_propagates(tmp_path):
+    steps = Steps(tmp_path / "log", quiet=True)
+    assert steps.run("make", tmp_path / "x", recording([], code=1))
+    assert (tmp_path / "x.done").read_text() == "1\n"
+
+    def bad_input(resuming):
+        raise DataError("labels.txt: NaN in line 3")
+
+    with pytest.raises(StepFailed, match="make failed: labels.txt: NaN"):
+        steps.run("make", tmp_path / "y", bad_input)
     assert not (tmp_path / "y.done").exists()
+    with pytest.raises(ZeroDivisionError):
+        steps.run("make", tmp_path / "z", lambda resuming: 1 / 0)
 
 
 def test_ap_table_and_plot(tmp_path):
@@ -80,8 +80,19 @@ def test_students_train_on_labelled_and_composed_sets_unless_pseudo_frames_are_a
     assert student_sources(*sets, SelfTrainConfig(pseudo_frames=True)) == list(sets)
 
 
-def test_train_arguments_pass_t_fg_only_to_models_with_the_bsm():
-    args = train_arguments(["L"], Path("run"), SelfTrainConfig(t_fg=0.4, seed=3), 7)
-    assert args[args.index("--fg-threshold") + 1] == 0.4 and args[args.index("--epochs") + 1] == 7
-    baseline = train_arguments(["L"], Path("run"), SelfTrainConfig(t_fg=0.4, bsm=False), None)
-    assert "--no-bsm" in baseline and "--fg-threshold" not in baseline and "--epochs" not in baseline
+def test_t_fg_reaches_only_models_with_the_bsm():
+    cfg = detector_config("tiny", epochs=7, seed=3, t_fg=0.4)
+    assert cfg.bsm.fg_threshold == 0.4 and cfg.train.epochs == 7 and cfg.train.seed == 3
+    baseline = detector_config("tiny", bsm=False, t_fg=0.4)
+    assert not baseline.bsm.enabled and baseline.bsm.fg_threshold == tiny().bsm.fg_threshold
+    assert baseline.train.epochs == tiny().train.epochs
+
+
+def test_selftrain_config_gives_each_step_its_typed_config():
+    config = selftrain_config(rounds=2, epochs=6, student_epochs=3, t_conf=0.6, t_iou=0.3, segmenter="hull",
+                              max_height_diff=0.4, images_per_background=5, seed=2)
+    assert (config.teacher.train.epochs, config.student.train.epochs) == (6, 3)
+    assert config.pseudo_label.t_conf == 0.6 and config.segment.segmenter == "hull"
+    assert config.rectify.max_height_diff == 0.4 and config.rectify.include_own_camera
+    assert (config.compose.t_iou, config.compose.images_per_background) == (0.3, 5)
+    assert selftrain_config(epochs=6).student.train.epochs == 6  # students default to the teacher's epochs

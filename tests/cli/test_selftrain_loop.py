@@ -1,0 +1,51 @@
+"""The self-training loop end to end on a tiny synthetic world: library calls, done markers, resume."""
+from __future__ import annotations
+
+from dataclasses import replace
+
+import pytest
+
+from sgv3d_cli.selftrain import checkpoint_of, self_train, selftrain_config
+from sgv3d_data.import_dataset import import_dataset
+from sgv3d_data.jobs import JobOptions
+from sgv3d_data.readers import ImportConfig
+from sgv3d_data.shards import ShardSet
+from sgv3d_data.synth import SynthConfig, generate
+from tests.det.train.helpers import micro_config
+
+
+@pytest.fixture(scope="module")
+def world(tmp_path_factory):
+    root = tmp_path_factory.mktemp("selftrain")
+    generate(root / "world", SynthConfig(scenes=3, heldout_scenes=1, frames=6, width=192, height=128, seed=0))
+    shards = {}
+    for split, kind in (("train", "labeled"), ("unlabeled", "unlabeled"), ("val", "labeled")):
+        shards[split] = root / split
+        import_dataset(root / "world", shards[split], ImportConfig(split=split, kind=kind, allow_empty_labels=True),
+                       JobOptions(progress=False))
+    return shards
+
+
+def test_one_round_runs_as_library_calls_and_resumes_from_its_markers(tmp_path, world):
+    config = selftrain_config(rounds=1, segmenter="hull", images_per_background=2, max_height_diff=5.0)
+    config = replace(config, teacher=micro_config(epochs=1), student=micro_config(epochs=1))
+    out = tmp_path / "loop"
+    table = self_train(world["train"], world["unlabeled"], world["val"], out, config, quiet=True)
+    assert [(row["round"], row["model"]) for row in table] == [(0, "teacher"), (1, "student")]
+    assert set(table[0]) >= {"Car", "Pedestrian", "Cyclist"}
+    for step in ("labeled-masked", "round-0/teacher", "round-1/pseudo", "round-1/rectified", "round-1/composed",
+                 "round-1/student", "round-1/eval.json"):
+        assert (out / f"{step}.done").exists(), step
+    composed = ShardSet(out / "round-1" / "composed")
+    assert len(composed) == 2 and {s.kind for s in composed} == {"composed"}
+    assert checkpoint_of(out / "round-1" / "student").exists() and (out / "ap_per_round.png").exists()
+    log = (out / "steps.log").read_text().splitlines()
+    assert all(line.split("\t")[0] in ("0", "1") for line in log)
+
+    # Interrupted before compose finished: only compose and what depends on it run again.
+    (out / "round-1" / "composed.done").unlink()
+    (out / "round-1" / "student.done").unlink()
+    again = self_train(world["train"], world["unlabeled"], world["val"], out, config, quiet=True)
+    rerun = [line.split("\t")[2] for line in (out / "steps.log").read_text().splitlines()[len(log):]]
+    assert [line.split(" -> ")[0] for line in rerun] == ["compose", "train student"]
+    assert again == table
