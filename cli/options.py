@@ -1,7 +1,7 @@
 """Options and reporting shared by every command (DESIGN section 5).
 
-``@job_options`` adds ``--overwrite --workers --num-shards --shard-index --seed
---quiet --json``; :func:`job_options_from` turns them into a :class:`JobOptions`;
+``@job_options`` adds ``--overwrite --workers --num-shards --shard-index --engine
+--ray-address --seed --quiet --json``; :func:`job_options_from` turns them into a :class:`JobOptions`;
 :func:`report` prints a one-line summary (or JSON) and exits 0 or 1. Usage errors
 exit 2 (click's own convention).
 """
@@ -13,9 +13,11 @@ import sys
 
 import click
 
+from sgv3d_data.engines import ENGINES, RAY_MISSING, ray_installed
 from sgv3d_data.jobs import JobOptions, OutputExistsError
 
-JOB_OPTION_NAMES = ("overwrite", "workers", "num_shards", "shard_index", "seed", "quiet", "json_mode")
+JOB_OPTION_NAMES = ("overwrite", "workers", "num_shards", "shard_index", "engine", "ray_address", "seed", "quiet",
+                    "json_mode")
 
 quiet_option = click.option("--quiet", "-q", is_flag=True, help="No progress bar.")
 json_option = click.option("--json", "json_mode", is_flag=True, help="Print the summary as JSON.")
@@ -34,6 +36,10 @@ def job_options(func):
                      help="Split the work into this many pieces (one per machine)."),
         click.option("--shard-index", type=click.IntRange(min=0), default=0, show_default=True,
                      help="Which piece this run computes."),
+        click.option("--engine", type=click.Choice(ENGINES), default="local", show_default=True,
+                     help="Where the work runs: local processes, or a Ray cluster (pip install 'sgv3d[ray]')."),
+        click.option("--ray-address", default=None, metavar="ADDR",
+                     help="Ray cluster to join with --engine ray (e.g. auto) [default: start a local one]."),
         click.option("--seed", type=int, default=0, show_default=True, help="Random seed."),
         quiet_option,
         json_option,
@@ -50,11 +56,17 @@ def job_options_from(kwargs: dict, **overrides) -> tuple[JobOptions, bool]:
         raise click.BadParameter(
             f"must be smaller than --num-shards ({values['num_shards']})", param_hint="--shard-index"
         )
+    if values["ray_address"] is not None and values["engine"] != "ray":
+        raise click.BadParameter("needs --engine ray", param_hint="--ray-address")
+    if values["engine"] == "ray" and not ray_installed():
+        raise click.UsageError(RAY_MISSING)
     options = JobOptions(
         overwrite=values["overwrite"],
         workers=values["workers"],
         num_shards=values["num_shards"],
         shard_index=values["shard_index"],
+        engine=values["engine"],
+        ray_address=values["ray_address"],
         seed=values["seed"],
         progress=not values["quiet"],
         **overrides,

@@ -16,6 +16,7 @@ node (a shared file system); ``docs/scaling.md`` shows a cluster run.
 """
 from __future__ import annotations
 
+import importlib.util
 import multiprocessing
 from collections.abc import Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -101,12 +102,21 @@ class RayEngine:
             raise
 
 
+#: What to do when Ray is missing.
+RAY_MISSING = "--engine ray needs Ray: pip install 'sgv3d[ray]'"
+
+
+def ray_installed() -> bool:
+    """Whether ``ray`` can be imported (without importing it)."""
+    return importlib.util.find_spec("ray") is not None
+
+
 def import_ray():
     """The ``ray`` module, or an ImportError saying how to install it."""
     try:
         import ray
     except ImportError:
-        raise ImportError("--engine ray needs Ray: pip install 'sgv3d[ray]'") from None
+        raise ImportError(RAY_MISSING) from None
     return ray
 
 
