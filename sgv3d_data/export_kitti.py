@@ -141,7 +141,7 @@ def export_kitti(shards_path, out, *, overwrite: bool = False, progress: bool = 
                     raise DataError(f"duplicate sample id {sample.sample_id!r}")
                 split = file_stem(sample.split) if sample.split is not None else None
                 write_sample_files(training, sample)
-            except ValueError as err:
+            except DataError as err:
                 rejects.add(sample.sample_id, str(shards.path), f"{type(err).__name__}: {err}")
             else:
                 camera_ids[sample.sample_id] = sample.camera_id

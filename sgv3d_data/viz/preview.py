@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from sgv3d_data.errors import DataError
 from sgv3d_data.imageio import decode_instance_mask, decode_rgb, decode_valid_mask
 from sgv3d_data.jobs import RejectLog
 from sgv3d_data.outdir import file_stem, staged_output_dir
@@ -106,7 +107,7 @@ def write_previews(
             try:
                 path = Path(tmp) / f"{file_stem(sample.sample_id)}.png"
                 preview = render_preview(sample)
-            except ValueError as err:
+            except DataError as err:
                 rejects.add(sample.sample_id, str(shards.path), f"{type(err).__name__}: {err}")
             else:
                 save_png(path, preview)
