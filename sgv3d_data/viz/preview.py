@@ -43,7 +43,7 @@ def render_preview(sample: Sample, *, max_height: int = 720, bev_range=((0.0, 10
     Drawing happens at the stored resolution, then the camera view is shrunk to at most
     ``max_height`` rows; the BEV plot (``bev_range`` = x and y ranges in G, metres) is
     rendered at that height. Scores are printed when any object has a score below 1.
-    Raises ValueError (GeometryError, ImageDecodeError) on a bad calibration or image.
+    Raises DataError (GeometryError, ImageDecodeError) on a bad calibration or image.
     """
     camera = sample.camera
     image = decode_rgb(sample.image)
