@@ -1,4 +1,7 @@
-"""Engines: local processes (spawn) and Ray write the same shard set from the same plan."""
+"""Engines: Ray writes the same shard set as the local engine from the same plan.
+
+(Local ``spawn``-started workers against one process: ``tests/test_jobs.py`` and
+``tests/pipeline/test_step_work.py``.)"""
 from __future__ import annotations
 
 import json
@@ -49,14 +52,13 @@ def shard_set_content(out):
 def test_ray_writes_the_same_shard_set_as_local_processes(tmp_path):
     ray = pytest.importorskip("ray")
     serial = shard_set_content(compose(tmp_path, "serial"))
-    spawned = shard_set_content(compose(tmp_path, "spawned", workers=2))
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     try:
         on_ray = shard_set_content(compose(tmp_path, "ray", engine="ray"))
     finally:
         ray.shutdown()
     assert len(serial[0]) == 3 and len(serial[1]) == 6
-    assert spawned == serial and on_ray == serial
+    assert on_ray == serial
 
 
 def test_engine_options_of_a_command(tmp_path):

@@ -65,22 +65,12 @@ def test_pieces_and_workers_give_the_same_rows(tmp_path, job):
         piece = run_shard_job(tmp_path / "split", items, process, command="test", arguments={},
                               options=JobOptions(items_per_part=2, num_shards=3, shard_index=index, progress=False))
         assert piece.complete == (index == 2)
+    assert pickle.loads(pickle.dumps(process)) == process  # the local engine's workers start with spawn
     run_shard_job(tmp_path / "workers", items, process, options=JobOptions(items_per_part=2, workers=2, progress=False),
                   command="test", arguments={})
     assert _content(tmp_path / "one") == _content(tmp_path / "split") == _content(tmp_path / "workers")
     provenance = {s.sample_id: s.provenance for s in ShardSet(tmp_path / "one")}
     assert provenance == {s.sample_id: s.provenance for s in ShardSet(tmp_path / "workers")}
-
-
-def test_workers_run_under_spawn_with_picklable_work(tmp_path, job):
-    items, work = job
-    assert pickle.loads(pickle.dumps(work)) == work
-    opts = JobOptions(items_per_part=3, workers=2, progress=False)  # the local engine starts with spawn
-    result = run_shard_job(tmp_path / "w", items, work, options=opts, command="test", arguments={})
-    assert result.complete and result.rows == 9 and len(result.rejected) == 1
-    serial = run_shard_job(tmp_path / "s", items, work, options=JobOptions(items_per_part=3, progress=False),
-                           command="test", arguments={})
-    assert _content(tmp_path / "w") == _content(tmp_path / "s") and serial.rejected == result.rejected
 
 
 def test_a_data_error_rejects_its_item_but_a_numpy_value_error_is_a_bug(tmp_path, job):
