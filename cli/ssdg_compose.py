@@ -6,6 +6,7 @@ from pathlib import Path
 import click
 
 from sgv3d_cli.options import fail_on_existing_output, job_options, job_options_from, report
+from sgv3d_data.errors import DataError
 from sgv3d_data.pipeline.compose import MAX_FEATHER_PX, ComposeConfig
 from sgv3d_data.pipeline.compose_step import compose_shards
 
@@ -40,6 +41,6 @@ def command(rectified, backgrounds, out, t_iou, sources_per_image, images_per_ba
                            harmonise=harmonise, image_format=image_format)
     try:
         result = compose_shards(rectified, backgrounds, out, config, options)
-    except ValueError as err:
+    except DataError as err:
         raise click.UsageError(str(err)) from None
     report(result.summary, result.exit_code, json_mode)

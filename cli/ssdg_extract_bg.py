@@ -6,6 +6,7 @@ from pathlib import Path
 import click
 
 from sgv3d_cli.options import fail_on_existing_output, job_options, job_options_from, report
+from sgv3d_data.errors import DataError
 from sgv3d_data.pipeline.background import BackgroundConfig
 from sgv3d_data.pipeline.background_step import extract_backgrounds
 
@@ -32,6 +33,6 @@ def command(shards, out, max_frames, mask_objects, dilate_px, **kwargs):
     config = BackgroundConfig(max_frames=max_frames, mask_objects=mask_objects, dilate_px=dilate_px)
     try:
         result = extract_backgrounds(shards, out, config, options)
-    except ValueError as err:
+    except DataError as err:
         raise click.UsageError(str(err)) from None
     report(result.summary, result.exit_code, json_mode)

@@ -6,6 +6,7 @@ from pathlib import Path
 import click
 
 from sgv3d_cli.options import fail_on_existing_output, job_options, job_options_from, report
+from sgv3d_data.errors import DataError
 from sgv3d_data.import_dataset import import_dataset
 from sgv3d_data.readers import FORMATS, ImportConfig
 
@@ -33,7 +34,7 @@ def command(src, out, fmt, split, kind, unknown_as_other, allow_empty_labels, ve
                           allow_empty_labels=allow_empty_labels, verify_images=verify_images)
     try:
         result, notes = import_dataset(src, out, config, options)
-    except (FileNotFoundError, ValueError) as err:
+    except (FileNotFoundError, DataError) as err:
         raise click.UsageError(str(err)) from None
     for note in notes:
         click.echo(note, err=True)

@@ -6,6 +6,7 @@ from pathlib import Path
 import click
 
 from sgv3d_cli.options import fail_on_existing_output, job_options, job_options_from, report
+from sgv3d_data.errors import DataError
 from sgv3d_data.pipeline.pseudo_label import PseudoLabelConfig
 from sgv3d_data.pipeline.pseudo_label_step import pseudo_label_shards
 
@@ -28,7 +29,7 @@ def command(shards, predictions, out, t_conf, **kwargs):
     options, json_mode = job_options_from(kwargs)
     try:
         result, unmatched = pseudo_label_shards(shards, predictions, out, PseudoLabelConfig(t_conf=t_conf), options)
-    except ValueError as err:
+    except DataError as err:
         raise click.UsageError(str(err)) from None
     summary = dict(result.summary, unmatched_predictions=unmatched)
     if unmatched:

@@ -6,6 +6,7 @@ from pathlib import Path
 import click
 
 from sgv3d_cli.options import fail_on_existing_output, job_options, job_options_from, report
+from sgv3d_data.errors import DataError
 from sgv3d_data.pipeline.rectify import RectifyConfig
 from sgv3d_data.pipeline.rectify_step import rectify_shards
 
@@ -31,7 +32,7 @@ def command(shards, backgrounds, out, max_height_diff, include_own_camera, image
                            image_format=image_format)
     try:
         result, plan = rectify_shards(list(shards), backgrounds, out, config, options)
-    except ValueError as err:
+    except DataError as err:
         raise click.UsageError(str(err)) from None
     summary = dict(result.summary, skipped_height=plan.skipped_height)
     if plan.skipped_height:

@@ -6,6 +6,7 @@ from pathlib import Path
 import click
 
 from sgv3d_cli.options import device_option, fail_on_existing_output, job_options, job_options_from, report
+from sgv3d_data.errors import DataError
 from sgv3d_data.pipeline.segment_step import segment_shards
 from sgv3d_data.pipeline.segmenters import SegmenterError, SegmenterOptions, available_segmenters, create_segmenter
 
@@ -36,6 +37,6 @@ def command(shards, out, name, backgrounds, sam_checkpoint, device, **kwargs):
                                  param_hint="--segmenter") from None
     try:
         result = segment_shards(shards, out, segmenter, options, backgrounds)
-    except ValueError as err:
+    except DataError as err:
         raise click.UsageError(str(err)) from None
     report(result.summary, result.exit_code, json_mode)

@@ -13,7 +13,7 @@ from sgv3d_data.imageio import decode_rgb, encode_instance_mask
 from sgv3d_data.jobs import ItemContext, JobOptions, JobResult, run_shard_job
 from sgv3d_data.pipeline.rows import RowLocation, decoded_image, load_backgrounds, read_row, row_index
 from sgv3d_data.pipeline.segment import segment_arrays
-from sgv3d_data.pipeline.segmenters import Segmenter, SegmenterOptions, create_segmenter
+from sgv3d_data.pipeline.segmenters import Segmenter, SegmenterError, SegmenterOptions, create_segmenter
 from sgv3d_data.sample import Sample
 from sgv3d_data.shards.reader import ShardSet
 
@@ -85,7 +85,7 @@ def segment_shards(shards, out, segmenter: Segmenter, options: JobOptions, backg
     """Segment every row of ``shards`` into the shard set ``out``."""
     backgrounds = load_backgrounds(backgrounds_path) if backgrounds_path else {}
     if segmenter.needs_background and not backgrounds:
-        raise ValueError(f"segmenter {segmenter.name!r} needs --backgrounds (a shard set from `ssdg extract-bg`)")
+        raise SegmenterError(f"segmenter {segmenter.name!r} needs --backgrounds (a shard set from `ssdg extract-bg`)")
     items = row_index(ShardSet(shards))
     work = SegmentWork(segmenter, backgrounds, None if backgrounds_path is None else str(backgrounds_path))
     arguments = {"shards": str(shards), "segmenter": segmenter.name,
