@@ -8,7 +8,7 @@ import click
 from sgv3d_cli.options import device_option, quiet_option
 from sgv3d_cli.selftrain import format_ap_table, self_train, selftrain_config
 from sgv3d_cli.steps import StepFailed
-from sgv3d_data.pipeline.segmenters import SegmenterError, available_segmenters
+from sgv3d_data.pipeline.segmenters import SegmenterError
 from sgv3d_det.presets import PRESETS
 
 _shards = click.Path(exists=True, file_okay=False, path_type=Path)
@@ -56,8 +56,7 @@ def command(labeled, unlabeled, val, out, rounds, preset, epochs, student_epochs
     try:
         config.segment.create()
     except SegmenterError as err:
-        raise click.BadParameter(f"{err} (available: {', '.join(available_segmenters())})",
-                                 param_hint="--segmenter") from None
+        raise click.BadParameter(str(err), param_hint="--segmenter") from None
     try:
         table = self_train(labeled, unlabeled, val, out, config, quiet=quiet)
     except StepFailed as err:
