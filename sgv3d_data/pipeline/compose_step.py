@@ -19,11 +19,12 @@ from sgv3d_data.jobs import ItemContext, JobOptions, JobResult, run_shard_job
 from sgv3d_data.pipeline.compose import ComposeConfig, SourceLayer, compose_layers
 from sgv3d_data.pipeline.masks import object_depths
 from sgv3d_data.pipeline.rows import (
+    BackgroundRows,
+    Memo,
     RowLocation,
     decoded_image,
     decoded_instance_mask,
     decoded_valid_mask,
-    load_backgrounds,
     read_row,
     row_index,
 )
@@ -43,7 +44,7 @@ class ComposeItem:
     problem: str = ""
 
 
-def plan_items(sources: list[RowLocation], backgrounds: dict[str, Sample], config: ComposeConfig):
+def plan_items(sources: list[RowLocation], backgrounds: BackgroundRows, config: ComposeConfig):
     """The work items and the usable sources per camera (see the module docstring)."""
     items: list[ComposeItem] = []
     pools: dict[str, list[RowLocation]] = defaultdict(list)
@@ -124,16 +125,16 @@ class ComposeWork:
     """The per-item work of ``ssdg compose``: one composed image, or one rejected input.
 
     Attributes:
-        backgrounds: ``{camera_id: background row}``.
+        backgrounds: the cameras' background rows.
         pools: ``{camera_id: usable rectified sources}`` (from :func:`plan_items`).
         config: the composition settings.
         decoded: memo of decoded backgrounds, per process (not configuration).
     """
 
-    backgrounds: dict[str, Sample]
+    backgrounds: BackgroundRows
     pools: dict[str, list[RowLocation]]
     config: ComposeConfig
-    decoded: dict[str, np.ndarray] = field(default_factory=dict, compare=False, repr=False)
+    decoded: Memo = field(default_factory=lambda: Memo(capacity=4), compare=False, repr=False)
 
     def __call__(self, item: ComposeItem, ctx: ItemContext) -> list[Sample]:
         if item.problem:
@@ -141,10 +142,9 @@ class ComposeWork:
         pool = self.pools[item.camera_id]
         picked = ctx.rng.choice(len(pool), size=min(self.config.sources_per_image, len(pool)), replace=False)
         sources = [read_row(pool[i]) for i in sorted(picked)]
-        background = self.backgrounds[item.camera_id]
-        if item.camera_id not in self.decoded:
-            self.decoded[item.camera_id] = decoded_image(background)
-        return [compose_image(background, sources, self.config, ctx.rng, item.index, self.decoded[item.camera_id])]
+        background = self.backgrounds.row(item.camera_id)
+        image = self.decoded.get(item.camera_id, lambda: decoded_image(background))
+        return [compose_image(background, sources, self.config, ctx.rng, item.index, image)]
 
     def describe(self, item: ComposeItem) -> str:
         return item.where or f"{item.camera_id} image {item.index}"
@@ -152,7 +152,7 @@ class ComposeWork:
 
 def compose_shards(rectified, backgrounds_path, out, config: ComposeConfig, options: JobOptions) -> JobResult:
     """Compose images from the rectified shard set onto each background; write ``out``."""
-    backgrounds = load_backgrounds(backgrounds_path)
+    backgrounds = BackgroundRows.open(backgrounds_path)
     items, pools = plan_items(row_index(ShardSet(rectified)), backgrounds, config)
     work = ComposeWork(backgrounds, pools, config)
     arguments = {"rectified": str(rectified), "backgrounds": str(backgrounds_path), "t_iou": config.t_iou,

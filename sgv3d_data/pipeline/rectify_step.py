@@ -17,11 +17,11 @@ from sgv3d_data.imageio import encode_instance_mask, encode_rgb, encode_valid_ma
 from sgv3d_data.jobs import ItemContext, JobOptions, JobResult, run_shard_job
 from sgv3d_data.pipeline.rectify import RectifyConfig, rectify_arrays
 from sgv3d_data.pipeline.rows import (
+    BackgroundRows,
     RowLocation,
     decoded_image,
     decoded_instance_mask,
     decoded_valid_mask,
-    load_backgrounds,
     read_row,
     row_index,
 )
@@ -39,7 +39,7 @@ class RectifyPlan:
     skipped_height: int
 
 
-def plan_pairs(sources: list[RowLocation], backgrounds: dict[str, Sample], config: RectifyConfig) -> RectifyPlan:
+def plan_pairs(sources: list[RowLocation], backgrounds: BackgroundRows, config: RectifyConfig) -> RectifyPlan:
     """Pairs in a deterministic order: sources in shard order, cameras sorted."""
     pairs, skipped = [], 0
     for loc in sources:
@@ -114,14 +114,14 @@ class RectifyWork:
     ``valid_masks`` is a memo of encoded valid masks, per process (not configuration).
     """
 
-    backgrounds: dict[str, Sample]
+    backgrounds: BackgroundRows
     config: RectifyConfig
     valid_masks: EncodedValidMasks = field(default_factory=EncodedValidMasks, compare=False, repr=False)
 
     def __call__(self, pair: tuple[RowLocation, str], ctx: ItemContext) -> list[Sample]:
         loc, cam = pair
         try:
-            return [rectify_sample(read_row(loc), self.backgrounds[cam], self.config, self.valid_masks)]
+            return [rectify_sample(read_row(loc), self.backgrounds.row(cam), self.config, self.valid_masks)]
         except DataError as err:
             raise Rejected(loc.sample_id, f"into camera {cam!r}: {err}") from None
 
@@ -133,7 +133,7 @@ def rectify_shards(shards, backgrounds_path, out, config: RectifyConfig, options
     """Rectify every row of the shard sets ``shards`` (one path or a list) into each camera
     of ``backgrounds_path``; write ``out``. Sample ids must be unique across the sets."""
     shards = [shards] if isinstance(shards, (str, Path)) else list(shards)
-    backgrounds = load_backgrounds(backgrounds_path)
+    backgrounds = BackgroundRows.open(backgrounds_path)
     sources = [loc for path in shards for loc in row_index(ShardSet(path))]
     duplicated = sorted(sid for sid, n in Counter(loc.sample_id for loc in sources).items() if n > 1)
     if duplicated:

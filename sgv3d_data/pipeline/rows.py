@@ -5,13 +5,16 @@
 * Working: :func:`read_row` reads the one row group holding a row and keeps the last
   two groups cached (per process); ``decoded_image`` / ``decoded_instance_mask`` /
   ``decoded_valid_mask`` decode its arrays and check them against the row.
-* :func:`load_backgrounds`: the ``kind=background`` rows of a set, one per camera.
+* :class:`BackgroundRows`: the ``kind=background`` rows of a set, one per camera,
+  located when planning and read (memoised) when an item needs one.
 
 Every problem with the input raises :class:`~sgv3d_data.errors.DataError`.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections import OrderedDict
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
 from functools import lru_cache
 
 import numpy as np
@@ -112,17 +115,72 @@ def decoded_valid_mask(sample: Sample) -> np.ndarray:
     return mask
 
 
-def load_backgrounds(path) -> dict[str, Sample]:
-    """``{camera_id: background row}`` of a shard set of ``kind=background`` rows.
+class Memo:
+    """A small per-process memo of the last ``capacity`` values computed for a key (not configuration).
 
-    Raises DataError when a row is not a background or a camera has two backgrounds.
+    >>> memo = Memo(capacity=2)
+    >>> [memo.get(k, lambda: k * 10) for k in (1, 2, 1, 3)], sorted(memo.values)
+    ([10, 20, 10, 30], [1, 3])
     """
-    out: dict[str, Sample] = {}
-    for sample in ShardSet(path):
-        if sample.kind != "background":
-            raise DataError(f"{path}: row {sample.sample_id!r} is kind={sample.kind!r}, expected background rows")
-        if sample.camera_id in out:
-            raise DataError(f"{path}: camera {sample.camera_id!r} has two backgrounds "
-                            f"({out[sample.camera_id].sample_id!r}, {sample.sample_id!r})")
-        out[sample.camera_id] = sample
-    return out
+
+    def __init__(self, capacity: int = 16):
+        self.capacity = capacity
+        self.values: OrderedDict = OrderedDict()
+
+    def get(self, key, compute: Callable[[], object]):
+        """The value for ``key``, computed by ``compute()`` when it is not held."""
+        if key in self.values:
+            self.values.move_to_end(key)
+        else:
+            self.values[key] = compute()
+            if len(self.values) > self.capacity:
+                self.values.popitem(last=False)
+        return self.values[key]
+
+
+@dataclass(frozen=True)
+class BackgroundRows(Mapping):
+    """The background rows of a shard set, one per camera: located for planning, read for work.
+
+    A mapping ``{camera_id: RowLocation}`` (width, height, camera height, sample id: what
+    plans need, no image read); :meth:`row` reads one camera's :class:`Sample` when an
+    item needs it (memoised per process). Picklable and small, so it travels with a
+    step's per-item work to any worker, however many cameras the set holds.
+
+    Attributes:
+        path: the background shard set.
+        locations: ``{camera_id: location of its background row}``.
+    """
+
+    path: str
+    locations: dict[str, RowLocation]
+    rows: Memo = field(default_factory=lambda: Memo(capacity=64), compare=False, repr=False)
+
+    @staticmethod
+    def open(path) -> "BackgroundRows":
+        """Index the ``kind=background`` rows of ``path``.
+
+        Raises DataError when a row is not a background or a camera has two backgrounds.
+        """
+        locations: dict[str, RowLocation] = {}
+        for loc in row_index(ShardSet(path)):
+            if loc.kind != "background":
+                raise DataError(f"{path}: row {loc.sample_id!r} is kind={loc.kind!r}, expected background rows")
+            if loc.camera_id in locations:
+                raise DataError(f"{path}: camera {loc.camera_id!r} has two backgrounds "
+                                f"({locations[loc.camera_id].sample_id!r}, {loc.sample_id!r})")
+            locations[loc.camera_id] = loc
+        return BackgroundRows(str(path), locations)
+
+    def __getitem__(self, camera_id: str) -> RowLocation:
+        return self.locations[camera_id]
+
+    def __iter__(self):
+        return iter(self.locations)
+
+    def __len__(self) -> int:
+        return len(self.locations)
+
+    def row(self, camera_id: str) -> Sample:
+        """The background :class:`Sample` of ``camera_id``."""
+        return self.rows.get(camera_id, lambda: read_row(self.locations[camera_id]))

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 from sgv3d_data.errors import DataError, Rejected
 from sgv3d_data.imageio import decode_rgb, encode_instance_mask
 from sgv3d_data.jobs import ItemContext, JobOptions, JobResult, run_shard_job
-from sgv3d_data.pipeline.rows import RowLocation, decoded_image, load_backgrounds, read_row, row_index
+from sgv3d_data.pipeline.rows import BackgroundRows, RowLocation, decoded_image, read_row, row_index
 from sgv3d_data.pipeline.segment import segment_arrays
 from sgv3d_data.pipeline.segmenters import Segmenter, SegmenterError, SegmenterOptions, create_segmenter
 from sgv3d_data.sample import Sample
@@ -60,18 +60,19 @@ class SegmentWork:
 
     Attributes:
         segmenter: the mask maker (picklable: built-ins hold only their settings).
-        backgrounds: ``{camera_id: background row}`` (empty when none were given).
-        backgrounds_path: where they came from, for messages.
+        backgrounds: the cameras' background rows, or None when none were given.
     """
 
     segmenter: Segmenter
-    backgrounds: dict[str, Sample]
-    backgrounds_path: str | None = None
+    backgrounds: BackgroundRows | None = None
 
     def __call__(self, loc: RowLocation, ctx: ItemContext) -> list[Sample]:
-        background = self.backgrounds.get(loc.camera_id)
-        if self.segmenter.needs_background and background is None:
-            raise Rejected(loc.sample_id, f"no background for camera {loc.camera_id!r} in {self.backgrounds_path}")
+        background = None
+        if self.backgrounds is not None and loc.camera_id in self.backgrounds:
+            background = self.backgrounds.row(loc.camera_id)
+        elif self.segmenter.needs_background:
+            where = None if self.backgrounds is None else self.backgrounds.path
+            raise Rejected(loc.sample_id, f"no background for camera {loc.camera_id!r} in {where}")
         try:
             return [segment_sample(read_row(loc), self.segmenter, background)]
         except DataError as err:
@@ -83,11 +84,11 @@ class SegmentWork:
 
 def segment_shards(shards, out, segmenter: Segmenter, options: JobOptions, backgrounds_path=None) -> JobResult:
     """Segment every row of ``shards`` into the shard set ``out``."""
-    backgrounds = load_backgrounds(backgrounds_path) if backgrounds_path else {}
+    backgrounds = BackgroundRows.open(backgrounds_path) if backgrounds_path else None
     if segmenter.needs_background and not backgrounds:
         raise SegmenterError(f"segmenter {segmenter.name!r} needs --backgrounds (a shard set from `ssdg extract-bg`)")
     items = row_index(ShardSet(shards))
-    work = SegmentWork(segmenter, backgrounds, None if backgrounds_path is None else str(backgrounds_path))
+    work = SegmentWork(segmenter, backgrounds)
     arguments = {"shards": str(shards), "segmenter": segmenter.name,
                  "backgrounds": None if backgrounds_path is None else str(backgrounds_path)}
     return run_shard_job(out, items, work, options=options, command=COMMAND, arguments=arguments,

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 
+from sgv3d_data.errors import DataError
 from sgv3d_data.jobs import ItemContext, JobOptions
 from sgv3d_data.pipeline.background import BackgroundConfig
 from sgv3d_data.pipeline.background_step import BackgroundWork, CameraFrames
@@ -16,7 +17,7 @@ from sgv3d_data.pipeline.pseudo_label import PseudoLabelConfig
 from sgv3d_data.pipeline.pseudo_label_step import Predictions, PseudoLabelWork
 from sgv3d_data.pipeline.rectify import RectifyConfig
 from sgv3d_data.pipeline.rectify_step import RectifyWork
-from sgv3d_data.pipeline.rows import load_backgrounds, row_index
+from sgv3d_data.pipeline.rows import BackgroundRows, row_index
 from sgv3d_data.pipeline.segment_step import SegmentConfig, SegmentWork, segment_shards
 from sgv3d_data.pipeline.segmenters.registry import BUILTINS
 from sgv3d_data.shards.reader import ShardSet
@@ -38,12 +39,12 @@ def sets(tmp_path_factory):
 
 def works(root: Path, frames: Path, backgrounds: Path, predictions: Path):
     """``(name, work, item)`` for every step."""
-    locs, bgs = row_index(ShardSet(frames)), load_backgrounds(backgrounds)
+    locs, bgs = row_index(ShardSet(frames)), BackgroundRows.open(backgrounds)
     yield "extract-bg", BackgroundWork(BackgroundConfig(), root / "bg-out"), CameraFrames("cam0", tuple(locs))
     yield "pseudo-label", PseudoLabelWork(Predictions.open(predictions), PseudoLabelConfig()), locs[1]
     for name in sorted(BUILTINS):
         if name != "sam":  # needs a checkpoint
-            yield f"segment {name}", SegmentWork(SegmentConfig(name).create(), bgs, str(backgrounds)), locs[1]
+            yield f"segment {name}", SegmentWork(SegmentConfig(name).create(), bgs), locs[1]
     yield "rectify", RectifyWork(bgs, RectifyConfig(include_own_camera=True)), (locs[1], "cam0")
     yield "compose", ComposeWork(bgs, {"cam0": locs}, ComposeConfig()), ComposeItem("cam0", index=0)
 
@@ -65,3 +66,17 @@ def test_segment_runs_in_spawned_workers_with_the_serial_result(sets):
                        JobOptions(workers=workers, items_per_part=1, progress=False), backgrounds)
         rows[name] = [(s.sample_id, s.instance_mask, s.objects.box2d.tobytes()) for s in ShardSet(root / name)]
     assert len(rows["serial"]) == 4 and rows["spawned"] == rows["serial"]
+
+
+def test_background_rows_are_located_then_read_and_bad_sets_are_refused(sets, tmp_path):
+    _, frames, backgrounds, _ = sets
+    bgs = BackgroundRows.open(backgrounds)
+    assert list(bgs) == ["cam0"] and bgs["cam0"].sample_id == "background@cam0" and bgs["cam0"].width == CAM.width
+    assert bgs.row("cam0").image == next(iter(ShardSet(backgrounds))).image
+    assert pickle.loads(pickle.dumps(bgs)).row("cam0").sample_id == "background@cam0"
+    with pytest.raises(DataError, match="kind='labeled', expected background rows"):
+        BackgroundRows.open(frames)
+    twice = write_shard_set(tmp_path / "twice", [toy_sample(f"background@cam0-{i}", CAM, [], [], kind="background")
+                                                 for i in range(2)])
+    with pytest.raises(DataError, match="camera 'cam0' has two backgrounds"):
+        BackgroundRows.open(twice)
