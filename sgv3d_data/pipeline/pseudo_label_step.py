@@ -1,6 +1,6 @@
 """``ssdg pseudo-label``: ``kind=pseudo`` rows from frames and a teacher's predictions (Eq. 9).
 
-Work item = one frame. A frame without a prediction is rejected with that reason (not
+Work item = one frame with its own predictions (:class:`PseudoItem`). A frame without a prediction is rejected with that reason (not
 silently dropped); a frame whose predictions are all below T_conf becomes a pseudo row
 with no objects. Instance masks are removed (they described the old objects).
 """
@@ -24,18 +24,26 @@ COMMAND = "ssdg pseudo-label"
 
 @dataclass(frozen=True)
 class Predictions:
-    """Where each sample's predictions are: KITTI files by stem, or rows of a shard set."""
+    """Where each sample's predictions are: KITTI files by stem, or rows of a shard set.
+
+    Attributes:
+        path: the predictions folder or shard set.
+        kitti_files: ``{sample_id: label file}`` (a folder of KITTI files).
+        shard_rows: ``{sample_id: row location}`` (a shard set).
+        shard_set: whether ``path`` is a shard set.
+    """
 
     path: Path
     kitti_files: dict[str, Path]
     shard_rows: dict[str, RowLocation]
+    shard_set: bool = False
 
     @staticmethod
     def open(path) -> "Predictions":
         """A shard set when ``path`` has a manifest, else a folder of ``<sample_id>.txt`` KITTI files."""
         path = Path(path)
         if (path / MANIFEST_NAME).exists():
-            return Predictions(path, {}, {loc.sample_id: loc for loc in row_index(ShardSet(path))})
+            return Predictions(path, {}, {loc.sample_id: loc for loc in row_index(ShardSet(path))}, True)
         if not path.is_dir():
             raise DataError(f"{path}: predictions must be a folder of KITTI label files or a shard set")
         return Predictions(path, {p.stem: p for p in sorted(path.glob("*.txt"))}, {})
@@ -43,6 +51,13 @@ class Predictions:
     @property
     def sample_ids(self) -> set[str]:
         return set(self.kitti_files) | set(self.shard_rows)
+
+    def of(self, sample_id: str) -> "Predictions":
+        """Only ``sample_id``'s predictions (what its work item carries)."""
+        def one(found: dict) -> dict:
+            return {sample_id: found[sample_id]} if sample_id in found else {}
+
+        return Predictions(self.path, one(self.kitti_files), one(self.shard_rows), self.shard_set)
 
 
 def pseudo_sample(sample: Sample, predictions: Predictions, config: PseudoLabelConfig) -> Sample:
@@ -62,7 +77,7 @@ def pseudo_sample(sample: Sample, predictions: Predictions, config: PseudoLabelC
         objects = with_projection(pred.objects, camera)
         source = f"{predictions.path}:{pred.sample_id}"
     else:
-        what = "file" if not predictions.shard_rows else "row"
+        what = "row" if predictions.shard_set else "file"
         raise Rejected(sample.sample_id, f"no prediction {what} for this sample in {predictions.path}")
     kept = confident(objects, config)
     provenance = {"command": COMMAND, "parents": [sample.sample_id], "predictions": source,
@@ -72,26 +87,34 @@ def pseudo_sample(sample: Sample, predictions: Predictions, config: PseudoLabelC
 
 
 @dataclass(frozen=True)
+class PseudoItem:
+    """One work item: a frame and its own predictions."""
+
+    frame: RowLocation
+    predictions: Predictions
+
+
+@dataclass(frozen=True)
 class PseudoLabelWork:
     """The per-item work of ``ssdg pseudo-label``: one frame's pseudo row."""
 
-    predictions: Predictions
     config: PseudoLabelConfig
 
-    def __call__(self, loc: RowLocation, ctx: ItemContext) -> list[Sample]:
-        return [pseudo_sample(read_row(loc), self.predictions, self.config)]
+    def __call__(self, item: PseudoItem, ctx: ItemContext) -> list[Sample]:
+        return [pseudo_sample(read_row(item.frame), item.predictions, self.config)]
 
-    def describe(self, loc: RowLocation) -> str:
-        return loc.sample_id
+    def describe(self, item: PseudoItem) -> str:
+        return item.frame.sample_id
 
 
 def pseudo_label_shards(shards, predictions_path, out, config: PseudoLabelConfig,
                         options: JobOptions) -> tuple[JobResult, int]:
     """Write pseudo rows for every frame of ``shards``; returns the result and the number of unmatched predictions."""
-    items = row_index(ShardSet(shards))
+    frames = row_index(ShardSet(shards))
     predictions = Predictions.open(predictions_path)
-    unmatched = len(predictions.sample_ids - {loc.sample_id for loc in items})
-    work = PseudoLabelWork(predictions, config)
+    unmatched = len(predictions.sample_ids - {loc.sample_id for loc in frames})
+    items = [PseudoItem(loc, predictions.of(loc.sample_id)) for loc in frames]
+    work = PseudoLabelWork(config)
     arguments = {"shards": str(shards), "predictions": str(predictions_path), "t_conf": config.t_conf}
     result = run_shard_job(out, items, work, options=options, command=COMMAND, arguments=arguments,
                            describe=work.describe)

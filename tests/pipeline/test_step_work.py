@@ -14,7 +14,7 @@ from sgv3d_data.pipeline.background_step import BackgroundWork, CameraFrames
 from sgv3d_data.pipeline.compose import ComposeConfig
 from sgv3d_data.pipeline.compose_step import ComposeItem, ComposeWork
 from sgv3d_data.pipeline.pseudo_label import PseudoLabelConfig
-from sgv3d_data.pipeline.pseudo_label_step import Predictions, PseudoLabelWork
+from sgv3d_data.pipeline.pseudo_label_step import Predictions, PseudoItem, PseudoLabelWork
 from sgv3d_data.pipeline.rectify import RectifyConfig
 from sgv3d_data.pipeline.rectify_step import RectifyWork
 from sgv3d_data.pipeline.rows import BackgroundRows, row_index
@@ -41,7 +41,8 @@ def works(root: Path, frames: Path, backgrounds: Path, predictions: Path):
     """``(name, work, item)`` for every step."""
     locs, bgs = row_index(ShardSet(frames)), BackgroundRows.open(backgrounds)
     yield "extract-bg", BackgroundWork(BackgroundConfig(), root / "bg-out"), CameraFrames("cam0", tuple(locs))
-    yield "pseudo-label", PseudoLabelWork(Predictions.open(predictions), PseudoLabelConfig()), locs[1]
+    item = PseudoItem(locs[1], Predictions.open(predictions).of(locs[1].sample_id))
+    yield "pseudo-label", PseudoLabelWork(PseudoLabelConfig()), item
     for name in sorted(BUILTINS):
         if name != "sam":  # needs a checkpoint
             yield f"segment {name}", SegmentWork(SegmentConfig(name).create(), bgs), locs[1]
