@@ -36,16 +36,18 @@ COMMAND = "ssdg compose"
 
 @dataclass(frozen=True)
 class ComposeItem:
-    """One work item: an image to compose (``index`` >= 0) or an input to reject (``problem``)."""
+    """One work item: an image to compose (``index`` >= 0, drawing from ``pool``) or an input
+    to reject (``problem``). The images of a camera share one ``pool`` tuple."""
 
     camera_id: str
     index: int = -1
     where: str = ""
     problem: str = ""
+    pool: tuple[RowLocation, ...] = ()
 
 
-def plan_items(sources: list[RowLocation], backgrounds: BackgroundRows, config: ComposeConfig):
-    """The work items and the usable sources per camera (see the module docstring)."""
+def plan_items(sources: list[RowLocation], backgrounds: BackgroundRows, config: ComposeConfig) -> list[ComposeItem]:
+    """The work items, each image with its camera's usable sources (see the module docstring)."""
     items: list[ComposeItem] = []
     pools: dict[str, list[RowLocation]] = defaultdict(list)
     for loc in sources:
@@ -68,8 +70,9 @@ def plan_items(sources: list[RowLocation], backgrounds: BackgroundRows, config: 
                                      problem=f"no usable rectified sources for camera {cam!r}"))
             continue
         n = config.images_per_background or -(-len(pools[cam]) // config.sources_per_image)
-        items += [ComposeItem(cam, index=j) for j in range(n)]
-    return items, dict(pools)
+        pool = tuple(pools[cam])
+        items += [ComposeItem(cam, index=j, pool=pool) for j in range(n)]
+    return items
 
 
 def layer_of(sample: Sample) -> SourceLayer:
@@ -126,20 +129,18 @@ class ComposeWork:
 
     Attributes:
         backgrounds: the cameras' background rows.
-        pools: ``{camera_id: usable rectified sources}`` (from :func:`plan_items`).
         config: the composition settings.
         decoded: memo of decoded backgrounds, per process (not configuration).
     """
 
     backgrounds: BackgroundRows
-    pools: dict[str, list[RowLocation]]
     config: ComposeConfig
     decoded: Memo = field(default_factory=lambda: Memo(capacity=4), compare=False, repr=False)
 
     def __call__(self, item: ComposeItem, ctx: ItemContext) -> list[Sample]:
         if item.problem:
             raise Rejected(item.where, item.problem)
-        pool = self.pools[item.camera_id]
+        pool = item.pool
         picked = ctx.rng.choice(len(pool), size=min(self.config.sources_per_image, len(pool)), replace=False)
         sources = [read_row(pool[i]) for i in sorted(picked)]
         background = self.backgrounds.row(item.camera_id)
@@ -153,8 +154,8 @@ class ComposeWork:
 def compose_shards(rectified, backgrounds_path, out, config: ComposeConfig, options: JobOptions) -> JobResult:
     """Compose images from the rectified shard set onto each background; write ``out``."""
     backgrounds = BackgroundRows.open(backgrounds_path)
-    items, pools = plan_items(row_index(ShardSet(rectified)), backgrounds, config)
-    work = ComposeWork(backgrounds, pools, config)
+    items = plan_items(row_index(ShardSet(rectified)), backgrounds, config)
+    work = ComposeWork(backgrounds, config)
     arguments = {"rectified": str(rectified), "backgrounds": str(backgrounds_path), "t_iou": config.t_iou,
                  "sources_per_image": config.sources_per_image,
                  "images_per_background": config.images_per_background, "feather_px": config.feather_px,
