@@ -3,10 +3,11 @@
 The step is ``ssdg rectify`` of a synthetic world's segmented frames into every camera
 (own cameras included), the heaviest per-item step of the loop. Every engine runs the
 same plan into its own output; the part files' SHA-256 (from the manifests) must agree,
-else the benchmark fails. Prints seconds, items per second and the speed-up over one
-worker::
+else the benchmark fails. The engines take turns ``--repeat`` times (so a change of the
+machine's load hits them alike); each one's best time is reported, with items per
+second and the speed-up over one worker::
 
-    OMP_NUM_THREADS=1 .venv/bin/python bench/scaling.py [--frames 24] [--size 960x540] [--items-per-part 8]
+    OMP_NUM_THREADS=1 .venv/bin/python bench/scaling.py [--frames 24] [--size 960x540] [--items-per-part 8] [--repeat 3]
 """
 from __future__ import annotations
 
@@ -50,6 +51,7 @@ def main() -> None:
     parser.add_argument("--frames", type=int, default=24, help="frames per scene")
     parser.add_argument("--size", default="960x540")
     parser.add_argument("--items-per-part", type=int, default=8)
+    parser.add_argument("--repeat", type=int, default=3)
     args = parser.parse_args()
     width, height = (int(v) for v in args.size.split("x"))
     config = RectifyConfig(max_height_diff=10.0, include_own_camera=True)
@@ -62,21 +64,22 @@ def main() -> None:
 
             ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
             runs.append(("ray, 2 CPUs", dict(engine="ray")))
-        results, reference = [], None
-        for name, options in runs:
-            out = root / name.replace(" ", "").replace(",", "_")
-            start = time.perf_counter()
-            result, plan = rectify_shards(masked, bg, out, config,
-                                          JobOptions(progress=False, items_per_part=args.items_per_part, **options))
-            seconds = time.perf_counter() - start
-            hashes = part_hashes(out)
-            reference = reference or hashes
-            if hashes != reference:
-                raise SystemExit(f"{name}: part files differ from the first run's")
-            results.append((name, result.items, seconds))
+        best, items, reference = {name: float("inf") for name, _ in runs}, 0, None
+        for turn in range(args.repeat):
+            for name, options in runs:
+                out = root / f"{name.replace(' ', '').replace(',', '_')}-{turn}"
+                start = time.perf_counter()
+                result, _ = rectify_shards(masked, bg, out, config,
+                                           JobOptions(progress=False, items_per_part=args.items_per_part, **options))
+                best[name] = min(best[name], time.perf_counter() - start)
+                items, hashes = result.items, part_hashes(out)
+                reference = reference or hashes
+                if hashes != reference:
+                    raise SystemExit(f"{name}: part files differ from the first run's")
+        results = [(name, items, best[name]) for name, _ in runs]
     load = os.getloadavg()
     print(f"ssdg rectify of {2 * args.frames} frames at {args.size} into 2 cameras "
-          f"({results[0][1]} items, {args.items_per_part} per part); load average {load[0]:.1f}")
+          f"({items} items, {args.items_per_part} per part), best of {args.repeat}; load average {load[0]:.1f}")
     print(f"{'engine':<18}{'seconds':>9}{'items/s':>9}{'speed-up':>10}")
     for name, items, seconds in results:
         print(f"{name:<18}{seconds:9.2f}{items / seconds:9.2f}{results[0][2] / seconds:9.2f}x")
