@@ -30,8 +30,8 @@ def _frozen_array(value, dtype, shape: tuple) -> np.ndarray:
 class Objects:
     """N objects of one image, as parallel arrays; immutable.
 
-    The arrays are read-only copies and the fields cannot be reassigned: derive a
-    changed set with :meth:`replace` (one or more fields), :meth:`select` (a subset) or
+    The arrays are read-only copies, the lists the object's own copies, and the
+    fields cannot be reassigned: derive a changed set with :meth:`replace` (one or more fields), :meth:`select` (a subset) or
     :meth:`concatenate`, each of which validates the result again.
 
     Attributes:
