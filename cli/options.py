@@ -1,9 +1,11 @@
-"""Options and reporting shared by every command (DESIGN section 5).
+"""Options and reporting shared by every command: each shared option is declared here once.
 
-``@job_options`` adds ``--overwrite --workers --num-shards --shard-index --seed
---quiet --json``; :func:`job_options_from` turns them into a :class:`JobOptions`;
-:func:`report` prints a one-line summary (or JSON) and exits 0 or 1. Usage errors
-exit 2 (click's own convention).
+``@job_options`` adds ``--overwrite --workers --num-shards --shard-index --quiet
+--json`` to a shard-producing command; :func:`job_options_from` turns them into a
+:class:`JobOptions`. ``--seed`` is a separate option, given only to commands whose
+result depends on it. :func:`report` prints a one-line summary (or JSON) and exits.
+:func:`guarded` maps the library's errors onto the exit codes of ``entry.py`` (2 for a
+usage error, an unreadable input set or an output that overlaps an input).
 """
 from __future__ import annotations
 
@@ -14,12 +16,79 @@ import sys
 import click
 
 from sgv3d_data.jobs import JobOptions, OutputExistsError
+from sgv3d_data.output_guard import UnsafeOutputError, refuse_overlap
+from sgv3d_data.pipeline.compose import ComposeConfig
+from sgv3d_data.pipeline.pseudo_label import PseudoLabelConfig
+from sgv3d_data.pipeline.rectify import RectifyConfig
+from sgv3d_data.shards.reader import ShardSetError
 
-JOB_OPTION_NAMES = ("overwrite", "workers", "num_shards", "shard_index", "seed", "quiet", "json_mode")
+JOB_OPTION_NAMES = ("overwrite", "workers", "num_shards", "shard_index", "quiet", "json_mode")
+DEFAULT_PRESET = "tiny"
+DEFAULT_SEGMENTER = "bgdiff with background shards, else hull"
+
+
+def segmenter_name(name: str | None, has_backgrounds: bool) -> str:
+    """``--segmenter`` resolved: the given name, else bgdiff when backgrounds are given, else hull.
+
+    >>> segmenter_name(None, False), segmenter_name(None, True), segmenter_name("sam", False)
+    ('hull', 'bgdiff', 'sam')
+    """
+    return name or ("bgdiff" if has_backgrounds else "hull")
+
+
+class InputSetError(click.ClickException):
+    """An input set that cannot be read (missing manifest, damaged part): exit 2."""
+
+    exit_code = 2
+
+    def show(self, file=None) -> None:
+        click.echo(f"Error: {self.format_message()}", err=True)
+
 
 quiet_option = click.option("--quiet", "-q", is_flag=True, help="No progress bar.")
 json_option = click.option("--json", "json_mode", is_flag=True, help="Print the summary as JSON.")
-overwrite_option = click.option("--overwrite", is_flag=True, help="Replace an existing output.")
+overwrite_option = click.option("--overwrite", is_flag=True,
+                                help="Replace an existing output (only one that sgv3d wrote).")
+seed_option = click.option("--seed", type=int, default=0, show_default=True,
+                           help="Random seed (same seed, same output).")
+device_option = click.option("--device", help="Torch device [default: CUDA when available, else CPU].")
+image_format_option = click.option("--image-format", type=click.Choice(["png", "jpeg"]), default="png",
+                                   show_default=True, help="Encoding of the images this step writes.")
+
+# The SSDG thresholds, shared by the step commands and `sgv3d selftrain` (defaults from the configs).
+t_conf_option = click.option("--t-conf", type=click.FloatRange(0.0, 1.0), default=PseudoLabelConfig().t_conf,
+                             show_default=True, help="Pseudo-labels: keep predictions with a score above this.")
+t_iou_option = click.option("--t-iou", type=click.FloatRange(0.0, 1.0, min_open=True), default=ComposeConfig().t_iou,
+                            show_default=True,
+                            help="Compose: accept an instance only when its 2D IoU with every placed box is below this.")
+max_height_diff_option = click.option(
+    "--max-height-diff", type=click.FloatRange(min=0.0), default=RectifyConfig().max_height_diff, show_default=True,
+    help="Rectify: skip sources whose camera height differs from the target's by more (m).")
+images_per_background_option = click.option(
+    "--images-per-background", type=click.IntRange(min=1), default=ComposeConfig().images_per_background,
+    show_default=True, help="Compose: images per background camera.")
+segmenter_option = click.option(
+    "--segmenter", "segmenter", default=None, show_default=DEFAULT_SEGMENTER,
+    help="Mask maker: hull, bgdiff, grabcut, sam or an installed plug-in (entry points 'sgv3d_data.segmenters').")
+
+
+
+def detector_options(func):
+    """Decorate a command with the model options of `sgv3d train` and `sgv3d selftrain`:
+    ``--preset`` (None: :data:`DEFAULT_PRESET`, or a resumed run's own), ``--no-bsm``,
+    ``--fg-threshold``. Imports the detector (torch) only when such a command is built."""
+    from sgv3d_det.presets import PRESETS
+
+    decorators = [
+        click.option("--preset", type=click.Choice(sorted(PRESETS)), default=None,
+                     help=f"Model/training preset [default: {DEFAULT_PRESET}; on --resume: the run's own]."),
+        click.option("--no-bsm", is_flag=True, help="BEVHeight baseline: no Background-Suppressed Module."),
+        click.option("--fg-threshold", type=click.FloatRange(0, 1, min_open=True, max_open=True),
+                     help="BSM foreground threshold T_fg [default: the preset's, 0.55]."),
+    ]
+    for decorator in reversed(decorators):
+        func = decorator(func)
+    return func
 
 
 def job_options(func):
@@ -32,7 +101,6 @@ def job_options(func):
                      help="Split the work into this many pieces (one per machine)."),
         click.option("--shard-index", type=click.IntRange(min=0), default=0, show_default=True,
                      help="Which piece this run computes."),
-        click.option("--seed", type=int, default=0, show_default=True, help="Random seed."),
         quiet_option,
         json_option,
     ]
@@ -41,7 +109,7 @@ def job_options(func):
     return func
 
 
-def job_options_from(kwargs: dict, **overrides) -> tuple[JobOptions, bool]:
+def job_options_from(kwargs: dict, seed: int = 0, **overrides) -> tuple[JobOptions, bool]:
     """Pop the job options out of a command's ``kwargs``: returns ``(JobOptions, json_mode)``."""
     values = {name: kwargs.pop(name) for name in JOB_OPTION_NAMES}
     if values["shard_index"] >= values["num_shards"]:
@@ -53,7 +121,7 @@ def job_options_from(kwargs: dict, **overrides) -> tuple[JobOptions, bool]:
         workers=values["workers"],
         num_shards=values["num_shards"],
         shard_index=values["shard_index"],
-        seed=values["seed"],
+        seed=seed,
         progress=not values["quiet"],
         **overrides,
     )
@@ -76,7 +144,16 @@ def summary_line(summary: dict) -> str:
 
 
 def report(summary: dict, exit_code: int, json_mode: bool) -> None:
-    """Print ``summary`` (a line, or JSON with ``--json``) and exit with ``exit_code``."""
+    """Print ``summary`` (a line, or JSON with ``--json``) and exit with ``exit_code``.
+
+    A run whose finished output has no rows exits 1: nothing produced is not success;
+    ``summary["nothing_because"]`` (when set) says why, on stderr. ``set_rows`` (rows of a
+    whole shard set, when this run was one piece of it) takes precedence over ``rows``.
+    """
+    if summary.get("set_rows", summary.get("rows", 1)) == 0:
+        exit_code = max(exit_code, 1)
+        reason = summary.get("nothing_because") or "no input produced an output row"
+        click.echo(f"{summary.get('command', 'done')}: nothing produced: {reason}", err=True)
     if json_mode:
         click.echo(json.dumps(summary, indent=2, sort_keys=True, default=str))
     else:
@@ -84,14 +161,39 @@ def report(summary: dict, exit_code: int, json_mode: bool) -> None:
     sys.exit(exit_code)
 
 
-def fail_on_existing_output(func):
-    """Turn OutputExistsError into a usage error (exit 2) with its message."""
+def guarded(out: str | None = None, inputs: tuple[str, ...] = (), input_errors: tuple = ()):
+    """Decorate a command: refuse an output that overlaps an input, map errors to exit codes.
 
-    @functools.wraps(func)
-    def wrapper(*args, **kwargs):
-        try:
-            return func(*args, **kwargs)
-        except OutputExistsError as err:
-            raise click.UsageError(str(err)) from None
+    ``out`` and ``inputs`` name the command's parameters (an input may be a tuple of
+    paths, or None when not given). Before the command runs, the output must not equal,
+    contain or lie inside any input. While it runs, an existing or unsafe output becomes a
+    usage error (exit 2); a ShardSetError, or one of ``input_errors`` (exception classes of
+    unreadable inputs), an :class:`InputSetError` (exit 2); any other ValueError or
+    FileNotFoundError raised before the work starts (a dataset that cannot be listed, an
+    inconsistent configuration) a usage error.
+    """
 
-    return wrapper
+    def decorate(func):
+        @functools.wraps(func)
+        def wrapper(*args, **kwargs):
+            if out is not None:
+                paths = []
+                for name in inputs:
+                    value = kwargs.get(name)
+                    paths += list(value) if isinstance(value, (tuple, list)) else [value]
+                try:
+                    refuse_overlap(kwargs[out], paths)
+                except UnsafeOutputError as err:
+                    raise click.UsageError(str(err)) from None
+            try:
+                return func(*args, **kwargs)
+            except (OutputExistsError, UnsafeOutputError) as err:
+                raise click.UsageError(str(err)) from None
+            except (ShardSetError, *input_errors) as err:
+                raise InputSetError(str(err)) from None
+            except (ValueError, FileNotFoundError) as err:
+                raise click.UsageError(str(err)) from None
+
+        return wrapper
+
+    return decorate

@@ -148,7 +148,7 @@ def self_train(labeled: Path, unlabeled: Path, val: Path, out: Path, config: Sel
                  quiet)
         rectified, composed = rd / "rectified", rd / "composed"
         run_step(ssdg, ["rectify", masked, pseudo_masked, bg_new, rectified, "--include-own-camera",
-                        "--max-height-diff", config.max_height_diff, "--quiet", *seed], rectified, log, quiet)
+                        "--max-height-diff", config.max_height_diff, "--quiet"], rectified, log, quiet)
         run_step(ssdg, ["compose", rectified, bg_new, composed, "--t-iou", config.t_iou,
                         "--images-per-background", config.images_per_background, "--quiet", *seed],
                  composed, log, quiet)

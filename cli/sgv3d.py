@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import click
 
+from sgv3d_cli.entry import run
 from sgv3d_cli.registry import add_commands
 
 SGV3D_COMMANDS = (
@@ -23,7 +24,7 @@ add_commands(sgv3d, SGV3D_COMMANDS)
 
 
 def main():
-    sgv3d(prog_name="sgv3d")
+    run(sgv3d, "sgv3d")
 
 
 if __name__ == "__main__":

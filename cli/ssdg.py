@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import click
 
+from sgv3d_cli.entry import run
 from sgv3d_cli.registry import add_commands
 
 SSDG_COMMANDS = (
@@ -29,7 +30,7 @@ add_commands(ssdg, SSDG_COMMANDS)
 
 
 def main():
-    ssdg(prog_name="ssdg")
+    run(ssdg, "ssdg")
 
 
 if __name__ == "__main__":

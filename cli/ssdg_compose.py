@@ -5,7 +5,16 @@ from pathlib import Path
 
 import click
 
-from sgv3d_cli.options import fail_on_existing_output, job_options, job_options_from, report
+from sgv3d_cli.options import (
+    guarded,
+    image_format_option,
+    images_per_background_option,
+    job_options,
+    job_options_from,
+    report,
+    seed_option,
+    t_iou_option,
+)
 from sgv3d_data.pipeline.compose import MAX_FEATHER_PX, ComposeConfig
 from sgv3d_data.pipeline.compose_step import compose_shards
 
@@ -14,32 +23,28 @@ from sgv3d_data.pipeline.compose_step import compose_shards
 @click.argument("rectified", type=click.Path(exists=True, file_okay=False, path_type=Path))
 @click.argument("backgrounds", type=click.Path(exists=True, file_okay=False, path_type=Path))
 @click.argument("out", type=click.Path(path_type=Path))
-@click.option("--t-iou", type=click.FloatRange(0.0, 1.0, min_open=True), default=0.25, show_default=True,
-              help="Accept an instance only when its 2D IoU with every placed box is below this.")
+@t_iou_option
 @click.option("--sources-per-image", type=click.IntRange(min=1), default=3, show_default=True,
               help="Rectified sources drawn per image (N_s).")
-@click.option("--images-per-background", type=click.IntRange(min=1), default=None,
-              help="Images per background camera [default: one per N_s sources].")
+@images_per_background_option
 @click.option("--feather-px", type=click.IntRange(0, MAX_FEATHER_PX), default=0, show_default=True,
               help="Soft inner edge of pasted instances.")
 @click.option("--harmonise", is_flag=True, help="Match each source's colour histogram to the background.")
-@click.option("--image-format", type=click.Choice(["png", "jpeg"]), default="png", show_default=True)
+@image_format_option
+@seed_option
 @job_options
-@fail_on_existing_output
+@guarded(out="out", inputs=("rectified", "backgrounds"))
 def command(rectified, backgrounds, out, t_iou, sources_per_image, images_per_background, feather_px, harmonise,
-            image_format, **kwargs):
+            image_format, seed, **kwargs):
     """Compose images from the RECTIFIED instances of each camera in BACKGROUNDS; write OUT.
 
     Instances are accepted when their 2D IoU with every placed box is below --t-iou
     and their BEV footprint overlaps no placed object; they are pasted far to near.
     Deterministic from --seed and each image's index.
     """
-    options, json_mode = job_options_from(kwargs)
+    options, json_mode = job_options_from(kwargs, seed=seed)
     config = ComposeConfig(t_iou=t_iou, sources_per_image=sources_per_image,
                            images_per_background=images_per_background, feather_px=feather_px,
                            harmonise=harmonise, image_format=image_format)
-    try:
-        result = compose_shards(rectified, backgrounds, out, config, options)
-    except ValueError as err:
-        raise click.UsageError(str(err)) from None
+    result = compose_shards(rectified, backgrounds, out, config, options)
     report(result.summary, result.exit_code, json_mode)

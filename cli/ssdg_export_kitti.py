@@ -3,9 +3,8 @@ from __future__ import annotations
 
 import click
 
-from sgv3d_cli.options import fail_on_existing_output, json_option, overwrite_option, quiet_option, report
+from sgv3d_cli.options import guarded, json_option, overwrite_option, quiet_option, report
 from sgv3d_data.export_kitti import export_kitti
-from sgv3d_data.shards.reader import ShardSetError
 
 
 @click.command("export-kitti")
@@ -14,16 +13,14 @@ from sgv3d_data.shards.reader import ShardSetError
 @overwrite_option
 @quiet_option
 @json_option
-@fail_on_existing_output
+@guarded(out="out", inputs=("shards",))
 def command(shards, out, overwrite, quiet, json_mode):
     """Write SHARDS to OUT as training/{image_2,calib,denorm,label_2,label_eval},
     ImageSets/{all,<split>}.txt and camera_ids.json (Rope3D / SGV3D conventions).
 
     Images are copied byte for byte. Exit 1 when some samples could not be exported
-    (listed in OUT/_rejected.jsonl) or SHARDS is incomplete; OUT appears only when done.
+    (listed in OUT/_rejected.jsonl), 2 when SHARDS is incomplete or damaged; OUT appears
+    only when done.
     """
-    try:
-        summary = export_kitti(shards, out, overwrite=overwrite, progress=not quiet)
-    except ShardSetError as err:
-        raise click.ClickException(str(err)) from None
+    summary = export_kitti(shards, out, overwrite=overwrite, progress=not quiet)
     report(summary, 1 if summary["rejected"] else 0, json_mode)

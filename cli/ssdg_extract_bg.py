@@ -5,7 +5,7 @@ from pathlib import Path
 
 import click
 
-from sgv3d_cli.options import fail_on_existing_output, job_options, job_options_from, report
+from sgv3d_cli.options import guarded, job_options, job_options_from, report
 from sgv3d_data.pipeline.background import BackgroundConfig
 from sgv3d_data.pipeline.background_step import extract_backgrounds
 
@@ -20,7 +20,7 @@ from sgv3d_data.pipeline.background_step import extract_backgrounds
 @click.option("--dilate-px", type=click.IntRange(min=0), default=3, show_default=True,
               help="Grow object masks by this many pixels.")
 @job_options
-@fail_on_existing_output
+@guarded(out="out", inputs=("shards",))
 def command(shards, out, max_frames, mask_objects, dilate_px, **kwargs):
     """Extract the empty background of each camera in SHARDS into the shard set OUT.
 
@@ -30,8 +30,5 @@ def command(shards, out, max_frames, mask_objects, dilate_px, **kwargs):
     """
     options, json_mode = job_options_from(kwargs)
     config = BackgroundConfig(max_frames=max_frames, mask_objects=mask_objects, dilate_px=dilate_px)
-    try:
-        result = extract_backgrounds(shards, out, config, options)
-    except ValueError as err:
-        raise click.UsageError(str(err)) from None
+    result = extract_backgrounds(shards, out, config, options)
     report(result.summary, result.exit_code, json_mode)

@@ -5,7 +5,7 @@ from pathlib import Path
 
 import click
 
-from sgv3d_cli.options import fail_on_existing_output, job_options, job_options_from, report
+from sgv3d_cli.options import guarded, job_options, job_options_from, report
 from sgv3d_data.import_dataset import import_dataset
 from sgv3d_data.readers import FORMATS, ImportConfig
 
@@ -20,7 +20,7 @@ from sgv3d_data.readers import FORMATS, ImportConfig
 @click.option("--allow-empty-labels", is_flag=True, help="Accept label files that list no object.")
 @click.option("--verify-images", is_flag=True, help="Decode every image fully (slower) instead of checking structure.")
 @job_options
-@fail_on_existing_output
+@guarded(out="out", inputs=("src",))
 def command(src, out, fmt, split, kind, unknown_as_other, allow_empty_labels, verify_images, **kwargs):
     """Import a DAIR-V2X-I, Rope3D or KITTI-with-denorm dataset SRC into the shard set OUT.
 
@@ -31,10 +31,7 @@ def command(src, out, fmt, split, kind, unknown_as_other, allow_empty_labels, ve
     options, json_mode = job_options_from(kwargs)
     config = ImportConfig(format=fmt, split=split, kind=kind, unknown_as_other=unknown_as_other,
                           allow_empty_labels=allow_empty_labels, verify_images=verify_images)
-    try:
-        result, notes = import_dataset(src, out, config, options)
-    except (FileNotFoundError, ValueError) as err:
-        raise click.UsageError(str(err)) from None
+    result, notes = import_dataset(src, out, config, options)
     for note in notes:
         click.echo(note, err=True)
     report(result.summary, result.exit_code, json_mode)

@@ -1,7 +1,8 @@
-"""``ssdg inspect SHARDS [--json]``: what a shard set holds, in 80 columns or as JSON.
+"""``ssdg inspect SHARDS [--json] [--verify]``: what a shard set holds, in 80 columns or as JSON.
 
-Exit 0 on success; 1 when the set is incomplete (no manifest) or unreadable, with the
-reader's message; 2 on usage errors (e.g. SHARDS does not exist).
+Exit 0 on success; 2 when SHARDS is not a complete, undamaged shard set (no manifest, a
+part missing or of the wrong size or row count, or with ``--verify`` a part whose
+SHA-256 differs from the manifest), with one line naming the part and the problem.
 """
 from __future__ import annotations
 
@@ -9,19 +10,24 @@ import json
 
 import click
 
-from sgv3d_cli.options import json_option
-from sgv3d_data.shards.reader import ShardSetError
+from sgv3d_cli.options import InputSetError, guarded, json_option
+from sgv3d_data.shards.reader import ShardSet
 from sgv3d_data.summary import format_summary, summarize_shard_set
 
 
 @click.command("inspect")
 @click.argument("shards", type=click.Path(exists=True, file_okay=False))
+@click.option("--verify", is_flag=True, help="Also check every part's SHA-256 against the manifest (reads every byte).")
 @json_option
-def command(shards, json_mode):
+@guarded()
+def command(shards, verify, json_mode):
     """Summarise the shard set SHARDS: rows per kind, camera and split, objects per class,
     masks, image sizes, camera heights, schema version and the command that made it."""
-    try:
-        summary = summarize_shard_set(shards)
-    except ShardSetError as err:
-        raise click.ClickException(str(err)) from None
+    if verify:
+        damaged = ShardSet(shards).verify()
+        if damaged:
+            raise InputSetError("\n".join(damaged))
+    summary = summarize_shard_set(shards)
+    if verify:
+        summary["verified"] = True
     click.echo(json.dumps(summary, indent=2, sort_keys=True) if json_mode else format_summary(summary))

@@ -3,8 +3,7 @@ from __future__ import annotations
 
 import click
 
-from sgv3d_cli.options import fail_on_existing_output, json_option, overwrite_option, quiet_option, report
-from sgv3d_data.shards.reader import ShardSetError
+from sgv3d_cli.options import guarded, json_option, overwrite_option, quiet_option, report
 from sgv3d_data.viz.preview import write_previews
 
 
@@ -18,7 +17,7 @@ from sgv3d_data.viz.preview import write_previews
 @overwrite_option
 @quiet_option
 @json_option
-@fail_on_existing_output
+@guarded(out="out_dir", inputs=("shards",))
 def command(shards, out_dir, limit, sample_ids, overwrite, quiet, json_mode):
     """Write OUT_DIR/<sample_id>.png for samples of SHARDS and OUT_DIR/contact_sheet.png.
 
@@ -26,14 +25,12 @@ def command(shards, out_dir, limit, sample_ids, overwrite, quiet, json_mode):
     calibration (coloured by class, front face crossed), thin 2D boxes, the instance
     mask and the valid-mask shading when present, next to a bird's-eye view with the
     camera's field of view. Exit 1 when some samples could not be drawn (listed in
-    OUT_DIR/_rejected.jsonl) or SHARDS is incomplete.
+    OUT_DIR/_rejected.jsonl), 2 when SHARDS is incomplete or damaged.
     """
     try:
         summary = write_previews(
             shards, out_dir, limit=limit, sample_ids=list(sample_ids), overwrite=overwrite, progress=not quiet
         )
-    except ShardSetError as err:
-        raise click.ClickException(str(err)) from None
     except KeyError as err:
         raise click.BadParameter(err.args[0], param_hint="--sample-id") from None
     report(summary, 1 if summary["rejected"] else 0, json_mode)

@@ -5,7 +5,14 @@ from pathlib import Path
 
 import click
 
-from sgv3d_cli.options import fail_on_existing_output, job_options, job_options_from, report
+from sgv3d_cli.options import (
+    guarded,
+    image_format_option,
+    job_options,
+    job_options_from,
+    max_height_diff_option,
+    report,
+)
 from sgv3d_data.pipeline.rectify import RectifyConfig
 from sgv3d_data.pipeline.rectify_step import rectify_shards
 
@@ -14,12 +21,11 @@ from sgv3d_data.pipeline.rectify_step import rectify_shards
 @click.argument("shards", nargs=-1, required=True, type=click.Path(exists=True, file_okay=False, path_type=Path))
 @click.argument("backgrounds", type=click.Path(exists=True, file_okay=False, path_type=Path))
 @click.argument("out", type=click.Path(path_type=Path))
-@click.option("--max-height-diff", type=click.FloatRange(min=0.0), default=0.3, show_default=True,
-              help="Skip sources whose camera height differs from the target's by more (m).")
+@max_height_diff_option
 @click.option("--include-own-camera", is_flag=True, help="Also rectify each source into its own camera.")
-@click.option("--image-format", type=click.Choice(["png", "jpeg"]), default="png", show_default=True)
+@image_format_option
 @job_options
-@fail_on_existing_output
+@guarded(out="out", inputs=("shards", "backgrounds"))
 def command(shards, backgrounds, out, max_height_diff, include_own_camera, image_format, **kwargs):
     """Rectify every row of the shard sets SHARDS into every camera of BACKGROUNDS; write OUT.
 
@@ -29,11 +35,10 @@ def command(shards, backgrounds, out, max_height_diff, include_own_camera, image
     options, json_mode = job_options_from(kwargs)
     config = RectifyConfig(max_height_diff=max_height_diff, include_own_camera=include_own_camera,
                            image_format=image_format)
-    try:
-        result, plan = rectify_shards(list(shards), backgrounds, out, config, options)
-    except ValueError as err:
-        raise click.UsageError(str(err)) from None
+    result, plan = rectify_shards(list(shards), backgrounds, out, config, options)
     summary = dict(result.summary, skipped_height=plan.skipped_height)
     if plan.skipped_height:
         summary["extra"] = f"{plan.skipped_height} pairs skipped (|H_bg - H_src| > {max_height_diff} m)"
+    if not plan.pairs:
+        summary["nothing_because"] = plan.why_empty(config)
     report(summary, result.exit_code, json_mode)

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import click
 
-from sgv3d_cli.options import fail_on_existing_output, json_option, overwrite_option, quiet_option, report
+from sgv3d_cli.options import guarded, json_option, overwrite_option, quiet_option, report, seed_option
 from sgv3d_data.synth import SynthConfig, TrafficConfig, generate
 
 
@@ -31,7 +31,7 @@ class ImageSize(click.ParamType):
               help="Last scenes held out (other camera poses, looks and light): unlabeled + val splits.")
 @click.option("--frames", type=click.IntRange(min=1), default=40, show_default=True, help="Frames per scene.")
 @click.option("--size", type=ImageSize(), default="960x540", show_default=True, help="Image size WIDTHxHEIGHT.")
-@click.option("--seed", type=int, default=0, show_default=True, help="World seed (same seed, same bytes).")
+@seed_option
 @click.option("--image-format", type=click.Choice(["jpeg", "png"]), default="jpeg", show_default=True,
               help="Frame encoding (instance masks and backgrounds are always PNG).")
 @click.option("--frame-interval", type=click.FloatRange(min=0.05), default=1.0, show_default=True,
@@ -45,7 +45,7 @@ class ImageSize(click.ParamType):
 @overwrite_option
 @quiet_option
 @json_option
-@fail_on_existing_output
+@guarded()
 def command(out, scenes, heldout_scenes, frames, size, seed, image_format, frame_interval, density,
             stopped_vehicle, workers, overwrite, quiet, json_mode):
     """Render OUT: fixed roadside cameras watching traffic, with exact truth.

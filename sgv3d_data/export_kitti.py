@@ -130,7 +130,7 @@ def export_kitti(shards_path, out, *, overwrite: bool = False, progress: bool = 
     camera_ids: dict[str, str] = {}
     splits: dict[str, list[str]] = defaultdict(list)
     bar = Progress(len(shards), "ssdg export-kitti", progress)
-    with staged_output_dir(out, overwrite=overwrite) as tmp, bar:
+    with staged_output_dir(out, overwrite=overwrite, command="ssdg export-kitti") as tmp, bar:
         training = tmp / "training"
         for name in SUBDIRS:
             (training / name).mkdir(parents=True)

@@ -28,6 +28,8 @@ from pathlib import Path
 import numpy as np
 
 from sgv3d_data.atomic import write_text_atomic
+from sgv3d_data.interrupt import ignore_sigint, stop_pool
+from sgv3d_data.output_guard import check_removable
 from sgv3d_data.progress import Progress
 from sgv3d_data.sample import Sample
 from sgv3d_data.shards.manifest import build_manifest, write_manifest
@@ -103,11 +105,12 @@ class JobResult:
     rejected: list[dict]
     complete: bool
     chunks_resumed: int
+    set_rows: int | None = None
 
     @property
     def exit_code(self) -> int:
-        """0 when nothing was rejected, else 1."""
-        return 1 if self.rejected else 0
+        """1 when inputs were rejected or the finished set has no rows, else 0."""
+        return 1 if self.rejected or self.set_rows == 0 else 0
 
     @property
     def summary(self) -> dict:
@@ -119,6 +122,7 @@ class JobResult:
             "rejected": len(self.rejected),
             "complete": self.complete,
             "chunks_resumed": self.chunks_resumed,
+            "set_rows": self.set_rows,
         }
 
 
@@ -143,18 +147,22 @@ def prepare_output_dir(out: Path, *, overwrite: bool, fingerprint: dict) -> bool
     """Create ``out`` for a job identified by ``fingerprint``; return True when resuming.
 
     An existing ``out`` made by the same command and arguments is resumed (or found
-    complete); anything else raises OutputExistsError unless ``overwrite``.
+    complete); anything else raises OutputExistsError unless ``overwrite``, and
+    ``overwrite`` replaces only a folder sgv3d wrote (``output_guard.check_removable``).
     """
     out = Path(out)
     job_file = out / JOB_FILE
     if out.exists():
         same = job_file.exists() and json.loads(job_file.read_text()) == fingerprint
         if same and not overwrite:
+            for stale in [*out.glob(".*.tmp"), *out.glob(f"{PROGRESS_DIR}/.*.tmp")]:
+                stale.unlink()  # left by a run stopped while writing (Ctrl-C)
             return True
         if not overwrite:
             why = "from a different command or arguments" if job_file.exists() else "and was not written by this job"
             raise OutputExistsError(f"{out} exists {why}; pass --overwrite to replace it")
-        shutil.rmtree(out) if out.is_dir() else out.unlink()
+        check_removable(out)
+        shutil.rmtree(out)
     out.mkdir(parents=True)
     write_text_atomic(job_file, json.dumps(fingerprint, sort_keys=True, indent=2) + "\n")
     return False
@@ -266,9 +274,14 @@ def run_shard_job(
             _ACTIVE_JOB = job
             try:
                 ctx = multiprocessing.get_context("fork")
-                with ProcessPoolExecutor(min(options.workers, len(todo)), mp_context=ctx) as pool:
+                pool = ProcessPoolExecutor(min(options.workers, len(todo)), mp_context=ctx, initializer=ignore_sigint)
+                try:
                     for c, _ in zip(todo, pool.map(_run_chunk_in_worker, todo)):
                         bar.update(chunk_size(c))
+                except BaseException:  # Ctrl-C included: stop the workers now, not after their chunks
+                    stop_pool(pool)
+                    raise
+                pool.shutdown()
             finally:
                 _ACTIVE_JOB = None
         else:
@@ -285,4 +298,5 @@ def run_shard_job(
         rejected=(listing_rejects if options.shard_index == 0 else []) + [e for r in records for e in r["rejected"]],
         complete=complete,
         chunks_resumed=len(mine) - len(todo),
+        set_rows=json.loads((out / MANIFEST_NAME).read_text())["total_rows"] if complete else None,
     )

@@ -1,40 +1,53 @@
 """Output folders that appear whole: built under a temporary sibling, renamed into place.
 
 For commands whose output is a plain folder of files (``ssdg preview``,
-``ssdg export-kitti``) rather than a resumable shard set (``jobs.prepare_output_dir``).
+``ssdg export-kitti``, ``ssdg synth``) rather than a resumable shard set
+(``jobs.prepare_output_dir``). Each such folder holds ``_job.json`` naming the command
+that wrote it, so a later ``--overwrite`` knows it may replace it (``output_guard``).
 """
 from __future__ import annotations
 
+import json
 import shutil
-import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
+from sgv3d_data.atomic import temp_dir_for, write_text_atomic
 from sgv3d_data.jobs import OutputExistsError
+from sgv3d_data.output_guard import check_removable
+
+JOB_FILE = "_job.json"
 
 
 def refuse_existing(out: Path, overwrite: bool) -> None:
-    """Raise OutputExistsError when ``out`` exists and ``overwrite`` is False."""
-    if Path(out).exists() and not overwrite:
+    """Raise OutputExistsError when ``out`` exists and ``overwrite`` is False, and
+    UnsafeOutputError when ``overwrite`` would remove something sgv3d did not write."""
+    if not Path(out).exists():
+        return
+    if not overwrite:
         raise OutputExistsError(f"{out} exists; pass --overwrite to replace it")
+    check_removable(out)
 
 
 @contextmanager
-def staged_output_dir(out, *, overwrite: bool) -> Iterator[Path]:
+def staged_output_dir(out, *, overwrite: bool, command: str) -> Iterator[Path]:
     """Yield an empty temporary folder next to ``out``; on success it replaces ``out``.
 
-    Refuses an existing ``out`` unless ``overwrite`` (checked before any work). On an
-    exception the temporary folder is removed and ``out`` is left as it was.
+    Refuses an existing ``out`` unless ``overwrite`` and written by sgv3d (checked before
+    any work). The folder gets ``_job.json`` = ``{"command": command}`` first. On an
+    exception (Ctrl-C included) the temporary folder is removed and ``out`` is left as
+    it was. Folders follow the umask (``atomic.temp_dir_for``).
     """
     out = Path(out)
     refuse_existing(out, overwrite)
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent))
+    tmp = temp_dir_for(out)
     try:
+        write_text_atomic(tmp / JOB_FILE, json.dumps({"command": command}) + "\n")
         yield tmp
         if out.exists():
-            old = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".old", dir=out.parent))
+            old = temp_dir_for(out, suffix=".old")
             old.rmdir()
             out.rename(old)
             tmp.rename(out)

@@ -22,7 +22,7 @@ import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
 from sgv3d_data.categories import CATEGORIES
-from sgv3d_data.shards.reader import ShardSet
+from sgv3d_data.shards.reader import ShardSet, reading_part
 
 NO_SPLIT = "(none)"
 _COLUMNS = ["camera_id", "kind", "split", "width", "height", "camera_height", "objects", "instance_mask", "valid_mask"]
@@ -37,12 +37,13 @@ def summarize_shard_set(path) -> dict:
     masks = Counter()
     created_by, versions = [], []
     for file in shards.files:
-        meta = pq.read_metadata(file).metadata or {}
+        with reading_part(file):
+            meta = pq.read_metadata(file).metadata or {}
+            table = pq.read_table(file, columns=_COLUMNS)
         versions.append(int(meta.get(b"sgv3d.schema_version", b"0")))
         by = meta.get(b"sgv3d.created_by", b"").decode()
         if by not in created_by:
             created_by.append(by)
-        table = pq.read_table(file, columns=_COLUMNS)
         cols = {name: table.column(name).to_pylist() for name in ("camera_id", "kind", "split", "width", "height")}
         kinds.update(cols["kind"])
         cameras.update(cols["camera_id"])

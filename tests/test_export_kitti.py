@@ -88,11 +88,11 @@ def test_unexportable_samples_are_rejected_with_exit_1(tmp_path):
     assert (out / "ImageSets" / "all.txt").read_text().split() == ["ok"]
 
 
-def test_incomplete_shard_set_exits_1(tmp_path):
+def test_incomplete_shard_set_exits_2(tmp_path):
     shards = write_shard_set(tmp_path / "s", mixed_samples()[:1])
     (shards / MANIFEST_NAME).unlink()
     result = CliRunner().invoke(ssdg, ["export-kitti", str(shards), str(tmp_path / "k")])
-    assert result.exit_code == 1 and "incomplete shard set" in result.output and not (tmp_path / "k").exists()
+    assert result.exit_code == 2 and "incomplete shard set" in result.output and not (tmp_path / "k").exists()
 
 
 def test_import_of_export_reproduces_the_shard_set(tmp_path):

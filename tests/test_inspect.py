@@ -50,11 +50,11 @@ def test_inspect_command_text_and_json(tmp_path):
     assert json.loads(as_json.output) == summarize_shard_set(shards)
 
 
-def test_inspect_refuses_an_incomplete_set_with_exit_1(tmp_path):
+def test_inspect_refuses_an_incomplete_set_with_exit_2(tmp_path):
     shards = write_shard_set(tmp_path / "s", mixed_samples()[:2])
     (shards / MANIFEST_NAME).unlink()
     result = CliRunner().invoke(ssdg, ["inspect", str(shards)])
-    assert result.exit_code == 1
+    assert result.exit_code == 2
     assert "incomplete shard set" in result.output
     missing = CliRunner().invoke(ssdg, ["inspect", str(tmp_path / "nothing")])
     assert missing.exit_code == 2

@@ -37,7 +37,7 @@ class ComposeConfig:
     Attributes:
         t_iou: an instance is accepted only when its 2D IoU with every placed box is below this.
         sources_per_image: at most this many rectified sources (N_s) are drawn per image.
-        images_per_background: images per background camera; None = one per N_s sources.
+        images_per_background: images per background camera (None: one per N_s sources).
         feather_px: width of the alpha ramp at each pasted instance's inner edge (0 = hard edge).
         harmonise: match the histogram of each source image to the background before pasting.
         image_format: encoding of the composed images ("png" keeps the background exact).
@@ -45,7 +45,7 @@ class ComposeConfig:
 
     t_iou: float = 0.25
     sources_per_image: int = 3
-    images_per_background: int | None = None
+    images_per_background: int | None = 40
     feather_px: int = 0
     harmonise: bool = False
     image_format: str = "png"

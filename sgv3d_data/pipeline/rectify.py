@@ -39,7 +39,7 @@ class RectifyConfig:
         image_format: encoding of the warped images ("png" or "jpeg").
     """
 
-    max_height_diff: float = 0.3
+    max_height_diff: float = 0.5
     include_own_camera: bool = False
     image_format: str = "png"
 

@@ -26,24 +26,39 @@ COMMAND = "ssdg rectify"
 
 @dataclass(frozen=True)
 class RectifyPlan:
-    """The (source, target camera) pairs to make, and how many were skipped for height."""
+    """The (source, target camera) pairs to make, and why the others were not made.
+
+    Attributes:
+        pairs: (source row, target camera id) in work order.
+        skipped_height: pairs left out by ``max_height_diff``.
+        skipped_own_camera: pairs of a source with its own camera, left out without
+            ``include_own_camera``.
+    """
 
     pairs: list[tuple[RowLocation, str]]
     skipped_height: int
+    skipped_own_camera: int = 0
+
+    def why_empty(self, config: RectifyConfig) -> str:
+        """One sentence on why no pair was made (for a step that produced nothing)."""
+        return (f"no (source, background camera) pair to rectify: {self.skipped_own_camera} pairs are a source's own "
+                f"camera (pass --include-own-camera to make them), {self.skipped_height} differ in camera height by "
+                f"more than --max-height-diff {config.max_height_diff} m")
 
 
 def plan_pairs(sources: list[RowLocation], backgrounds: dict[str, Sample], config: RectifyConfig) -> RectifyPlan:
     """Pairs in a deterministic order: sources in shard order, cameras sorted."""
-    pairs, skipped = [], 0
+    pairs, skipped, own = [], 0, 0
     for loc in sources:
         for cam in sorted(backgrounds):
             if cam == loc.camera_id and not config.include_own_camera:
+                own += 1
                 continue
             if abs(backgrounds[cam].camera_height - loc.camera_height) > config.max_height_diff:
                 skipped += 1
                 continue
             pairs.append((loc, cam))
-    return RectifyPlan(pairs, skipped)
+    return RectifyPlan(pairs, skipped, own)
 
 
 class EncodedValidMasks:

@@ -14,7 +14,7 @@ import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
 from sgv3d_data.sample import Sample
-from sgv3d_data.shards.reader import ShardSet
+from sgv3d_data.shards.reader import ShardSet, reading_part
 from sgv3d_data.shards.schema import sample_from_row
 
 
@@ -51,9 +51,11 @@ def row_index(shards: ShardSet) -> list[RowLocation]:
     """Every row of ``shards`` in manifest order, without reading images."""
     out = []
     for path in shards.files:
-        pf = pq.ParquetFile(path)
+        with reading_part(path):
+            pf = pq.ParquetFile(path)
         for g in range(pf.num_row_groups):
-            table = pf.read_row_group(g, columns=_INDEX_COLUMNS + ["instance_mask"])
+            with reading_part(path):
+                table = pf.read_row_group(g, columns=_INDEX_COLUMNS + ["instance_mask"])
             has_mask = pc.invert(pc.is_null(table.column("instance_mask"))).to_pylist()
             cols = [table.column(c).to_pylist() for c in _INDEX_COLUMNS]
             for r, values in enumerate(zip(*cols, has_mask)):
@@ -64,7 +66,8 @@ def row_index(shards: ShardSet) -> list[RowLocation]:
 
 @lru_cache(maxsize=2)
 def _row_group(file: str, group: int) -> pa.Table:
-    return pq.ParquetFile(file).read_row_group(group)
+    with reading_part(file):
+        return pq.ParquetFile(file).read_row_group(group)
 
 
 def read_row(location: RowLocation) -> Sample:

@@ -24,14 +24,19 @@ def sha256_of(path: Path) -> str:
 
 
 def build_manifest(files: list[dict], *, command: str, arguments: dict, rejected: int) -> dict:
-    """Manifest content from per-file records ``{"path", "rows", "sha256", "kinds", "cameras"}``."""
+    """Manifest content from per-file records ``{"path", "rows", "sha256", "bytes", "kinds", "cameras"}``.
+
+    Each listed file keeps ``path``, ``rows``, ``sha256`` and ``bytes`` (its size): readers
+    check presence, size and row count when they open a set, ``ssdg inspect --verify``
+    the checksums.
+    """
     kinds, cameras = Counter(), Counter()
     for f in files:
         kinds.update(f["kinds"])
         cameras.update(f["cameras"])
     return {
         "schema_version": SCHEMA_VERSION,
-        "files": [{"path": f["path"], "rows": f["rows"], "sha256": f["sha256"]} for f in files],
+        "files": [{"path": f["path"], "rows": f["rows"], "sha256": f["sha256"], "bytes": f["bytes"]} for f in files],
         "total_rows": sum(f["rows"] for f in files),
         "rows_per_kind": dict(sorted(kinds.items())),
         "rows_per_camera": dict(sorted(cameras.items())),

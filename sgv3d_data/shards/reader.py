@@ -1,18 +1,55 @@
-"""Reading shard sets: refuse incomplete ones, iterate samples one row group at a time."""
+"""Reading shard sets: refuse incomplete or damaged ones, iterate samples one row group at a time.
+
+Opening a set checks what is cheap: the manifest, and for every part file listed in it
+that it exists, has the byte size the manifest records and a readable Parquet footer
+with the recorded row count (a truncated or replaced part fails here, named).
+:meth:`ShardSet.verify` also compares every part's SHA-256 with the manifest (a flipped
+bit of the same size); it reads every byte, so only ``ssdg inspect --verify`` runs it.
+A part that fails while being read later raises ShardSetError naming the part.
+"""
 from __future__ import annotations
 
 import json
 from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
+import pyarrow as pa
 import pyarrow.parquet as pq
 
 from sgv3d_data.sample import Sample
+from sgv3d_data.shards.manifest import sha256_of
 from sgv3d_data.shards.schema import MANIFEST_NAME, SCHEMA_VERSION, sample_from_row
 
 
 class ShardSetError(ValueError):
-    """A directory that is not a complete shard set of a schema version this code reads."""
+    """A directory that is not a complete, undamaged shard set of a schema version this code reads."""
+
+
+_RERUN = "rerun the command that wrote the set"
+
+
+@contextmanager
+def reading_part(path: Path):
+    """Turn pyarrow's errors while reading ``path`` into one ShardSetError naming the part."""
+    try:
+        yield
+    except (pa.ArrowException, OSError) as err:
+        first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+        raise ShardSetError(f"{path}: damaged part file ({first}); {_RERUN}") from None
+
+
+def check_part(path: Path, entry: dict) -> None:
+    """The cheap checks of one listed part: present, byte size and footer row count as recorded."""
+    if not path.is_file():
+        raise ShardSetError(f"{path}: part file listed in {MANIFEST_NAME} is missing; {_RERUN}")
+    size = path.stat().st_size
+    if "bytes" in entry and size != entry["bytes"]:
+        raise ShardSetError(f"{path}: damaged part file ({size} bytes, the manifest says {entry['bytes']}); {_RERUN}")
+    with reading_part(path):
+        rows = pq.read_metadata(path).num_rows
+    if rows != entry["rows"]:
+        raise ShardSetError(f"{path}: damaged part file ({rows} rows, the manifest says {entry['rows']}); {_RERUN}")
 
 
 class ShardSet:
@@ -31,18 +68,26 @@ class ShardSet:
                 f"{self.path}: incomplete shard set (no {MANIFEST_NAME}); the run that writes it was "
                 "interrupted or is still running; rerun it with the same arguments to complete it"
             )
-        self.manifest = json.loads(manifest_path.read_text())
+        try:
+            self.manifest = json.loads(manifest_path.read_text())
+            entries = self.manifest["files"]
+        except (json.JSONDecodeError, UnicodeDecodeError, KeyError, TypeError) as err:
+            raise ShardSetError(f"{manifest_path}: not a shard-set manifest ({type(err).__name__}: {err})") from None
         if self.manifest.get("schema_version") != SCHEMA_VERSION:
             raise ShardSetError(
                 f"{self.path}: schema version {self.manifest.get('schema_version')}, this code reads {SCHEMA_VERSION}"
             )
-        missing = [f["path"] for f in self.manifest["files"] if not (self.path / f["path"]).exists()]
-        if missing:
-            raise ShardSetError(f"{self.path}: manifest lists missing files {missing[:3]}")
+        for entry in entries:
+            check_part(self.path / entry["path"], entry)
 
     @property
     def files(self) -> list[Path]:
         return [self.path / f["path"] for f in self.manifest["files"]]
+
+    def verify(self) -> list[str]:
+        """One line per part whose SHA-256 differs from the manifest's (empty: all intact)."""
+        return [f"{self.path / f['path']}: damaged part file (sha256 differs from {MANIFEST_NAME}); {_RERUN}"
+                for f in self.manifest["files"] if sha256_of(self.path / f["path"]) != f["sha256"]]
 
     def __len__(self) -> int:
         return int(self.manifest["total_rows"])
@@ -53,9 +98,12 @@ class ShardSet:
         ``columns=METADATA_COLUMNS`` skips the encoded images and masks (fast, for labels).
         """
         for path in self.files:
-            pf = pq.ParquetFile(path)
+            with reading_part(path):
+                pf = pq.ParquetFile(path)
             for g in range(pf.num_row_groups):
-                for row in pf.read_row_group(g, columns=columns).to_pylist():
+                with reading_part(path):
+                    rows = pf.read_row_group(g, columns=columns).to_pylist()
+                for row in rows:
                     yield sample_from_row(row)
 
     def __iter__(self) -> Iterator[Sample]:
@@ -65,7 +113,8 @@ class ShardSet:
         """(sample_id, camera_id, kind) of every row, without reading images."""
         out = []
         for path in self.files:
-            table = pq.read_table(path, columns=["sample_id", "camera_id", "kind"])
+            with reading_part(path):
+                table = pq.read_table(path, columns=["sample_id", "camera_id", "kind"])
             out += list(zip(*(table.column(c).to_pylist() for c in ("sample_id", "camera_id", "kind"))))
         return out
 

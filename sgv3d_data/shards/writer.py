@@ -23,7 +23,7 @@ def write_part(path: Path, samples: list[Sample], created_by: str) -> dict:
     """Write ``samples`` to the part file ``path`` (temp name + rename).
 
     Returns the file record used by the manifest:
-    ``{"path": name, "rows", "sha256", "kinds": {kind: n}, "cameras": {camera_id: n}}``.
+    ``{"path": name, "rows", "sha256", "bytes", "kinds": {kind: n}, "cameras": {camera_id: n}}``.
     """
     path = Path(path)
     table = samples_to_table(samples, created_by)
@@ -38,6 +38,7 @@ def write_part(path: Path, samples: list[Sample], created_by: str) -> dict:
         "path": path.name,
         "rows": len(samples),
         "sha256": sha256_of(path),
+        "bytes": path.stat().st_size,
         "kinds": dict(Counter(s.kind for s in samples)),
         "cameras": dict(Counter(s.camera_id for s in samples)),
     }

@@ -29,6 +29,7 @@ import numpy as np
 from sgv3d_data.export_kitti import denorm_text
 from sgv3d_data.geometry.kitti_label import format_kitti_line, kitti_from_ground_boxes
 from sgv3d_data.imageio import encode_instance_mask, encode_rgb
+from sgv3d_data.interrupt import ignore_sigint, stop_pool
 from sgv3d_data.outdir import staged_output_dir
 from sgv3d_data.progress import Progress
 from sgv3d_data.synth.config import SynthConfig
@@ -101,15 +102,20 @@ def generate(out, config: SynthConfig, *, overwrite: bool = False, progress: boo
     """
     out = Path(out)
     total = config.scenes * config.frames
-    with staged_output_dir(out, overwrite=overwrite) as tmp, Progress(total, "synth", enabled=progress) as bar:
+    with staged_output_dir(out, overwrite=overwrite, command="ssdg synth") as tmp, Progress(total, "synth", enabled=progress) as bar:
         for d in _dirs(tmp).values():
             d.mkdir(parents=True)
         if workers > 1 and config.scenes > 1:
-            with ProcessPoolExecutor(max_workers=min(workers, config.scenes)) as pool:
+            pool = ProcessPoolExecutor(max_workers=min(workers, config.scenes), initializer=ignore_sigint)
+            try:
                 futures = [pool.submit(_render_scene, tmp, config, i) for i in range(config.scenes)]
                 for future in as_completed(futures):
                     bar.update(config.frames)
                 results = [f.result() for f in futures]
+            except BaseException:  # Ctrl-C included: stop the workers before the folder is removed
+                stop_pool(pool)
+                raise
+            pool.shutdown()
         else:
             results = [_render_scene(tmp, config, i, on_frame=bar.update) for i in range(config.scenes)]
         splits = {name: [] for name in SPLITS}

@@ -1,17 +1,20 @@
 """Read shard sets (schema version 1, DESIGN section 4) with pyarrow only.
 
 A shard set is a directory of ``part-*.parquet`` files plus ``_manifest.json``; a directory
-without the manifest is an incomplete set and is refused. Rows are read one row group at a
+without the manifest is an incomplete set and is refused, and so is a set whose listed part
+is missing or differs from the manifest in byte size or row count (a truncated file). Rows are read one row group at a
 time (the last one is kept), so random access over a set costs one row group per miss.
 """
 from __future__ import annotations
 
 import json
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
 import cv2
 import numpy as np
+import pyarrow as pa
 import pyarrow.parquet as pq
 
 SUPPORTED_SCHEMA_VERSIONS = (1,)
@@ -21,6 +24,29 @@ _COLUMNS = ["sample_id", "camera_id", "kind", "image", "width", "height", "K", "
 
 class ShardSetError(ValueError):
     """A directory that is not a complete, readable shard set."""
+
+
+@contextmanager
+def _reading(path: Path):
+    """pyarrow's errors while reading ``path`` -> one ShardSetError naming the part."""
+    try:
+        yield
+    except (pa.ArrowException, OSError) as err:
+        first = (str(err).strip().splitlines() or [type(err).__name__])[0]
+        raise ShardSetError(f"{path}: damaged part file ({first}); rerun the command that wrote the set") from None
+
+
+def _check_part(path: Path, entry: dict) -> None:
+    """Byte size and footer row count of a listed part as the manifest records them."""
+    size = path.stat().st_size
+    if "bytes" in entry and size != entry["bytes"]:
+        raise ShardSetError(f"{path}: damaged part file ({size} bytes, the manifest says {entry['bytes']}); "
+                            "rerun the command that wrote the set")
+    with _reading(path):
+        rows = pq.read_metadata(path).num_rows
+    if "rows" in entry and rows != entry["rows"]:
+        raise ShardSetError(f"{path}: damaged part file ({rows} rows, the manifest says {entry['rows']}); "
+                            "rerun the command that wrote the set")
 
 
 @dataclass
@@ -64,6 +90,9 @@ def shard_files(path) -> list[Path]:
         missing = [str(f) for f in files if not f.is_file()]
         if missing:
             raise ShardSetError(f"{path}: files listed in _manifest.json are missing: {missing[:3]}")
+        for f, entry in zip(files, listed):
+            if isinstance(entry, dict):
+                _check_part(f, entry)
         return files
     return sorted(path.glob("part-*.parquet"))
 
@@ -112,7 +141,8 @@ class ShardReader:
         self._index: list[tuple[Path, int, int]] = []
         for path in paths:
             for f in shard_files(path):
-                meta = pq.ParquetFile(f).metadata
+                with _reading(f):
+                    meta = pq.ParquetFile(f).metadata
                 for g in range(meta.num_row_groups):
                     self._index += [(f, g, r) for r in range(meta.row_group(g).num_rows)]
         if not self._index:
@@ -127,9 +157,10 @@ class ShardReader:
         """Row ``n`` as an undecoded dict."""
         f, g, r = self._index[n]
         if self._cached_key != (f, g):
-            pf = pq.ParquetFile(f)
-            cols = [c for c in _COLUMNS if c in pf.schema_arrow.names]
-            self._cached_rows = pf.read_row_group(g, columns=cols).to_pylist()
+            with _reading(f):
+                pf = pq.ParquetFile(f)
+                cols = [c for c in _COLUMNS if c in pf.schema_arrow.names]
+                self._cached_rows = pf.read_row_group(g, columns=cols).to_pylist()
             self._cached_key = (f, g)
         return self._cached_rows[r]
 

@@ -54,7 +54,8 @@ def test_rerun_resumes_and_other_arguments_need_overwrite(tmp_path):
     other = runner.invoke(ssdg, args + ["--max-height-diff", "0.05"])
     assert other.exit_code == 2 and "--overwrite" in other.output
     forced = runner.invoke(ssdg, args + ["--max-height-diff", "0.05", "--overwrite"])
-    assert forced.exit_code == 0 and json.loads(forced.output)["skipped_height"] == 5
+    assert forced.exit_code == 1 and "nothing produced" in forced.output  # every pair skipped for height
+    assert json.loads(forced.stdout)["skipped_height"] == 5
 
 
 def test_help_of_every_pipeline_command():

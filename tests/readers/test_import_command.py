@@ -87,14 +87,18 @@ def test_label_without_image_is_reported(tmp_path):
     assert len(ShardSet(tmp_path / "out")) == 3
 
 
-def test_existing_output_is_refused_without_overwrite(tmp_path):
+def test_existing_output_is_refused_without_overwrite_and_a_foreign_one_even_with_it(tmp_path):
     fake.make_kitti(tmp_path / "src")
     (tmp_path / "out").mkdir()
     (tmp_path / "out" / "precious.txt").write_text("keep me")
     result = run("import", tmp_path / "src", tmp_path / "out")
     assert result.exit_code == 2 and "--overwrite" in result.output
+    forced = run("import", tmp_path / "src", tmp_path / "out", "--overwrite")
+    assert forced.exit_code == 2 and "not written by sgv3d" in forced.output
     assert (tmp_path / "out" / "precious.txt").exists()
-    assert run("import", tmp_path / "src", tmp_path / "out", "--overwrite").exit_code == 0
+    assert run("import", tmp_path / "src", tmp_path / "mine").exit_code == 0
+    assert run("import", tmp_path / "src", tmp_path / "mine", "--kind", "unlabeled").exit_code == 2
+    assert run("import", tmp_path / "src", tmp_path / "mine", "--kind", "unlabeled", "--overwrite").exit_code == 0
 
 
 def test_killed_import_rerun_completes_with_the_same_result(tmp_path, monkeypatch):

@@ -13,6 +13,7 @@ from sgv3d_data.geometry.ground import cam_from_ground_from_plane, plane_in_cam_
 from sgv3d_data.geometry.kitti_label import ground_boxes_from_kitti, parse_kitti_line
 from sgv3d_data.imageio import decode_instance_mask
 from sgv3d_data.jobs import OutputExistsError
+from sgv3d_data.output_guard import UnsafeOutputError
 from sgv3d_data.shards.reader import ShardSet
 from sgv3d_data.synth import SynthConfig, generate
 
@@ -89,9 +90,13 @@ def test_refuses_existing_output_unless_overwrite(world, tmp_path):
     small = SynthConfig(scenes=1, heldout_scenes=0, frames=1, width=64, height=48)
     with pytest.raises(OutputExistsError):
         generate(out, small)
+    with pytest.raises(UnsafeOutputError):  # not written by sgv3d: --overwrite leaves it alone
+        generate(out, small, overwrite=True)
     assert (out / "keep.txt").exists()
-    generate(out, small, overwrite=True)
-    assert not (out / "keep.txt").exists() and (out / "ImageSets" / "train.txt").read_text() == "000000\n"
+    (out / "keep.txt").unlink()
+    generate(out, small, overwrite=True)  # an empty folder may be replaced
+    generate(out, small, overwrite=True)  # and so may one sgv3d wrote
+    assert (out / "ImageSets" / "train.txt").read_text() == "000000\n"
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary leftovers
 
 
