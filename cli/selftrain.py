@@ -34,9 +34,14 @@ import cv2
 import numpy as np
 
 from sgv3d_cli.steps import run_step
+from sgv3d_data.pipeline.compose import ComposeConfig
+from sgv3d_data.pipeline.pseudo_label import PseudoLabelConfig
+from sgv3d_data.pipeline.rectify import RectifyConfig
 
 EVAL_CLASSES = ("Car", "Pedestrian", "Cyclist")
 RESUME, OVERWRITE = ("--resume",), ("--overwrite",)
+#: Files that say a folder is the output of this loop (what ``--overwrite`` may replace).
+LOOP_MARKERS = ("steps.log", "config.json")
 
 
 @dataclass(frozen=True)
@@ -65,11 +70,11 @@ class SelfTrainConfig:
     preset: str = "tiny"
     epochs: int | None = None
     student_epochs: int | None = None
-    t_conf: float = 0.7
-    t_iou: float = 0.25
+    t_conf: float = PseudoLabelConfig().t_conf
+    t_iou: float = ComposeConfig().t_iou
     segmenter: str = "bgdiff"
-    max_height_diff: float = 0.5
-    images_per_background: int = 40
+    max_height_diff: float = RectifyConfig().max_height_diff
+    images_per_background: int = ComposeConfig().images_per_background
     seed: int = 0
     bsm: bool = True
     pseudo_frames: bool = False

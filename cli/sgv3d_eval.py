@@ -25,14 +25,16 @@ from sgv3d_data.evaluation.report import format_table
               help="Ground truth: a shard set, a KITTI dir with label_2/, or a dir of label .txt files.")
 @click.option("--pred", "pred_path", required=True, type=click.Path(exists=True, file_okay=False, path_type=Path),
               help="Predictions: a shard set or a dir of 16-column KITTI .txt files (one per frame).")
-@click.option("--protocol", type=click.Choice(sorted(PROTOCOLS)), default="dair-v2x-i", show_default=True)
+@click.option("--protocol", type=click.Choice(sorted(PROTOCOLS)), default="dair-v2x-i", show_default=True,
+              help="Evaluation protocol (classes, IoU thresholds, difficulties).")
 @click.option("--frame", "frame_kind", type=click.Choice(FRAMES), default="camera", show_default=True,
               help="camera: the reference's camera-frame IoU; ground: IoU in each frame's ground frame.")
 @click.option("--split", "split_path", type=click.Path(exists=True, dir_okay=False, path_type=Path), default=None,
-              help="Evaluate only the frames listed in this file (one id per line, e.g. ImageSets/val.txt).")
+              help="Evaluate only the frames listed in this file (one id per line, e.g. ImageSets/val.txt) "
+                   "[default: every frame].")
 @click.option("--json", "json_mode", is_flag=True, help="Print the result as JSON.")
 @click.option("--out", "out_path", type=click.Path(dir_okay=False, path_type=Path), default=None,
-              help="Also write the JSON result to this file (atomically).")
+              help="Also write the JSON result to this file (atomically) [default: none].")
 def command(gt_path, pred_path, protocol, frame_kind, split_path, json_mode, out_path):
     """Score predictions PRED against ground truth GT (AP|R40, both IoU threshold sets).
 

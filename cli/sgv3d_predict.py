@@ -1,20 +1,22 @@
 """``sgv3d predict CHECKPOINT SHARDS OUT``: detect objects, write KITTI labels or a shard set."""
 from __future__ import annotations
 
+import json
 import os
 import shutil
-import tempfile
 from pathlib import Path
 
 import click
 import cv2
 import numpy as np
 
-from sgv3d_cli.options import json_option, overwrite_option, quiet_option, report
+from sgv3d_cli.options import device_option, guarded, json_option, overwrite_option, quiet_option, report
+from sgv3d_data.atomic import temp_dir_for, write_text_atomic
 from sgv3d_data.categories import EVAL_CLASS
 from sgv3d_data.geometry.camera import Camera
 from sgv3d_data.geometry.kitti_label import format_kitti_line, kitti_from_ground_boxes
 from sgv3d_data.geometry.projection import project_boxes
+from sgv3d_data.output_guard import OWNER_MARKERS, check_removable
 from sgv3d_data.sample import Objects
 from sgv3d_data.shards import ShardSet, part_file_name
 from sgv3d_data.shards.manifest import build_manifest, write_manifest
@@ -61,29 +63,33 @@ def _write_viz(out: Path, sample, model) -> None:
 @click.argument("checkpoint", type=click.Path(exists=True, dir_okay=False))
 @click.argument("shards", type=click.Path(exists=True, file_okay=False))
 @click.argument("out", type=click.Path())
-@click.option("--format", "fmt", type=click.Choice(["kitti", "shards"]), default="kitti", show_default=True)
+@click.option("--format", "fmt", type=click.Choice(["kitti", "shards"]), default="kitti", show_default=True,
+              help="kitti: OUT/<sample_id>.txt with a score column; shards: a shard set of predicted rows.")
 @click.option("--viz", is_flag=True, help="Also write OUT/viz/<id>.png (boxes on the image) and <id>_bev.png.")
-@click.option("--score-threshold", type=click.FloatRange(0, 1), default=0.1, show_default=True)
+@click.option("--score-threshold", type=click.FloatRange(0, 1), default=0.1, show_default=True,
+              help="Keep boxes with a score above this.")
 @click.option("--fine-classes", is_flag=True, help="KITTI types as canonical fine names (car, van, ...).")
-@click.option("--batch-size", type=click.IntRange(min=1), default=4, show_default=True)
-@click.option("--device", help="torch device (default: CUDA when available, else CPU).")
+@click.option("--batch-size", type=click.IntRange(min=1), default=4, show_default=True,
+              help="Images per forward pass.")
+@device_option
 @overwrite_option
 @quiet_option
 @json_option
+@guarded(out="out", inputs=("checkpoint", "shards"), input_errors=(ShardSetError, CheckpointError, CalibrationError))
 def command(checkpoint, shards, out, fmt, viz, score_threshold, fine_classes, batch_size, device, overwrite, quiet,
             json_mode):
     """Predict 3D boxes for every row of SHARDS with CHECKPOINT into OUT."""
     out = Path(out)
     if out.exists() and not overwrite:
         raise click.UsageError(f"{out} exists; pass --overwrite to replace it")
+    if out.exists():
+        check_removable(out, OWNER_MARKERS)
+    model = Detector.from_checkpoint(checkpoint, device=device)
+    source = {s.sample_id: s for s in ShardSet(shards)} if fmt == "shards" else None
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = temp_dir_for(out)
     try:
-        model = Detector.from_checkpoint(checkpoint, device=device)
-        source = {s.sample_id: s for s in ShardSet(shards)} if fmt == "shards" else None
-        out.parent.mkdir(parents=True, exist_ok=True)
-        tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
-    except (ShardSetError, CheckpointError) as err:
-        raise click.UsageError(str(err)) from None
-    try:
+        write_text_atomic(tmp / "_job.json", json.dumps({"command": "sgv3d predict", "format": fmt}) + "\n")
         if viz:
             (tmp / "viz").mkdir()
         count, boxes, samples = 0, 0, []
@@ -109,9 +115,6 @@ def command(checkpoint, shards, out, fmt, viz, score_threshold, fine_classes, ba
         if out.exists():
             shutil.rmtree(out)
         os.replace(tmp, out)
-    except (ShardSetError, CalibrationError) as err:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise click.UsageError(str(err)) from None
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise

@@ -1,13 +1,30 @@
 """``sgv3d selftrain``: teacher -> pseudo-labels -> SSDG -> student, for N rounds."""
 from __future__ import annotations
 
+import shutil
 from pathlib import Path
 
 import click
 
-from sgv3d_cli.options import quiet_option
-from sgv3d_cli.selftrain import SelfTrainConfig, format_ap_table, self_train
+from sgv3d_cli.options import (
+    DEFAULT_PRESET,
+    detector_options,
+    guarded,
+    images_per_background_option,
+    json_option,
+    max_height_diff_option,
+    overwrite_option,
+    quiet_option,
+    report,
+    seed_option,
+    segmenter_name,
+    segmenter_option,
+    t_conf_option,
+    t_iou_option,
+)
+from sgv3d_cli.selftrain import LOOP_MARKERS, SelfTrainConfig, format_ap_table, self_train
 from sgv3d_cli.steps import StepFailed
+from sgv3d_data.output_guard import check_removable
 
 _shards = click.Path(exists=True, file_okay=False, path_type=Path)
 
@@ -16,42 +33,49 @@ _shards = click.Path(exists=True, file_okay=False, path_type=Path)
 @click.option("--labeled", required=True, type=_shards, help="Labelled shard set of the known cameras.")
 @click.option("--unlabeled", required=True, type=_shards, help="Unlabelled shard set of the new camera(s).")
 @click.option("--val", required=True, type=_shards, help="Labelled shard set of the new camera(s) to evaluate on.")
-@click.option("--out", required=True, type=click.Path(file_okay=False, path_type=Path))
-@click.option("--rounds", type=click.IntRange(min=0), default=5, show_default=True)
-@click.option("--preset", default="tiny", show_default=True)
-@click.option("--epochs", type=click.IntRange(min=1), default=None, help="Teacher epochs (default: the preset's).")
-@click.option("--student-epochs", type=click.IntRange(min=1), default=None, help="Student epochs (default: --epochs).")
-@click.option("--t-conf", type=click.FloatRange(0, 1), default=0.7, show_default=True)
-@click.option("--t-iou", type=click.FloatRange(0, 1), default=0.25, show_default=True)
-@click.option("--segmenter", default="bgdiff", show_default=True)
-@click.option("--max-height-diff", type=click.FloatRange(min=0), default=0.5, show_default=True,
-              help="Largest camera-height difference (m) of a source rectified into a new camera.")
-@click.option("--images-per-background", type=click.IntRange(min=1), default=40, show_default=True)
-@click.option("--no-bsm", is_flag=True, help="Train without background suppression (BEVHeight baseline).")
-@click.option("--t-fg", type=click.FloatRange(0, 1, min_open=True, max_open=True), default=None,
-              help="BSM foreground threshold T_fg [default: the preset's, 0.55].")
+@click.option("--out", required=True, type=click.Path(file_okay=False, path_type=Path),
+              help="Folder of every step's output (rerunning with the same --out resumes).")
+@click.option("--rounds", type=click.IntRange(min=0), default=5, show_default=True,
+              help="Student rounds after the teacher.")
+@detector_options
+@click.option("--epochs", type=click.IntRange(min=1), default=None, help="Teacher epochs [default: the preset's].")
+@click.option("--student-epochs", type=click.IntRange(min=1), default=None, help="Student epochs [default: --epochs].")
+@t_conf_option
+@t_iou_option
+@segmenter_option
+@max_height_diff_option
+@images_per_background_option
 @click.option("--pseudo-frames", is_flag=True,
               help="Also train students on the pseudo-labelled frames (their missed road users count as background).")
-@click.option("--seed", type=int, default=0, show_default=True)
+@seed_option
+@overwrite_option
 @quiet_option
-def command(labeled, unlabeled, val, out, rounds, preset, epochs, student_epochs, t_conf, t_iou, segmenter, max_height_diff,
-            images_per_background, no_bsm, t_fg, pseudo_frames, seed, quiet):
+@json_option
+@guarded(out="out", inputs=("labeled", "unlabeled", "val"))
+def command(labeled, unlabeled, val, out, rounds, preset, no_bsm, fg_threshold, epochs, student_epochs, t_conf, t_iou,
+            segmenter, max_height_diff, images_per_background, pseudo_frames, seed, overwrite, quiet, json_mode):
     """Self-train a detector for new cameras: teacher, SSDG, student (paper section 3.2).
 
     Round 0 trains the teacher on LABELED; each round predicts UNLABELED, keeps
     predictions above --t-conf, extracts the new cameras' backgrounds, pastes the
     labelled and pseudo-labelled instances into them (rectified, IoU-gated) and trains
     a student on labelled + composed data, which becomes the next teacher. Every
-    model is scored on VAL. Rerunning with the same --out resumes.
+    model is scored on VAL. Rerunning with the same --out resumes; --overwrite starts over.
     """
-    config = SelfTrainConfig(rounds=rounds, preset=preset, epochs=epochs, student_epochs=student_epochs,
-                             t_conf=t_conf, t_iou=t_iou,
-                             segmenter=segmenter, max_height_diff=max_height_diff,
-                             images_per_background=images_per_background, seed=seed,
-                             bsm=not no_bsm, pseudo_frames=pseudo_frames, t_fg=t_fg)
+    config = SelfTrainConfig(rounds=rounds, preset=preset or DEFAULT_PRESET, epochs=epochs,
+                             student_epochs=student_epochs, t_conf=t_conf, t_iou=t_iou,
+                             segmenter=segmenter_name(segmenter, has_backgrounds=True),
+                             max_height_diff=max_height_diff, images_per_background=images_per_background, seed=seed,
+                             bsm=not no_bsm, pseudo_frames=pseudo_frames, t_fg=fg_threshold)
+    if overwrite and out.is_dir() and any(out.iterdir()):
+        check_removable(out, LOOP_MARKERS)
+        shutil.rmtree(out)
     try:
         table = self_train(labeled, unlabeled, val, out, config, quiet=quiet)
     except StepFailed as err:
         raise click.ClickException(f"{err} (see {out / 'steps.log'})") from None
+    if json_mode:
+        report({"command": "sgv3d selftrain", "out": str(out), "rounds": table,
+                "ap_per_round": str(out / "ap_per_round.png")}, 0, True)
     click.echo(format_ap_table(table))
     click.echo(f"AP per round: {out / 'ap_per_round.png'}")

@@ -7,12 +7,25 @@ from dataclasses import replace
 
 import click
 
-from sgv3d_cli.options import json_option, overwrite_option, quiet_option, report
-from sgv3d_det.data.shards import ShardSetError
+from sgv3d_cli.options import (
+    DEFAULT_PRESET,
+    detector_options,
+    device_option,
+    guarded,
+    json_option,
+    overwrite_option,
+    quiet_option,
+    report,
+)
+from sgv3d_data.output_guard import check_removable
+from sgv3d_det.data.shards import ShardReader, ShardSetError
 from sgv3d_det.model.lift import CalibrationError
 from sgv3d_det.presets import PRESETS
 from sgv3d_det.train.checkpoint import CheckpointError, read_checkpoint
 from sgv3d_det.train.loop import RunExistsError, train
+
+#: Files that say a folder is a run of `sgv3d train` (what --overwrite may replace).
+RUN_MARKERS = ("metrics.jsonl", "checkpoints")
 
 
 def build_config(preset: str, epochs, seed, batch_size, lr, no_bsm: bool, fg_threshold=None):
@@ -28,33 +41,33 @@ def build_config(preset: str, epochs, seed, batch_size, lr, no_bsm: bool, fg_thr
 @click.command("train")
 @click.argument("shards", nargs=-1, required=True, type=click.Path(exists=True, file_okay=False))
 @click.option("--out", "run", required=True, type=click.Path(), help="Run directory (checkpoints, metrics, loss.png).")
-@click.option("--preset", type=click.Choice(sorted(PRESETS)), default=None,
-              help="Model/training preset [default: tiny; on --resume: the run's own].")
-@click.option("--epochs", type=click.IntRange(min=1), help="Epochs (total, also when resuming).")
-@click.option("--seed", type=int, help="Seed of initialisation, data order and augmentation.")
+@detector_options
+@click.option("--epochs", type=click.IntRange(min=1), help="Epochs (total, also when resuming) [default: the preset's].")
+@click.option("--seed", type=int, help="Seed of initialisation, data order and augmentation [default: the preset's].")
 @click.option("--resume", is_flag=True, help="Continue RUN from checkpoints/last.pt.")
-@click.option("--batch-size", type=click.IntRange(min=1), help="Images per step and process.")
-@click.option("--lr", type=click.FloatRange(min=0, min_open=True), help="Peak AdamW learning rate.")
-@click.option("--no-bsm", is_flag=True, help="BEVHeight baseline: no Background-Suppressed Module.")
-@click.option("--fg-threshold", type=click.FloatRange(0, 1, min_open=True, max_open=True),
-              help="BSM foreground threshold T_fg [default: the preset's, 0.55].")
-@click.option("--device", help="torch device (default: CUDA when available, else CPU).")
+@click.option("--batch-size", type=click.IntRange(min=1), help="Images per step and process [default: the preset's].")
+@click.option("--lr", type=click.FloatRange(min=0, min_open=True), help="Peak AdamW learning rate [default: the preset's].")
+@device_option
 @overwrite_option
 @quiet_option
 @json_option
+@guarded(out="run", inputs=("shards",), input_errors=(ShardSetError, CheckpointError, CalibrationError))
 def command(shards, run, preset, epochs, seed, resume, batch_size, lr, no_bsm, fg_threshold, device, overwrite, quiet,
             json_mode):
     """Train on the shard sets SHARDS (multi-process: launch with torchrun)."""
     if resume and any(v not in (None, False) for v in (seed, batch_size, lr, no_bsm, fg_threshold)):
         raise click.UsageError("--resume continues the run's stored config; only --epochs may be given with it")
+    ShardReader(list(shards))  # a missing or damaged input stops here, before RUN is made
+    if overwrite and not resume and os.path.isdir(run) and os.listdir(run):
+        check_removable(run, RUN_MARKERS)
+    if resume and preset is not None:
+        read_checkpoint(f"{run}/checkpoints/last.pt", preset=preset)
+    cfg = build_config(preset or DEFAULT_PRESET, epochs, seed, batch_size, lr, no_bsm, fg_threshold)
+    if resume and epochs is None:
+        cfg = replace(cfg, train=replace(cfg.train, epochs=_stored_epochs(run)))
     try:
-        if resume and preset is not None:
-            read_checkpoint(f"{run}/checkpoints/last.pt", preset=preset)
-        cfg = build_config(preset or "tiny", epochs, seed, batch_size, lr, no_bsm, fg_threshold)
-        if resume and epochs is None:
-            cfg = replace(cfg, train=replace(cfg.train, epochs=_stored_epochs(run)))
         result = train(list(shards), run, cfg, resume=resume, overwrite=overwrite, progress=not quiet, device=device)
-    except (RunExistsError, ShardSetError, CheckpointError, CalibrationError, FileNotFoundError) as err:
+    except RunExistsError as err:
         raise click.UsageError(str(err)) from None
     finite = result.loss == result.loss and abs(result.loss) != float("inf")
     summary = {"command": "sgv3d train", "out": run, "steps": result.step, "epochs": result.epoch,

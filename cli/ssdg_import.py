@@ -13,9 +13,12 @@ from sgv3d_data.readers import FORMATS, ImportConfig
 @click.command("import")
 @click.argument("src", type=click.Path(exists=True, file_okay=False, path_type=Path))
 @click.argument("out", type=click.Path(path_type=Path))
-@click.option("--format", "fmt", type=click.Choice(("auto",) + FORMATS), default="auto", show_default=True)
-@click.option("--split", default=None, help="Split JSON (FILE.json or FILE.json:NAME), ImageSets name, or id file.")
-@click.option("--kind", type=click.Choice(["labeled", "unlabeled"]), default="labeled", show_default=True)
+@click.option("--format", "fmt", type=click.Choice(("auto",) + FORMATS), default="auto", show_default=True,
+              help="Dataset layout (auto: from its folders).")
+@click.option("--split", default=None,
+              help="Split JSON (FILE.json or FILE.json:NAME), ImageSets name, or id file [default: every frame].")
+@click.option("--kind", type=click.Choice(["labeled", "unlabeled"]), default="labeled", show_default=True,
+              help="labeled: read labels; unlabeled: images and calibration only.")
 @click.option("--unknown-as-other", is_flag=True, help="Keep unknown class names as 'other' instead of rejecting.")
 @click.option("--allow-empty-labels", is_flag=True, help="Accept label files that list no object.")
 @click.option("--verify-images", is_flag=True, help="Decode every image fully (slower) instead of checking structure.")

@@ -23,9 +23,9 @@ from sgv3d_data.pipeline.segmenters import SegmenterError, SegmenterOptions, ava
 @click.argument("out", type=click.Path(path_type=Path))
 @segmenter_option
 @click.option("--backgrounds", type=click.Path(exists=True, file_okay=False, path_type=Path), default=None,
-              help="Background shard set from `ssdg extract-bg` (needed by bgdiff).")
+              help="Background shard set from `ssdg extract-bg` (needed by bgdiff) [default: none].")
 @click.option("--sam-checkpoint", type=click.Path(path_type=Path), default=None,
-              help="Local segment-anything checkpoint (vit_b / vit_l / vit_h).")
+              help="Local segment-anything checkpoint (vit_b / vit_l / vit_h; needed by sam) [default: none].")
 @device_option
 @job_options
 @guarded(out="out", inputs=("shards", "backgrounds", "sam_checkpoint"))

@@ -34,6 +34,30 @@ def save_checkpoint(path, model, optimizer, scheduler, step: int, epoch: int) ->
     os.replace(tmp, path)
 
 
+def describe_file(path) -> str:
+    """What a file that torch cannot load looks like, in a few words (for error messages).
+
+    >>> import tempfile, pathlib
+    >>> p = pathlib.Path(tempfile.mkdtemp()) / "notes.pt"; _ = p.write_text("hello\\n")
+    >>> describe_file(p)
+    "a text file beginning 'hello'"
+    """
+    path = Path(path)
+    with path.open("rb") as f:
+        head = f.read(256)
+    if not head:
+        return "an empty file"
+    if head.startswith(b"PK"):
+        return "a ZIP archive that torch cannot load (damaged, or not written by torch.save)"
+    if head[:1] == b"\x80":
+        return "a pickle that torch cannot load safely (not written by sgv3d train)"
+    try:
+        first = head.decode("utf-8").strip().splitlines()
+    except UnicodeDecodeError:
+        return f"a {path.stat().st_size}-byte binary file of unknown format"
+    return f"a text file beginning {first[0][:40]!r}" if first else "a text file of blank lines"
+
+
 def read_checkpoint(path, preset: str | None = None) -> dict:
     """Load and check a checkpoint dict; ``preset`` (if given) must match the stored one.
 
@@ -45,8 +69,9 @@ def read_checkpoint(path, preset: str | None = None) -> dict:
         raise CheckpointError(f"no checkpoint at {path}")
     try:
         state = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as exc:  # noqa: BLE001 - any unpickling failure means "not a checkpoint"
-        raise CheckpointError(f"{path} is not a readable checkpoint: {exc}") from None
+    except Exception:  # noqa: BLE001 - any unpickling failure means "not a checkpoint"
+        raise CheckpointError(f"{path} is not a detector checkpoint: it is {describe_file(path)}; pass the "
+                              "checkpoints/last.pt that `sgv3d train` wrote") from None
     if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT:
         raise CheckpointError(f"{path} is not an sgv3d_det checkpoint (format "
                               f"{state.get('format') if isinstance(state, dict) else type(state).__name__!r}, "

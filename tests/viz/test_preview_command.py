@@ -19,7 +19,7 @@ def test_preview_writes_one_png_per_sample_and_a_contact_sheet(tmp_path):
     assert result.exit_code == 0, result.output
     assert "ssdg preview: 3 rows from 3 items" in result.output
     names = sorted(p.name for p in (tmp_path / "p").iterdir())
-    assert names == ["_rejected.jsonl", "a000.png", "a001.png", "b000.png", "contact_sheet.png"]
+    assert names == ["_job.json", "_rejected.jsonl", "a000.png", "a001.png", "b000.png", "contact_sheet.png"]
     preview = decode_rgb((tmp_path / "p" / "a000.png").read_bytes())
     assert preview.shape[0] > HEIGHT and preview.shape[1] > 320 + HEIGHT  # image + BEV side by side, title above
 
@@ -31,21 +31,21 @@ def test_preview_selects_sample_ids_and_refuses_existing_output(tmp_path):
     result = runner.invoke(ssdg, ["preview", str(shards), str(out), "--sample-id", "b001", "--json", "-q"])
     assert result.exit_code == 0, result.output
     assert json.loads(result.output)["rows"] == 1
-    assert sorted(p.name for p in out.iterdir()) == ["_rejected.jsonl", "b001.png", "contact_sheet.png"]
+    assert sorted(p.name for p in out.iterdir()) == ["_job.json", "_rejected.jsonl", "b001.png", "contact_sheet.png"]
     again = runner.invoke(ssdg, ["preview", str(shards), str(out)])
     assert again.exit_code == 2 and "--overwrite" in again.output
     replaced = runner.invoke(ssdg, ["preview", str(shards), str(out), "--sample-id", "a000", "--overwrite"])
     assert replaced.exit_code == 0
-    assert sorted(p.name for p in out.iterdir()) == ["_rejected.jsonl", "a000.png", "contact_sheet.png"]
+    assert sorted(p.name for p in out.iterdir()) == ["_job.json", "_rejected.jsonl", "a000.png", "contact_sheet.png"]
     unknown = runner.invoke(ssdg, ["preview", str(shards), str(tmp_path / "q"), "--sample-id", "nope"])
     assert unknown.exit_code == 2 and "nope" in unknown.output and not (tmp_path / "q").exists()
 
 
-def test_preview_of_an_incomplete_set_exits_1(tmp_path):
+def test_preview_of_an_incomplete_set_exits_2(tmp_path):
     shards = write_shard_set(tmp_path / "s", mixed_samples()[:1])
     (shards / MANIFEST_NAME).unlink()
     result = CliRunner().invoke(ssdg, ["preview", str(shards), str(tmp_path / "p")])
-    assert result.exit_code == 1 and "incomplete shard set" in result.output
+    assert result.exit_code == 2 and "incomplete shard set" in result.output
     assert not (tmp_path / "p").exists()
 
 
@@ -67,6 +67,6 @@ def test_samples_that_cannot_be_drawn_are_rejected_with_exit_1(tmp_path):
     result = CliRunner().invoke(ssdg, ["preview", str(shards), str(tmp_path / "p"), "-q"])
     assert result.exit_code == 1, result.output
     assert "1 rejected" in result.output
-    assert sorted(p.name for p in (tmp_path / "p").iterdir()) == ["_rejected.jsonl", "contact_sheet.png", "fine.png"]
+    assert sorted(p.name for p in (tmp_path / "p").iterdir()) == ["_job.json", "_rejected.jsonl", "contact_sheet.png", "fine.png"]
     entry = json.loads((tmp_path / "p" / "_rejected.jsonl").read_text())
     assert entry["item"] == "broken" and "GeometryError" in entry["reason"]
