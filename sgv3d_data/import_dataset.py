@@ -5,8 +5,11 @@ from dataclasses import asdict
 from functools import partial
 from pathlib import Path
 
+from sgv3d_data.geometry.ground import ground_gap_m
 from sgv3d_data.jobs import JobOptions, JobResult, RejectLog, run_shard_job
-from sgv3d_data.readers import FrameRef, ImportConfig, list_dataset, load_frame
+from sgv3d_data.readers import WARN_GROUND_GAP_M, FrameRef, ImportConfig, list_dataset, load_frame
+from sgv3d_data.shards.reader import ShardSet
+from sgv3d_data.shards.schema import METADATA_COLUMNS
 
 
 def _load(ref: FrameRef, ctx, config: ImportConfig):
@@ -18,7 +21,9 @@ def import_dataset(src: Path, out: Path, config: ImportConfig, options: JobOptio
     """Import ``src`` into the shard set ``out``; returns the job result and the listing notes.
 
     Problems found while listing (labels without images, split ids without frames) are
-    rejected alongside the frames that fail to load.
+    rejected alongside the frames that fail to load. Unless ``config.max_ground_gap_m``
+    rejects them, frames whose boxes float or sink by more than :data:`WARN_GROUND_GAP_M`
+    get a warning in the notes (a wrong ground plane).
     """
     listing = list_dataset(Path(src), config)
     arguments = {"src": str(Path(src).resolve()), **asdict(config)}
@@ -27,4 +32,21 @@ def import_dataset(src: Path, out: Path, config: ImportConfig, options: JobOptio
         problems.add(Path(where).stem, where, reason)
     result = run_shard_job(out, listing.frames, partial(_load, config=config), options=options, command="ssdg import",
                            arguments=arguments, describe=lambda ref: ref.sample_id, listing_rejects=problems.entries)
-    return result, listing.notes
+    notes = list(listing.notes)
+    if result.complete and config.max_ground_gap_m is None:
+        notes += off_ground_warnings(Path(out))
+    return result, notes
+
+
+def off_ground_warnings(out: Path, threshold_m: float = WARN_GROUND_GAP_M) -> list[str]:
+    """A warning line when rows of the shard set ``out`` have box bottoms far from their ground."""
+    far = []
+    for sample in ShardSet(out).iter_samples(METADATA_COLUMNS):
+        gap = ground_gap_m(sample.objects.boxes)
+        if gap > threshold_m:
+            far.append(f"{sample.sample_id} ({gap:.1f} m)")
+    if not far:
+        return []
+    return [f"WARNING {len(far)} frames have box bottoms more than {threshold_m} m from their ground plane (median): "
+            f"{', '.join(far[:5])}{', ...' if len(far) > 5 else ''}; check their ground planes, or pass "
+            "--max-ground-gap M to reject such frames"]

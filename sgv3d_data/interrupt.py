@@ -6,16 +6,32 @@ running items to finish. Workers therefore ignore SIGINT (:func:`ignore_sigint`,
 pool initializer) and the parent, on any exception, terminates them
 (:func:`stop_pool`) before it re-raises; what a killed worker was writing only ever
 exists under a hidden temporary name (``atomic.temp_path_for``).
+
+A SIGINT that arrives while the pool forks would be raised inside the fork handlers,
+where Python ignores it; so the workers are started inside :func:`sigint_deferred`,
+which holds the signal back until they exist and then delivers it.
 """
 from __future__ import annotations
 
 import signal
+from collections.abc import Iterator
 from concurrent.futures import ProcessPoolExecutor
+from contextlib import contextmanager
 
 
 def ignore_sigint() -> None:
     """Pool initializer: leave Ctrl-C to the parent process."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+@contextmanager
+def sigint_deferred() -> Iterator[None]:
+    """Block SIGINT for the ``with`` body; a Ctrl-C in it is raised right after."""
+    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
 
 
 def stop_pool(pool: ProcessPoolExecutor) -> None:

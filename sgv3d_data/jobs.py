@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from sgv3d_data.atomic import write_text_atomic
-from sgv3d_data.interrupt import ignore_sigint, stop_pool
+from sgv3d_data.interrupt import ignore_sigint, sigint_deferred, stop_pool
 from sgv3d_data.output_guard import check_removable
 from sgv3d_data.progress import Progress
 from sgv3d_data.sample import Sample
@@ -276,7 +276,9 @@ def run_shard_job(
                 ctx = multiprocessing.get_context("fork")
                 pool = ProcessPoolExecutor(min(options.workers, len(todo)), mp_context=ctx, initializer=ignore_sigint)
                 try:
-                    for c, _ in zip(todo, pool.map(_run_chunk_in_worker, todo)):
+                    with sigint_deferred():  # map submits every chunk and forks the workers
+                        done = pool.map(_run_chunk_in_worker, todo)
+                    for c, _ in zip(todo, done):
                         bar.update(chunk_size(c))
                 except BaseException:  # Ctrl-C included: stop the workers now, not after their chunks
                     stop_pool(pool)

@@ -75,6 +75,45 @@ def cam_from_ground_from_plane(plane_in_cam) -> np.ndarray:
     return cam_from_ground
 
 
+def check_camera_looks_down(plane_in_cam) -> None:
+    """Raise GroundPlaneError unless the camera's optical axis meets the ground plane ahead.
+
+    A roadside camera looks down on its road: along the optical axis ``(0, 0, 1)`` the
+    plane ``n . p + H = 0`` (upward ``n``, ``H > 0``) is reached at depth ``-H / c``,
+    which is in front of the camera only when ``c = n . (0, 0, 1) < 0``. A plane seen
+    from below (e.g. a ``denorm`` with its normal flipped, ``-a -b -c d``) or from
+    level has ``c >= 0`` and would put the road above the horizon.
+
+    >>> p = np.deg2rad(12.0)
+    >>> check_camera_looks_down([0.0, -np.cos(p), -np.sin(p), 6.0])
+    >>> try:
+    ...     check_camera_looks_down([0.0, np.cos(p), np.sin(p), 6.0])  # the same plane, normal flipped
+    ... except GroundPlaneError as err:
+    ...     print(str(err)[:48])
+    the camera does not look down on this ground pla
+    """
+    plane = normalise_plane(plane_in_cam)
+    if plane[3] > 0 and plane[2] < 0:
+        return
+    raise GroundPlaneError(
+        "the camera does not look down on this ground plane (its optical axis does not meet it ahead: "
+        f"normal . axis = {plane[2]:+.3f}, must be < 0); is the normal (a, b, c) flipped? It must point up, "
+        "out of the road")
+
+
+def ground_gap_m(boxes) -> float:
+    """Median distance (m) of (N, 7) ground-frame boxes' bottoms from the ground (0 for none).
+
+    A box's bottom is ``z - h / 2`` (geometric-centre convention); labels that sit on
+    their frame's ground plane give a few centimetres, a wrong ground plane metres.
+
+    >>> ground_gap_m([[10, 0, 0.75, 4, 2, 1.5, 0], [20, 1, 12.8, 4, 2, 1.6, 0]])
+    6.0
+    """
+    b = as_array(boxes, "boxes", (-1, 7))
+    return float(np.median(np.abs(b[:, 2] - b[:, 5] / 2))) if len(b) else 0.0
+
+
 def plane_in_cam_from_cam_from_ground(cam_from_ground) -> np.ndarray:
     """The ground plane ``(a, b, c, d)`` in C (Rope3D ``denorm``) of a ``cam_from_ground``."""
     cam_from_ground = as_array(cam_from_ground, "cam_from_ground", (4, 4))

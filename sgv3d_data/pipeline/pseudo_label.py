@@ -41,7 +41,7 @@ def objects_from_kitti_file(path: Path, camera: Camera) -> Objects:
     """All 3D predictions of a KITTI label file with scores, as ground-frame objects of ``camera``.
 
     Raises LabelFormatError naming the file and line for a malformed line (wrong column
-    count, non-numeric, NaN) or a non-positive size.
+    count, non-numeric, NaN), a non-positive size or a score outside [0, 1].
     """
     category, source, rows, scores, occluded = [], [], [], [], []
     for number, label in read_kitti_label_file(path, require_score=True):
@@ -49,6 +49,9 @@ def objects_from_kitti_file(path: Path, camera: Camera) -> Objects:
             continue
         if min(label.hwl_xyz_ry[:3]) <= 0:
             raise LabelFormatError(f"non-positive size h w l = {label.hwl_xyz_ry[:3]}", where=f"{path}:{number}")
+        if not 0.0 <= label.score <= 1.0:
+            raise LabelFormatError(f"score {label.score:g} is outside [0, 1] (column 16 is the confidence)",
+                                   where=f"{path}:{number}")
         category.append(canonical_category(label.type))
         source.append(label.type)
         rows.append(label.hwl_xyz_ry)

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from sgv3d_data.geometry.kitti_label import LabelFormatError
 from sgv3d_data.jobs import JobOptions, JobResult, Rejected, run_shard_job
 from sgv3d_data.pipeline.pseudo_label import PseudoLabelConfig, confident, objects_from_kitti_file, with_projection
 from sgv3d_data.pipeline.rows import RowLocation, read_row, row_index
@@ -51,6 +52,8 @@ def pseudo_sample(sample: Sample, predictions: Predictions, config: PseudoLabelC
         path = predictions.kitti_files[sample.sample_id]
         try:
             objects = objects_from_kitti_file(path, camera)
+        except LabelFormatError as err:
+            raise Rejected(err.where or str(path), err.reason) from None
         except ValueError as err:
             raise Rejected(str(path), str(err)) from None
         source = str(path)

@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from sgv3d_data.geometry.ground import plane_in_cam_from_cam_from_ground
+from sgv3d_data.geometry.ground import ground_gap_m, plane_in_cam_from_cam_from_ground
 from sgv3d_data.imageio import ImageDecodeError, decode_rgb, probe_image
 from sgv3d_data.readers.camera_ids import calibration_fingerprint
 from sgv3d_data.readers.dair import list_dair, load_dair_camera, read_dair_objects
@@ -20,6 +20,8 @@ from sgv3d_data.readers.splits import resolve_split
 from sgv3d_data.sample import Objects, Sample
 
 FORMATS = ("dair-v2x-i", "rope3d", "kitti")
+#: Frames whose box bottoms lie further than this (m, median) from their ground are reported.
+WARN_GROUND_GAP_M = 1.0
 
 
 def detect_format(root: Path) -> str:
@@ -47,6 +49,9 @@ class ImportConfig:
         unknown_as_other: keep unknown class names as ``other`` instead of rejecting the frame.
         allow_empty_labels: accept label files without objects.
         verify_images: fully decode every image (slower) instead of checking its structure.
+        max_ground_gap_m: reject a frame whose boxes' bottoms lie further than this (m,
+            median over its boxes) from its ground plane; None: keep such frames (the
+            import warns above :data:`WARN_GROUND_GAP_M`).
     """
 
     format: str = "auto"
@@ -55,6 +60,11 @@ class ImportConfig:
     unknown_as_other: bool = False
     allow_empty_labels: bool = False
     verify_images: bool = False
+    max_ground_gap_m: float | None = None
+
+    def __post_init__(self):
+        if self.max_ground_gap_m is not None and not self.max_ground_gap_m > 0:
+            raise ValueError(f"max_ground_gap_m must be > 0, got {self.max_ground_gap_m}")
 
 
 def list_dataset(root: Path, config: ImportConfig) -> DatasetListing:
@@ -72,7 +82,9 @@ def list_dataset(root: Path, config: ImportConfig) -> DatasetListing:
     wanted = resolve_split(config.split, Path(root))
     if wanted is not None:
         found = {f.sample_id for f in listing.frames}
-        listing.problems += [(i, "listed in the split but no image found") for i in wanted if i not in found]
+        reported = {Path(where).stem for where, _ in listing.problems}  # e.g. its label without an image
+        listing.problems += [(i, "listed in the split but no image found") for i in wanted
+                             if i not in found and i not in reported]
         listing.frames = [FrameRef(f.sample_id, f.camera_id, wanted[f.sample_id], f.format, f.image, f.labels, f.calib)
                           for f in listing.frames if f.sample_id in wanted]
     return listing
@@ -95,11 +107,17 @@ def load_frame(ref: FrameRef, config: ImportConfig) -> Sample:
         provenance["ground_plane"] = ref.calib["ground"]
         objects = (read_dair_objects(ref, camera, ground_from_lidar, unknown_as_other=config.unknown_as_other,
                                      allow_empty=config.allow_empty_labels) if ref.labels else Objects())
+        ground_source = f"the road plane fitted for camera {ref.camera_id}"
     else:
         camera = camera_from_files(ref.calib["calib"], ref.calib["denorm"], width, height)
         objects = (read_kitti_objects(ref.labels, camera, truncation_is_level=ref.format == "rope3d",
                                       unknown_as_other=config.unknown_as_other,
                                       allow_empty=config.allow_empty_labels) if ref.labels else Objects())
+        ground_source = f"the ground plane of {ref.calib['denorm']}"
+    gap = ground_gap_m(objects.boxes)
+    if config.max_ground_gap_m is not None and gap > config.max_ground_gap_m:
+        raise FrameError(ref.labels, f"box bottoms lie {gap:.2f} m from {ground_source} (median over "
+                                     f"{len(objects)} boxes; --max-ground-gap {config.max_ground_gap_m} m)")
     return Sample(
         sample_id=ref.sample_id, kind=config.kind, split=ref.split,
         camera_id=ref.camera_id or calibration_fingerprint(camera.K, plane_in_cam_from_cam_from_ground(camera.cam_from_ground)),
@@ -108,5 +126,5 @@ def load_frame(ref: FrameRef, config: ImportConfig) -> Sample:
     )
 
 
-__all__ = ["FORMATS", "DatasetListing", "FrameError", "FrameRef", "ImportConfig", "detect_format",
+__all__ = ["FORMATS", "WARN_GROUND_GAP_M", "DatasetListing", "FrameError", "FrameRef", "ImportConfig", "detect_format",
            "list_dataset", "load_frame"]

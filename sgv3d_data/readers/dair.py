@@ -10,8 +10,10 @@
 Numbers may be JSON strings. Boxes live in the virtual-LiDAR frame L, whose z = 0 is
 *not* the road. The road plane of each camera is therefore fitted (RANSAC + least
 squares) to the bottoms of all that camera's labelled boxes, and defines the ground
-frame G (``geometry/dair.py``); a camera without enough boxes falls back to L's z = 0
-plane, with a warning in the listing notes and the sample's provenance.
+frame G (``geometry/dair.py``). A camera with 3 to 9 box bottoms (a small subset) gets
+the road parallel to L's x-y plane at their median height (one offset, no tilt); one
+with fewer falls back to L's z = 0 plane, with a warning. The listing notes and each
+sample's provenance say which.
 """
 from __future__ import annotations
 
@@ -23,7 +25,12 @@ import numpy as np
 
 from sgv3d_data.geometry.camera import Camera, GeometryError, validate_rotation
 from sgv3d_data.geometry.dair import ground_boxes_from_lidar, ground_from_lidar, plane_in_cam_from_lidar_plane
-from sgv3d_data.geometry.ground import GroundPlaneError, cam_from_ground_from_plane, fit_plane_robust
+from sgv3d_data.geometry.ground import (
+    GroundPlaneError,
+    cam_from_ground_from_plane,
+    check_camera_looks_down,
+    fit_plane_robust,
+)
 from sgv3d_data.geometry.boxes import validate_boxes
 from sgv3d_data.geometry.projection import project_boxes
 from sgv3d_data.readers.camera_ids import calibration_fingerprint, camera_id_overrides
@@ -33,7 +40,9 @@ from sgv3d_data.sample import Objects
 
 # Keys of data_info.json: the devkit code's names first, the devkit README's second.
 _LABEL_KEYS = ("label_camera_std_path", "label_camera_path")
+#: Box bottoms needed for a tilted (RANSAC) road-plane fit, and for the one-offset fit.
 _MIN_PLANE_POINTS = 10
+_MIN_OFFSET_POINTS = 3
 
 
 def _load_json(path: Path, what: str):
@@ -100,7 +109,7 @@ def read_lidar_boxes(path: Path, unknown_as_other: bool) -> tuple[np.ndarray, li
                          + [_num(obj["rotation"], path, f"object {i} rotation")])
         except (KeyError, TypeError) as err:
             raise FrameError(path, f"object {i} lacks {err}") from None
-        category_of(str(obj.get("type", "")), path, unknown_as_other)
+        category_of(str(obj.get("type", "")), f"{path} object {i}", unknown_as_other)
     arr = np.array(boxes, dtype=np.float64).reshape(-1, 7)
     try:
         validate_boxes(arr)
@@ -141,6 +150,14 @@ def fit_ground_planes(bottoms_by_camera: dict[str, list[np.ndarray]]) -> tuple[d
                                  "rms_m": float(np.sqrt(np.mean(residual ** 2)))}
             notes.append(f"{camera_id}: road plane fitted to {inliers.sum()}/{len(points)} box bottoms "
                          f"(rms {planes[camera_id]['rms_m']:.3f} m, z0 = {-plane[3] / plane[2]:.2f} m in virtual-LiDAR)")
+        elif len(points) >= _MIN_OFFSET_POINTS:
+            z0 = float(np.median(points[:, 2]))
+            residual = points[:, 2] - z0
+            planes[camera_id] = {"plane_in_lidar": [0.0, 0.0, 1.0, -z0], "source": "offset",
+                                 "points": int(len(points)), "rms_m": float(np.sqrt(np.mean(residual ** 2)))}
+            notes.append(f"{camera_id}: only {len(points)} box bottoms, too few for a tilted road-plane fit (needs "
+                         f"{_MIN_PLANE_POINTS}); road taken parallel to the virtual-LiDAR x-y plane at the median "
+                         f"box bottom, z0 = {z0:.2f} m (rms {planes[camera_id]['rms_m']:.3f} m)")
         else:
             planes[camera_id] = {"plane_in_lidar": [0.0, 0.0, 1.0, 0.0], "source": "fallback z=0",
                                  "points": int(len(points))}
@@ -187,10 +204,11 @@ def load_dair_camera(ref: FrameRef, width: int, height: int) -> tuple[Camera, np
     K, cam_from_lidar = read_intrinsics(ref.calib["intrinsic"]), read_cam_from_lidar(ref.calib["extrinsic"])
     plane_l = np.array(ref.calib["ground"]["plane_in_lidar"])
     try:
-        cam_from_ground = cam_from_ground_from_plane(plane_in_cam_from_lidar_plane(plane_l, cam_from_lidar))
-        camera = Camera(K, cam_from_ground, width, height)
+        plane_c = plane_in_cam_from_lidar_plane(plane_l, cam_from_lidar)
+        check_camera_looks_down(plane_c)
+        camera = Camera(K, cam_from_ground_from_plane(plane_c), width, height)
     except GroundPlaneError as err:
-        raise FrameError(ref.calib["extrinsic"], str(err)) from None
+        raise FrameError(ref.calib["extrinsic"], f"road plane ({ref.calib['ground']['source']}): {err}") from None
     except GeometryError as err:
         raise FrameError(ref.calib["intrinsic"], str(err)) from None
     return camera, ground_from_lidar(plane_l, cam_from_lidar)
@@ -210,7 +228,7 @@ def read_dair_objects(ref: FrameRef, camera: Camera, ground_from_lidar_T: np.nda
         b = obj.get("2d_box", {})
         box2d.append([_num(b.get(k, "nan"), ref.labels, f"object {i} 2d_box.{k}") for k in ("xmin", "ymin", "xmax", "ymax")])
     return Objects(
-        category=[category_of(str(o["type"]), ref.labels, unknown_as_other) for o in raw],
+        category=[category_of(str(o["type"]), f"{ref.labels} object {i}", unknown_as_other) for i, o in enumerate(raw)],
         source_category=[str(o["type"]) for o in raw],
         boxes=boxes,
         score=np.ones(len(raw)),

@@ -13,7 +13,7 @@ import numpy as np
 from sgv3d_data.categories import CATEGORIES, canonical_category
 from sgv3d_data.geometry.boxes import validate_boxes
 from sgv3d_data.geometry.camera import Camera, GeometryError
-from sgv3d_data.geometry.ground import GroundPlaneError, cam_from_ground_from_plane
+from sgv3d_data.geometry.ground import GroundPlaneError, cam_from_ground_from_plane, check_camera_looks_down
 from sgv3d_data.geometry.kitti_label import LabelFormatError, ground_boxes_from_kitti, read_kitti_label_file
 from sgv3d_data.geometry.projection import project_boxes
 from sgv3d_data.readers.frames import FrameError
@@ -69,6 +69,7 @@ def camera_from_files(calib: Path, denorm: Path, width: int, height: int) -> Cam
     if len(plane) != 4:
         raise FrameError(denorm, f"denorm must hold 4 numbers (a b c d), got {len(plane)}")
     try:
+        check_camera_looks_down(plane)
         return Camera(K, cam_from_ground_from_plane(plane), width, height)
     except GroundPlaneError as err:
         raise FrameError(denorm, str(err)) from None
@@ -76,10 +77,14 @@ def camera_from_files(calib: Path, denorm: Path, width: int, height: int) -> Cam
         raise FrameError(calib, str(err)) from None
 
 
-def category_of(name: str, path: Path, unknown_as_other: bool) -> str:
-    """Canonical category of a source class name; unknown names are an error unless allowed."""
+def category_of(name: str, where, unknown_as_other: bool) -> str:
+    """Canonical category of a source class name; unknown names are an error unless allowed.
+
+    ``where`` names the place in the file (``<file>:<line>``, or the file and object).
+    """
     if name.lower() not in KNOWN_SOURCE_NAMES and not unknown_as_other:
-        raise FrameError(path, f"unknown category {name!r} (pass --unknown-as-other to keep it as 'other')")
+        raise FrameError(where, f"unknown category {name!r} (known: {', '.join(sorted(KNOWN_SOURCE_NAMES))}; "
+                                "pass --unknown-as-other to keep it as 'other')")
     return canonical_category(name)
 
 
@@ -106,7 +111,7 @@ def read_kitti_objects(path: Path, camera: Camera, *, truncation_is_level: bool,
             continue
         if min(label.hwl_xyz_ry[:3]) <= 0:
             raise FrameError(f"{path}:{number}", f"non-positive box size (h, w, l) = {label.hwl_xyz_ry[:3]}")
-        names.append(category_of(label.type, path, unknown_as_other))
+        names.append(category_of(label.type, f"{path}:{number}", unknown_as_other))
         sources.append(label.type)
         rows.append(label)
     if not rows:

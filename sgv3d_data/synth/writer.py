@@ -29,7 +29,7 @@ import numpy as np
 from sgv3d_data.export_kitti import denorm_text
 from sgv3d_data.geometry.kitti_label import format_kitti_line, kitti_from_ground_boxes
 from sgv3d_data.imageio import encode_instance_mask, encode_rgb
-from sgv3d_data.interrupt import ignore_sigint, stop_pool
+from sgv3d_data.interrupt import ignore_sigint, sigint_deferred, stop_pool
 from sgv3d_data.outdir import staged_output_dir
 from sgv3d_data.progress import Progress
 from sgv3d_data.synth.config import SynthConfig
@@ -108,7 +108,8 @@ def generate(out, config: SynthConfig, *, overwrite: bool = False, progress: boo
         if workers > 1 and config.scenes > 1:
             pool = ProcessPoolExecutor(max_workers=min(workers, config.scenes), initializer=ignore_sigint)
             try:
-                futures = [pool.submit(_render_scene, tmp, config, i) for i in range(config.scenes)]
+                with sigint_deferred():  # submitting forks the workers
+                    futures = [pool.submit(_render_scene, tmp, config, i) for i in range(config.scenes)]
                 for future in as_completed(futures):
                     bar.update(config.frames)
                 results = [f.result() for f in futures]

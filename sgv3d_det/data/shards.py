@@ -76,8 +76,8 @@ def shard_files(path) -> list[Path]:
     if not path.is_dir():
         raise ShardSetError(f"{path} is not a directory (a shard set is a directory of part-*.parquet files)")
     if not manifest_path.is_file():
-        raise ShardSetError(f"{path} has no _manifest.json: the shard set is incomplete (its writer did not "
-                            "finish) or this is not a shard set")
+        raise ShardSetError(f"{path}: incomplete shard set (no _manifest.json): its writer did not finish, or "
+                            "this is not a shard set")
     manifest = json.loads(manifest_path.read_text())
     version = manifest.get("schema_version", 1)
     if int(version) not in SUPPORTED_SCHEMA_VERSIONS:
@@ -89,7 +89,8 @@ def shard_files(path) -> list[Path]:
         files = [path / Path(n).name for n in names]
         missing = [str(f) for f in files if not f.is_file()]
         if missing:
-            raise ShardSetError(f"{path}: files listed in _manifest.json are missing: {missing[:3]}")
+            raise ShardSetError(f"{missing[0]}: part file listed in _manifest.json is missing; rerun the command "
+                                "that wrote the set")
         for f, entry in zip(files, listed):
             if isinstance(entry, dict):
                 _check_part(f, entry)

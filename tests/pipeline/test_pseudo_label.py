@@ -53,7 +53,7 @@ def test_pseudo_label_from_kitti_files(tmp_path):
     ("Car 0 0 0 1 2 3 4 1.5 1.8 4.2 1 2 20 -1.57", "expected 16 (with score) columns, got 15"),
     ("Car 0 0 0 1 2 3 4 1.5 1.8 4.2 1 nan 20 -1.57 0.9", "NaN"),
     ("Car 0 0 0 1 2 3 4 1.5 x 4.2 1 2 20 -1.57 0.9", "non-numeric"),
-    ("Car 0 0 0 1 2 3 4 1.5 1.8 4.2 1 2 20 -1.57 7.0", "scores must be finite and in [0, 1]"),
+    ("Car 0 0 0 1 2 3 4 1.5 1.8 4.2 1 2 20 -1.57 1.5", "score 1.5 is outside [0, 1]"),
 ])
 def test_bad_prediction_files_are_rejected_and_the_rest_done(tmp_path, line, message):
     a, b = roadside_sample("a"), roadside_sample("b")
@@ -66,10 +66,8 @@ def test_bad_prediction_files_are_rejected_and_the_rest_done(tmp_path, line, mes
     res = CliRunner().invoke(ssdg, ["pseudo-label", str(shards), str(preds), str(out), "--quiet"])
     assert res.exit_code == 1, res.output
     (rejected,) = [json.loads(x) for x in (out / "_rejected.jsonl").read_text().splitlines()]
-    assert rejected["where"].endswith("a.txt") or rejected["where"] == "a"
+    assert rejected["where"].endswith("a.txt:2")  # the file and the line, for every kind of bad line
     assert message in rejected["reason"]
-    if "columns" in message:
-        assert "a.txt:2" in rejected["reason"]
     assert [s.sample_id for s in ShardSet(out)] == ["b"]
 
 

@@ -29,7 +29,7 @@ def test_clean_import_and_plain_pyarrow_reads_it(tmp_path):
     fake.make_kitti(tmp_path / "src")
     result = run("import", tmp_path / "src", tmp_path / "out", "--json")
     assert result.exit_code == 0, result.output
-    summary = json.loads(result.output)
+    summary = json.loads(result.stdout)
     assert summary["rows"] == 3 and summary["rejected"] == 0
     table = pq.read_table(tmp_path / "out")  # no project code: plain pyarrow on the folder
     assert table.num_rows == 3 and table.column("objects")[0].as_py()[0]["category"] == "car"
