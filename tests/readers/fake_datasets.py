@@ -63,23 +63,27 @@ def dair_cam_from_lidar(yaw_deg: float = 25.0, pitch_deg: float = 13.0, height_m
     return np.linalg.inv(lidar_from_cam)
 
 
-def dair_boxes(frame: int) -> np.ndarray:
-    """(N, 7) virtual-LiDAR boxes standing on the tilted road plane (bottom on the plane)."""
+def dair_boxes(frame: int, count: int = 6, plane_l=DAIR_PLANE_L, noise_m: float = 0.0) -> np.ndarray:
+    """(N, 7) virtual-LiDAR boxes standing on the road plane ``plane_l`` (bottoms on it, +- noise)."""
     rng = np.random.default_rng(100 + frame)
     out = []
-    for _ in range(6):
+    for _ in range(count):
         x, y = rng.uniform(15, 60), rng.uniform(-15, 25)
         l, w, h = rng.uniform(3.8, 4.8), rng.uniform(1.7, 2.0), rng.uniform(1.4, 1.7)
-        z_road = -(DAIR_PLANE_L[3] + DAIR_PLANE_L[0] * x) / DAIR_PLANE_L[2]
+        z_road = -(plane_l[3] + plane_l[0] * x + plane_l[1] * y) / plane_l[2] + rng.normal(0.0, noise_m)
         out.append([x, y, z_road + h / 2, l, w, h, rng.uniform(-np.pi, np.pi)])
     return np.array(out)
 
 
-def make_dair(root: Path, n_frames: int = 4, key_style: str = "std") -> list[str]:
-    """DAIR-V2X-I single-infrastructure-side: numbers as JSON strings, nested translation."""
-    T = dair_cam_from_lidar()
+def make_dair(root: Path, n_frames: int = 4, key_style: str = "std", boxes_per_frame: int = 6,
+              heights_m=(4.5,), plane_l=DAIR_PLANE_L, noise_m: float = 0.0) -> list[str]:
+    """DAIR-V2X-I single-infrastructure-side: numbers as JSON strings, nested translation.
+
+    Frame ``i`` is seen by a camera ``heights_m[i % len(heights_m)]`` above L's origin.
+    """
     info, ids = [], []
     for i in range(n_frames):
+        T = dair_cam_from_lidar(height_m=heights_m[i % len(heights_m)])
         fid = f"{i:06d}"
         ids.append(fid)
         write(root / "image" / f"{fid}.jpg", jpeg_bytes(50 + i))
@@ -91,7 +95,7 @@ def make_dair(root: Path, n_frames: int = 4, key_style: str = "std") -> list[str
                    "2d_box": {"xmin": "10.5", "ymin": "20", "xmax": "50", "ymax": "40"},
                    "3d_dimensions": {"h": f"{b[5]:.6f}", "w": f"{b[4]:.6f}", "l": f"{b[3]:.6f}"},
                    "3d_location": {"x": f"{b[0]:.6f}", "y": f"{b[1]:.6f}", "z": f"{b[2]:.6f}"},
-                   "rotation": f"{b[6]:.6f}"} for b in dair_boxes(i)]
+                   "rotation": f"{b[6]:.6f}"} for b in dair_boxes(i, boxes_per_frame, plane_l, noise_m)]
         write(root / "label" / "camera" / f"{fid}.json", json.dumps(labels))
         label_key = "label_camera_std_path" if key_style == "std" else "label_camera_path"
         info.append({"image_path": f"image/{fid}.jpg", "calib_camera_intrinsic_path": f"calib/camera_intrinsic/{fid}.json",
