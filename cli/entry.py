@@ -1,15 +1,8 @@
 """The entry point of the ``ssdg`` and ``sgv3d`` commands: one meaning per exit code.
 
-=====  ==============================================================================
-code   meaning
-=====  ==============================================================================
-0      done
-1      done, but some inputs were rejected (listed in ``OUT/_rejected.jsonl``), a
-       check failed, or the step produced nothing (the message says why)
-2      usage error, or an input set that cannot be read (missing manifest, damaged
-       part file, unreadable dataset), or an output that would overwrite an input
-130    interrupted (Ctrl-C / SIGINT); a rerun of the same command completes the work
-=====  ==============================================================================
+The codes are those of the README's table: 0 done; 1 done with rejected inputs, a failed
+check or nothing produced; 2 a usage error, an unreadable input set or an unsafe output
+(``click.UsageError`` and ``options.InputSetError``); 130 interrupted.
 
 Ctrl-C must stop a run even when the command was started with SIGINT ignored (a
 background job of a non-interactive shell inherits that), so :func:`run` installs

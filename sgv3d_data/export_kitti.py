@@ -1,6 +1,6 @@
 """``ssdg export-kitti``: a shard set as the KITTI-with-denorm layout of Rope3D / SGV3D tools.
 
-Layout written (``formats.md`` 3, SGV3D's ``rope2kitti.py`` output)::
+Layout written (SGV3D's ``rope2kitti.py`` output; file formats in ``docs/datasets.md``)::
 
     OUT/training/image_2/<id>.jpg|png   the stored image bytes, not re-encoded
     OUT/training/calib/<id>.txt         P2 first (K | 0), then P0 P1 P3 R0_rect Tr_velo_to_cam Tr_imu_to_velo
@@ -64,7 +64,7 @@ def calib_text(K, cam_from_ground) -> str:
 
 
 def denorm_text(cam_from_ground) -> str:
-    """``a b c d`` of the ground plane in the camera frame (``formats.md`` 1.1)."""
+    """``a b c d`` of the ground plane in the camera frame (``docs/datasets.md``)."""
     return " ".join(f"{v:.10f}" for v in plane_in_cam_from_cam_from_ground(cam_from_ground)) + "\n"
 
 

@@ -93,7 +93,7 @@ class Objects:
 
 @dataclass
 class Sample:
-    """One image row of a shard set (DESIGN section 4).
+    """One image row of a shard set (``docs/shard_schema.md``).
 
     ``image``, ``instance_mask`` and ``valid_mask`` hold *encoded* bytes; use
     :mod:`sgv3d_data.imageio` to decode them. ``provenance`` is a JSON-able dict.

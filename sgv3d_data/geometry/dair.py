@@ -1,7 +1,7 @@
 """DAIR-V2X-I virtual-LiDAR boxes <-> ground-frame boxes.
 
 DAIR-V2X-I labels live in the virtual-LiDAR frame L (+z up, x-y parallel to the ground
-but z = 0 *not* on the road, ``formats.md`` 2.7): geometric centre ``3d_location``,
+but z = 0 *not* on the road, ``docs/datasets.md``): geometric centre ``3d_location``,
 ``3d_dimensions`` l w h, and ``rotation`` = yaw about L's +z from +x to the length axis.
 The road plane is estimated per camera from the boxes' bottoms (``fit_plane_robust``),
 which defines the ground frame G; this module maps boxes between L and G. The heading

@@ -6,7 +6,7 @@ A label line (15 columns, or 16 with a score)::
 
 ``x y z`` is the box's **bottom centre** in the camera frame C, ``h w l`` its height,
 width and length (m), ``ry`` the rotation about camera y. As in Rope3D (verified on its
-sample frame, ``formats.md`` 3.4) the box stands on the ground: its up axis is the
+sample frame, ``docs/datasets.md``) the box stands on the ground: its up axis is the
 ground normal, and its heading is the ground projection of the camera-frame vector
 ``(cos ry, 0, -sin ry)``. This module converts exactly between that and the ground-frame
 box ``(x, y, z, l, w, h, yaw)`` with a geometric centre (``boxes.py``).

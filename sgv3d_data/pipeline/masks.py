@@ -4,7 +4,7 @@ Pixel frame as in ``docs/conventions.md``: pixel centres at integer (u, v), u ri
 v down. A pixel belongs to a polygon when its centre lies inside it.
 
 Masks are (N, H, W) bool, one per object; an *instance mask* is (H, W) uint16 with
-0 = background and k = object k - 1 (DESIGN section 4).
+0 = background and k = object k - 1 (``docs/shard_schema.md``).
 """
 from __future__ import annotations
 

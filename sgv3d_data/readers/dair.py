@@ -1,4 +1,4 @@
-"""Reader of DAIR-V2X-I single-infrastructure-side in its native JSON layout (``formats.md`` 2).
+"""Reader of DAIR-V2X-I single-infrastructure-side in its native JSON layout (``docs/datasets.md``).
 
 ::
 

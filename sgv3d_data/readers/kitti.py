@@ -6,7 +6,7 @@ write; also MonoUNI's flat Rope3D copy without ``training/``)::
     ROOT/[training/]{image_2/<id>.jpg|png, calib/<id>.txt, denorm/<id>.txt, label_2/<id>.txt}
     ROOT/ImageSets/*.txt   ROOT/camera_ids.json (optional: sample id -> camera id)
 
-Rope3D raw (``formats.md`` 3.1)::
+Rope3D raw (``docs/datasets.md``)::
 
     ROOT/training/{calib,denorm,label_2}/<token>.txt   ROOT/training-image_2{a,b,c,d}/<token>.jpg
     ROOT/validation/{calib,denorm,label_2}/<token>.txt ROOT/validation-image_2/<token>.jpg

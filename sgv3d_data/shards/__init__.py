@@ -1,4 +1,4 @@
-"""Shard sets: Parquet files of image rows plus a manifest (DESIGN section 4)."""
+"""Shard sets: Parquet files of image rows plus a manifest (``docs/shard_schema.md``)."""
 from sgv3d_data.shards.reader import ShardSet, ShardSetError, read_samples
 from sgv3d_data.shards.schema import (
     MANIFEST_NAME,

@@ -6,7 +6,7 @@ The scene's world frame W is the ground frame G of its main camera (``docs/conve
 from W only by a rotation about +z (views share the ground plane), and labels are given
 in each view's own ground frame.
 
-Camera pitch and roll follow ``docs/formats.md`` 1.1: with the upward ground normal
+Camera pitch and roll follow the ``denorm`` convention of ``docs/datasets.md``: with the upward ground normal
 ``n = (a, b, c)`` in the camera frame, pitch (down) = ``asin(-c)`` and roll = ``atan2(-a, -b)``.
 """
 from __future__ import annotations

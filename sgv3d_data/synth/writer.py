@@ -1,6 +1,6 @@
 """Writing a synthetic world as the KITTI-with-denorm layout plus its exact truth.
 
-Layout (``docs/synthetic_world.md``; ``formats.md`` 3.2-3.4 for the file formats)::
+Layout (``docs/synthetic_world.md``; ``docs/datasets.md`` for the file formats)::
 
     OUT/training/image_2/<id>.png|jpg     rendered frames
     OUT/training/calib/<id>.txt           P2: fx 0 cx 0 0 fy cy 0 0 0 1 0

@@ -22,7 +22,7 @@ from sgv3d_det.data.shards import ShardReader
 from sgv3d_det.data.targets import build_head_targets, semantic_map
 from sgv3d_det.model.lift import check_sees_ground
 
-#: BSM semantic class of each canonical category (DESIGN section 2); others are background.
+#: BSM semantic class of each canonical category (``docs/conventions.md``); others are background.
 SEMANTIC_CLASS = {"car": 1, "van": 2, "truck": 3, "bus": 4, "pedestrian": 5,
                   "cyclist": 6, "motorcyclist": 6, "tricyclist": 6}
 #: Categories folded into another head class.

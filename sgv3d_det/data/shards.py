@@ -1,4 +1,4 @@
-"""Read shard sets (schema version 1, DESIGN section 4) with pyarrow only.
+"""Read shard sets (schema version 1, ``docs/shard_schema.md``) with pyarrow only.
 
 A shard set is a directory of ``part-*.parquet`` files plus ``_manifest.json``; a directory
 without the manifest is an incomplete set and is refused, and so is a set whose listed part

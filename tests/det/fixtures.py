@@ -1,7 +1,7 @@
 """Small synthetic roadside scenes and a pyarrow shard writer for the detector tests.
 
 Independent of ``sgv3d_data``: the camera, the cuboid projection and the schema are
-written out here from DESIGN sections 2 and 4, so the tests check the detector against
+written out here from docs/conventions.md and docs/shard_schema.md, so the tests check the detector against
 first principles. Boxes are drawn as shaded faces of their projected cuboids (painter's
 algorithm, far to near) on a textured ground, with a matching instance mask.
 """

@@ -43,7 +43,7 @@ def test_rolled_camera_axes_left_is_plus_y_and_up_is_plus_z():
 
 
 def test_rope3d_sample_denorm_height_pitch_and_round_trip():
-    denorm = np.array([-0.01091203, -0.9771157, -0.2124285, 7.0043797493])  # formats.md SAMPLE
+    denorm = np.array([-0.01091203, -0.9771157, -0.2124285, 7.0043797493])  # Rope3D's sample frame
     T = cam_from_ground_from_plane(denorm)
     assert camera_height(T) == pytest.approx(7.0044, abs=1e-3)
     pitch = np.degrees(np.arcsin(-denorm[2] / np.linalg.norm(denorm[:3])))

@@ -21,7 +21,7 @@ from tests.readers.fake_datasets import dair_cam_from_lidar
 
 
 def rope3d_world_corners(hwl_xyz_ry, denorm):
-    """Camera-frame corners of a Rope3D label built as formats.md 3.4 states, from scratch.
+    """Camera-frame corners of a Rope3D label built as docs/datasets.md states, from scratch.
 
     Up = the ground normal; heading = (cos ry, 0, -sin ry) projected on the ground plane;
     the box spans [0, h] above its bottom centre. Returns (8, 3) in no particular order.

@@ -1,4 +1,4 @@
-"""Small on-disk datasets in the real layouts (formats.md), written without project code."""
+"""Small on-disk datasets in the real layouts (``docs/datasets.md``), written without project code."""
 from __future__ import annotations
 
 import json
@@ -22,7 +22,7 @@ def write(path: Path, content) -> Path:
     return path
 
 
-ROPE3D_DENORM = (-0.01091203, -0.9771157, -0.2124285, 7.0043797493)  # formats.md SAMPLE
+ROPE3D_DENORM = (-0.01091203, -0.9771157, -0.2124285, 7.0043797493)  # Rope3D's sample frame
 ROPE3D_LABELS = [  # type trunc occl alpha box2d(4) h w l x y z ry
     "car 0 0 1.2 40 50 80 70 1.48 1.87 4.25 -3.1 5.9 31.2 1.70",
     "pedestrian 1 1 0.3 100 40 104 60 1.70 0.62 0.55 4.4 5.1 18.0 -0.40",

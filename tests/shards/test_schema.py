@@ -1,4 +1,4 @@
-"""Shard sets satisfy DESIGN section 4 to the letter, checked with plain pyarrow (no project reader)."""
+"""Shard sets satisfy docs/shard_schema.md to the letter, checked with plain pyarrow (no project reader)."""
 from __future__ import annotations
 
 import hashlib
