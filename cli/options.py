@@ -58,9 +58,9 @@ image_format_option = click.option("--image-format", type=click.Choice(["png", "
 # The SSDG thresholds, shared by the step commands and `sgv3d selftrain` (defaults from the configs).
 t_conf_option = click.option("--t-conf", type=click.FloatRange(0.0, 1.0), default=PseudoLabelConfig().t_conf,
                              show_default=True, help="Pseudo-labels: keep predictions with a score above this.")
-t_iou_option = click.option("--t-iou", type=click.FloatRange(0.0, 1.0, min_open=True), default=ComposeConfig().t_iou,
-                            show_default=True,
-                            help="Compose: accept an instance only when its 2D IoU with every placed box is below this.")
+t_iou_option = click.option(
+    "--t-iou", type=click.FloatRange(0.0, 1.0, min_open=True), default=ComposeConfig().t_iou, show_default=True,
+    help="Compose: accept an instance only when its 2D IoU with every placed box is below this.")
 max_height_diff_option = click.option(
     "--max-height-diff", type=click.FloatRange(min=0.0), default=RectifyConfig().max_height_diff, show_default=True,
     help="Rectify: skip sources whose camera height differs from the target's by more (m).")

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import click
 
+from sgv3d_cli.options import guarded
 from sgv3d_data.atomic import write_text_atomic
 from sgv3d_data.evaluation import (
     FRAMES,
@@ -35,12 +36,14 @@ from sgv3d_data.evaluation.report import format_table
 @click.option("--json", "json_mode", is_flag=True, help="Print the result as JSON.")
 @click.option("--out", "out_path", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Also write the JSON result to this file (atomically) [default: none].")
+@guarded()
 def command(gt_path, pred_path, protocol, frame_kind, split_path, json_mode, out_path):
     """Score predictions PRED against ground truth GT (AP|R40, both IoU threshold sets).
 
     Frames without a prediction file count as frames without detections and are
     listed (exit 0). Malformed lines, NaN values or predictions for frames that are
-    not in GT exit 1 with the file named; usage errors exit 2.
+    not in GT exit 1 with the file named; usage errors and an incomplete or damaged
+    shard set exit 2.
     """
     if out_path is not None and not out_path.resolve().parent.is_dir():
         raise click.BadParameter(f"folder {out_path.parent} does not exist", param_hint="--out")

@@ -42,11 +42,13 @@ def build_config(preset: str, epochs, seed, batch_size, lr, no_bsm: bool, fg_thr
 @click.argument("shards", nargs=-1, required=True, type=click.Path(exists=True, file_okay=False))
 @click.option("--out", "run", required=True, type=click.Path(), help="Run directory (checkpoints, metrics, loss.png).")
 @detector_options
-@click.option("--epochs", type=click.IntRange(min=1), help="Epochs (total, also when resuming) [default: the preset's].")
+@click.option("--epochs", type=click.IntRange(min=1),
+              help="Epochs (total, also when resuming) [default: the preset's].")
 @click.option("--seed", type=int, help="Seed of initialisation, data order and augmentation [default: the preset's].")
 @click.option("--resume", is_flag=True, help="Continue RUN from checkpoints/last.pt.")
 @click.option("--batch-size", type=click.IntRange(min=1), help="Images per step and process [default: the preset's].")
-@click.option("--lr", type=click.FloatRange(min=0, min_open=True), help="Peak AdamW learning rate [default: the preset's].")
+@click.option("--lr", type=click.FloatRange(min=0, min_open=True),
+              help="Peak AdamW learning rate [default: the preset's].")
 @device_option
 @overwrite_option
 @quiet_option

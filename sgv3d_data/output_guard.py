@@ -43,10 +43,11 @@ def refuse_overlap(out, inputs: Iterable) -> None:
     (options not given) are ignored.
 
     >>> refuse_overlap("/data/out", ["/data/src"])
-    >>> refuse_overlap("/data/src/out", ["/data/src"])
-    Traceback (most recent call last):
-    ...
-    sgv3d_data.output_guard.UnsafeOutputError: output /data/src/out lies inside the input /data/src; choose an output outside it
+    >>> try:
+    ...     refuse_overlap("/data/src/out", ["/data/src"])
+    ... except UnsafeOutputError as err:
+    ...     print(err)
+    output /data/src/out lies inside the input /data/src; choose an output outside it
     """
     out_resolved = Path(out).resolve()
     for inp in inputs:

@@ -28,7 +28,7 @@ from sgv3d_data.geometry.kitti_label import (
     kitti_from_ground_boxes,
     read_kitti_label_file,
 )
-from sgv3d_data.shards import MANIFEST_NAME, METADATA_COLUMNS, ShardSet, ShardSetError
+from sgv3d_data.shards import MANIFEST_NAME, METADATA_COLUMNS, ShardSet
 
 
 class EvalInputError(ValueError):
@@ -156,11 +156,11 @@ def frame_from_sample(sample, *, predictions: bool, source: str | None = None) -
 
 
 def load_shard_set(root, *, predictions: bool) -> dict[str, EvalFrame]:
-    """Frames of a shard set: one per row, objects converted to KITTI camera-frame columns."""
-    try:
-        shards = ShardSet(root)
-    except ShardSetError as err:
-        raise EvalInputError(str(err)) from None
+    """Frames of a shard set: one per row, objects converted to KITTI camera-frame columns.
+
+    An incomplete or damaged set raises ShardSetError (an unreadable input set, exit 2).
+    """
+    shards = ShardSet(root)
     frames = {}
     for sample in shards.iter_samples(columns=METADATA_COLUMNS):
         source = f"{root}#{sample.sample_id}"

@@ -102,7 +102,8 @@ def generate(out, config: SynthConfig, *, overwrite: bool = False, progress: boo
     """
     out = Path(out)
     total = config.scenes * config.frames
-    with staged_output_dir(out, overwrite=overwrite, command="ssdg synth") as tmp, Progress(total, "synth", enabled=progress) as bar:
+    with (staged_output_dir(out, overwrite=overwrite, command="ssdg synth") as tmp,
+          Progress(total, "synth", enabled=progress) as bar):
         for d in _dirs(tmp).values():
             d.mkdir(parents=True)
         if workers > 1 and config.scenes > 1:

@@ -101,7 +101,8 @@ def write_previews(
     total = len(set(sample_ids)) if sample_ids else min(limit, len(shards))
     rejects = RejectLog()
     thumbs, names = [], []
-    with staged_output_dir(out_dir, overwrite=overwrite, command="ssdg preview") as tmp, Progress(total, "ssdg preview", progress) as bar:
+    with (staged_output_dir(out_dir, overwrite=overwrite, command="ssdg preview") as tmp,
+          Progress(total, "ssdg preview", progress) as bar):
         for sample in _selected_samples(shards, limit, sample_ids):
             try:
                 path = Path(tmp) / f"{file_stem(sample.sample_id)}.png"

@@ -38,6 +38,7 @@ READERS = {
     "extract-bg": (ssdg, lambda s, o: ["extract-bg", s, o, "--quiet"]),
     "segment": (ssdg, lambda s, o: ["segment", s, o, "--quiet"]),
     "train": (sgv3d, lambda s, o: ["train", s, "--out", o, "--quiet"]),
+    "eval": (sgv3d, lambda s, o: ["eval", "--gt", s, "--pred", s]),
 }
 
 

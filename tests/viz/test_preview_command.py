@@ -67,6 +67,7 @@ def test_samples_that_cannot_be_drawn_are_rejected_with_exit_1(tmp_path):
     result = CliRunner().invoke(ssdg, ["preview", str(shards), str(tmp_path / "p"), "-q"])
     assert result.exit_code == 1, result.output
     assert "1 rejected" in result.output
-    assert sorted(p.name for p in (tmp_path / "p").iterdir()) == ["_job.json", "_rejected.jsonl", "contact_sheet.png", "fine.png"]
+    assert sorted(p.name for p in (tmp_path / "p").iterdir()) == [
+        "_job.json", "_rejected.jsonl", "contact_sheet.png", "fine.png"]
     entry = json.loads((tmp_path / "p" / "_rejected.jsonl").read_text())
     assert entry["item"] == "broken" and "GeometryError" in entry["reason"]
