@@ -33,15 +33,20 @@ class RectifyPlan:
         skipped_height: pairs left out by ``max_height_diff``.
         skipped_own_camera: pairs of a source with its own camera, left out without
             ``include_own_camera``.
+        source_cameras, background_cameras: the camera ids on either side (sorted).
     """
 
     pairs: list[tuple[RowLocation, str]]
     skipped_height: int
     skipped_own_camera: int = 0
+    source_cameras: tuple[str, ...] = ()
+    background_cameras: tuple[str, ...] = ()
 
     def why_empty(self, config: RectifyConfig) -> str:
         """One sentence on why no pair was made (for a step that produced nothing)."""
-        return (f"no (source, background camera) pair to rectify: {self.skipped_own_camera} pairs are a source's own "
+        return (f"no (source, background camera) pair to rectify between source cameras "
+                f"{', '.join(self.source_cameras) or '(none)'} and background cameras "
+                f"{', '.join(self.background_cameras) or '(none)'}: {self.skipped_own_camera} pairs are a source's own "
                 f"camera (pass --include-own-camera to make them), {self.skipped_height} differ in camera height by "
                 f"more than --max-height-diff {config.max_height_diff} m")
 
@@ -58,7 +63,8 @@ def plan_pairs(sources: list[RowLocation], backgrounds: dict[str, Sample], confi
                 skipped += 1
                 continue
             pairs.append((loc, cam))
-    return RectifyPlan(pairs, skipped, own)
+    return RectifyPlan(pairs, skipped, own, tuple(sorted({loc.camera_id for loc in sources})),
+                       tuple(sorted(backgrounds)))
 
 
 class EncodedValidMasks:

@@ -58,6 +58,15 @@ def test_rerun_resumes_and_other_arguments_need_overwrite(tmp_path):
     assert json.loads(forced.stdout)["skipped_height"] == 5
 
 
+def test_rectify_that_makes_no_pair_exits_1_and_says_why(tmp_path):
+    sources, _ = inputs(tmp_path)
+    own = write_shard_set(tmp_path / "own", [toy_sample("background@cam0", CAM, [], [], kind="background")])
+    res = CliRunner().invoke(ssdg, ["rectify", str(sources), str(own), str(tmp_path / "out"), "--quiet"])
+    assert res.exit_code == 1
+    assert ("nothing produced: no (source, background camera) pair to rectify between source cameras cam0 and "
+            "background cameras cam0: 5 pairs are a source's own camera (pass --include-own-camera") in res.stderr
+
+
 def test_help_of_every_pipeline_command():
     runner = CliRunner()
     for name in ("extract-bg", "pseudo-label", "segment", "rectify", "compose"):

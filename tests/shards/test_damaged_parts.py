@@ -4,6 +4,7 @@ from __future__ import annotations
 import json
 
 import pytest
+import torch
 from click.testing import CliRunner
 
 from sgv3d_cli.sgv3d import sgv3d
@@ -11,6 +12,9 @@ from sgv3d_cli.ssdg import ssdg
 from sgv3d_data.shards import MANIFEST_NAME, ShardSet, ShardSetError
 from sgv3d_det.data.shards import ShardReader
 from sgv3d_det.data.shards import ShardSetError as DetShardSetError
+from sgv3d_det.model.build import build_detector
+from sgv3d_det.presets import PRESETS
+from sgv3d_det.train.checkpoint import save_checkpoint
 from tests.shard_fixtures import mixed_samples, write_shard_set
 
 
@@ -58,16 +62,22 @@ def test_every_reader_names_the_damaged_part_in_one_line_with_exit_2(tmp_path, n
     assert not out.exists()  # `train` included: no empty run folder left behind
 
 
-def test_predict_names_the_damaged_part(tmp_path):
+def test_predict_names_the_damaged_part_and_what_a_bad_checkpoint_is(tmp_path):
+    model = build_detector(config=PRESETS["tiny"](), load_weights=False)
+    optimizer = torch.optim.AdamW(model.parameters())
+    ckpt = tmp_path / "last.pt"
+    save_checkpoint(ckpt, model, optimizer, torch.optim.lr_scheduler.LambdaLR(optimizer, lambda s: 1.0), 0, 0)
     shards = write_shard_set(tmp_path / "s", mixed_samples()[:2])
     part = _damage(shards, "truncated")
-    ckpt = tmp_path / "model.pt"
-    ckpt.write_bytes(b"x")
     result = CliRunner().invoke(sgv3d, ["predict", str(ckpt), str(shards), str(tmp_path / "out")])
-    # The checkpoint is read first; a real one would reach the shards: both are input errors, exit 2.
-    assert result.exit_code == 2 and "not a detector checkpoint: it is a text file" in result.output
+    assert result.exit_code == 2 and str(part) in result.output and "bytes, the manifest says" in result.output
+    assert len(result.output.strip().splitlines()) == 1 and not (tmp_path / "out").exists()
     with pytest.raises(DetShardSetError, match=str(part)):
         ShardReader(shards)
+    notes = tmp_path / "notackpt.pt"
+    notes.write_text("hello\n")
+    result = CliRunner().invoke(sgv3d, ["predict", str(notes), str(shards), str(tmp_path / "out")])
+    assert result.exit_code == 2 and "not a detector checkpoint: it is a text file beginning 'hello'" in result.output
 
 
 def test_verify_catches_a_same_size_bit_flip_that_the_cheap_checks_cannot(tmp_path):
