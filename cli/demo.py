@@ -20,21 +20,23 @@ from pathlib import Path
 import click
 
 from sgv3d_cli.compare import prediction_sheet
+from sgv3d_cli.options import seed_option
 from sgv3d_cli.selftrain import SelfTrainConfig, checkpoint_of, format_ap_table, self_train
 from sgv3d_cli.steps import run_step
 
 
 @click.command()
-@click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=Path("demo_out"), show_default=True)
+@click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=Path("demo_out"), show_default=True,
+              help="Folder of everything the demo writes (rerunning resumes).")
 @click.option("--frames", type=click.IntRange(min=6), default=30, show_default=True, help="Frames per scene.")
-@click.option("--size", default="640x360", show_default=True)
+@click.option("--size", default="640x360", show_default=True, help="Rendered image size WIDTHxHEIGHT.")
 @click.option("--epochs", type=click.IntRange(min=1), default=8, show_default=True, help="Teacher epochs.")
 @click.option("--student-epochs", type=click.IntRange(min=1), default=4, show_default=True,
               help="Student epochs (its set is about twice the teacher's).")
 @click.option("--images-per-background", type=click.IntRange(min=1), default=30, show_default=True,
               help="Composed images for the new camera.")
-@click.option("--rounds", type=click.IntRange(min=1), default=1, show_default=True)
-@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--rounds", type=click.IntRange(min=1), default=1, show_default=True, help="Student rounds.")
+@seed_option
 def main(out: Path, frames: int, size: str, epochs: int, student_epochs: int, images_per_background: int, rounds: int,
          seed: int):
     """Run the demo into OUT (rerunning resumes; delete OUT to start over)."""

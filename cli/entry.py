@@ -24,7 +24,8 @@ def run(group: click.Group, prog_name: str) -> None:
     try:
         rv = group.main(prog_name=prog_name, standalone_mode=False)
     except click.Abort:
-        click.echo(f"{prog_name}: interrupted; rerun the same command to complete the work", err=True)
+        click.echo(f"{prog_name}: interrupted; finished work is kept: rerun the same command to complete it "
+                   "(`sgv3d train`: with --resume)", err=True)
         sys.exit(EXIT_INTERRUPTED)
     except click.ClickException as err:
         err.show()

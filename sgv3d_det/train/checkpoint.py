@@ -29,9 +29,12 @@ def save_checkpoint(path, model, optimizer, scheduler, step: int, epoch: int) ->
     state = {"format": CHECKPOINT_FORMAT, "version": __version__, "config": config_to_dict(model.config),
              "model": model.state_dict(), "optimizer": optimizer.state_dict(),
              "scheduler": scheduler.state_dict(), "step": step, "epoch": epoch}
-    tmp = path.with_name(path.name + ".tmp")
-    torch.save(state, tmp)
-    os.replace(tmp, path)
+    tmp = path.with_name(f".{path.name}.tmp")  # hidden: a Ctrl-C while saving leaves nothing visible
+    try:
+        torch.save(state, tmp)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
 
 
 def describe_file(path) -> str:
