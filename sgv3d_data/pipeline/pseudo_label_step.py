@@ -66,7 +66,10 @@ def pseudo_sample(sample: Sample, predictions: Predictions, config: PseudoLabelC
     else:
         what = "file" if not predictions.shard_rows else "row"
         raise Rejected(sample.sample_id, f"no prediction {what} for this sample in {predictions.path}")
-    kept = confident(objects, config)
+    try:
+        kept = confident(objects, config)
+    except ValueError as err:  # scores outside [0, 1] in a prediction row
+        raise Rejected(source, str(err)) from None
     provenance = {"command": COMMAND, "parents": [sample.sample_id], "predictions": source,
                   "t_conf": config.t_conf, "predicted": len(objects), "kept": len(kept),
                   "source_provenance": sample.provenance}
