@@ -32,9 +32,10 @@ class Predictions:
 
     @staticmethod
     def open(path) -> "Predictions":
-        """A shard set when ``path`` has a manifest, else a folder of ``<sample_id>.txt`` KITTI files."""
+        """A shard set when ``path`` has a manifest or part files (an incomplete set is refused),
+        else a folder of ``<sample_id>.txt`` KITTI files."""
         path = Path(path)
-        if (path / MANIFEST_NAME).exists():
+        if (path / MANIFEST_NAME).exists() or any(path.glob("part-*.parquet")):
             return Predictions(path, {}, {loc.sample_id: loc for loc in row_index(ShardSet(path))})
         if not path.is_dir():
             raise ValueError(f"{path}: predictions must be a folder of KITTI label files or a shard set")

@@ -106,3 +106,11 @@ def test_garbage_manifest_is_an_unreadable_set(tmp_path):
     (shards / MANIFEST_NAME).write_text("{not json")
     with pytest.raises(ShardSetError, match="not a shard-set manifest"):
         ShardSet(shards)
+
+
+def test_pseudo_label_refuses_predictions_that_are_an_incomplete_shard_set(tmp_path):
+    frames = write_shard_set(tmp_path / "frames", mixed_samples()[:2])
+    predictions = write_shard_set(tmp_path / "pred", mixed_samples()[:2])
+    (predictions / MANIFEST_NAME).unlink()
+    result = CliRunner().invoke(ssdg, ["pseudo-label", str(frames), str(predictions), str(tmp_path / "out"), "-q"])
+    assert result.exit_code == 2 and "incomplete shard set" in result.output and not (tmp_path / "out").exists()
