@@ -194,7 +194,7 @@ def list_dair(root: Path, *, labeled: bool, unknown_as_other: bool = False) -> D
               for e, camera_id in pending]
     if labeled and (root / "label" / "camera").is_dir():
         known = {f.sample_id for f in frames}
-        problems += [(str(p), "label for an image that does not exist")
+        problems += [(str(p), "label without an image (data_info.json or image/ lists no frame with this id)")
                      for p in sorted((root / "label" / "camera").glob("*.json")) if p.stem not in known]
     return DatasetListing("dair-v2x-i", frames, notes=notes, problems=problems)
 

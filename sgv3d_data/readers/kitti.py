@@ -56,7 +56,8 @@ def _refs(images: dict[str, Path], base: Path, split_of, overrides, fmt: str, la
     if labeled and label_dir.is_dir():
         for label in sorted(label_dir.glob("*.txt")):
             if label.stem not in images:
-                problems.append((str(label), "label for an image that does not exist"))
+                problems.append((str(label), f"label without an image (no {label.stem}.jpg, .jpeg or .png "
+                                             "among the dataset's images)"))
     return frames, problems
 
 

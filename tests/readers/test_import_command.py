@@ -83,7 +83,8 @@ def test_label_without_image_is_reported(tmp_path):
     (tmp_path / "src/training/label_2/999999.txt").write_text(fake.ROPE3D_LABELS[0] + "\n")
     result = run("import", tmp_path / "src", tmp_path / "out")
     assert result.exit_code == 1
-    assert rejected(tmp_path / "out")["999999"]["reason"] == "label for an image that does not exist"
+    reason = rejected(tmp_path / "out")["999999"]["reason"]
+    assert reason == "label without an image (no 999999.jpg, .jpeg or .png among the dataset's images)"
     assert len(ShardSet(tmp_path / "out")) == 3
 
 
