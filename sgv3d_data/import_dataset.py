@@ -33,7 +33,7 @@ def import_dataset(src: Path, out: Path, config: ImportConfig, options: JobOptio
     result = run_shard_job(out, listing.frames, partial(_load, config=config), options=options, command="ssdg import",
                            arguments=arguments, describe=lambda ref: ref.sample_id, listing_rejects=problems.entries)
     notes = list(listing.notes)
-    if result.complete and config.max_ground_gap_m is None:
+    if result.complete and config.kind == "labeled" and config.max_ground_gap_m is None:
         notes += off_ground_warnings(Path(out))
     return result, notes
 
