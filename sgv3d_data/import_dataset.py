@@ -5,11 +5,12 @@ from dataclasses import asdict
 from functools import partial
 from pathlib import Path
 
-from sgv3d_data.geometry.ground import ground_gap_m
+import numpy as np
+import pyarrow.parquet as pq
+
 from sgv3d_data.jobs import JobOptions, JobResult, RejectLog, run_shard_job
 from sgv3d_data.readers import WARN_GROUND_GAP_M, FrameRef, ImportConfig, list_dataset, load_frame
-from sgv3d_data.shards.reader import ShardSet
-from sgv3d_data.shards.schema import METADATA_COLUMNS
+from sgv3d_data.shards.reader import ShardSet, reading_part
 
 
 def _load(ref: FrameRef, ctx, config: ImportConfig):
@@ -39,12 +40,25 @@ def import_dataset(src: Path, out: Path, config: ImportConfig, options: JobOptio
 
 
 def off_ground_warnings(out: Path, threshold_m: float = WARN_GROUND_GAP_M) -> list[str]:
-    """A warning line when rows of the shard set ``out`` have box bottoms far from their ground."""
+    """A warning line when rows of the shard set ``out`` have box bottoms far from their ground.
+
+    Reads only the ``sample_id`` and ``objects`` columns; a row's gap is the median of
+    ``|z - h / 2|`` over its objects, as :func:`~sgv3d_data.geometry.ground.ground_gap_m`.
+    """
     far = []
-    for sample in ShardSet(out).iter_samples(METADATA_COLUMNS):
-        gap = ground_gap_m(sample.objects.boxes)
-        if gap > threshold_m:
-            far.append(f"{sample.sample_id} ({gap:.1f} m)")
+    shards = ShardSet(out)
+    for path in shards.files:
+        with reading_part(path):
+            table = pq.read_table(path, columns=["sample_id", "objects"])
+        objects = table.column("objects").combine_chunks()
+        flat = objects.flatten()
+        bottoms = np.abs(flat.field("z").to_numpy(zero_copy_only=False)
+                         - flat.field("h").to_numpy(zero_copy_only=False) / 2)
+        offsets = objects.offsets.to_numpy()
+        for sample_id, start, stop in zip(table.column("sample_id").to_pylist(), offsets[:-1], offsets[1:]):
+            gap = float(np.median(bottoms[start:stop])) if stop > start else 0.0
+            if gap > threshold_m:
+                far.append(f"{sample_id} ({gap:.1f} m)")
     if not far:
         return []
     return [f"WARNING {len(far)} frames have box bottoms more than {threshold_m} m from their ground plane (median): "
