@@ -1,7 +1,7 @@
 """Options and reporting shared by every command: each shared option is declared here once.
 
-``@job_options`` adds ``--overwrite --workers --num-shards --shard-index --quiet
---json`` to a shard-producing command; :func:`job_options_from` turns them into a
+``@job_options`` adds ``--overwrite --workers --num-shards --shard-index --engine
+--ray-address --quiet --json`` to a shard-producing command; :func:`job_options_from` turns them into a
 :class:`JobOptions`. ``--seed`` is a separate option, given only to commands whose
 result depends on it. :func:`report` prints a one-line summary (or JSON) and exits.
 :func:`guarded` maps the library's errors onto the exit codes of ``entry.py`` (2 for a
@@ -15,6 +15,8 @@ import sys
 
 import click
 
+from sgv3d_data.engines import ENGINES, RAY_MISSING, ray_installed
+from sgv3d_data.errors import DataError
 from sgv3d_data.jobs import JobOptions, OutputExistsError
 from sgv3d_data.output_guard import UnsafeOutputError, refuse_overlap
 from sgv3d_data.pipeline.compose import ComposeConfig
@@ -22,7 +24,7 @@ from sgv3d_data.pipeline.pseudo_label import PseudoLabelConfig
 from sgv3d_data.pipeline.rectify import RectifyConfig
 from sgv3d_data.shards.reader import ShardSetError
 
-JOB_OPTION_NAMES = ("overwrite", "workers", "num_shards", "shard_index", "quiet", "json_mode")
+JOB_OPTION_NAMES = ("overwrite", "workers", "num_shards", "shard_index", "engine", "ray_address", "quiet", "json_mode")
 DEFAULT_PRESET = "tiny"
 DEFAULT_SEGMENTER = "bgdiff with background shards, else hull"
 
@@ -48,7 +50,8 @@ overwrite_option = click.option("--overwrite", is_flag=True,
                                 help="Replace an existing output (only one that sgv3d wrote).")
 seed_option = click.option("--seed", type=int, default=0, show_default=True,
                            help="Random seed (same seed, same output).")
-device_option = click.option("--device", help="Torch device [default: CUDA when available, else CPU].")
+device_option = click.option("--device", default=None,
+                             help="Torch device of the model [default: CUDA when available, else CPU].")
 image_format_option = click.option("--image-format", type=click.Choice(["png", "jpeg"]), default="png",
                                    show_default=True, help="Encoding of the images this step writes.")
 
@@ -98,6 +101,10 @@ def job_options(func):
                      help="Split the work into this many pieces (one per machine)."),
         click.option("--shard-index", type=click.IntRange(min=0), default=0, show_default=True,
                      help="Which piece this run computes."),
+        click.option("--engine", type=click.Choice(ENGINES), default="local", show_default=True,
+                     help="Where the work runs: local processes, or a Ray cluster (pip install 'sgv3d[ray]')."),
+        click.option("--ray-address", default=None, metavar="ADDR",
+                     help="Ray cluster to join with --engine ray (e.g. auto) [default: start a local one]."),
         quiet_option,
         json_option,
     ]
@@ -113,6 +120,10 @@ def job_options_from(kwargs: dict, seed: int = 0, **overrides) -> tuple[JobOptio
         raise click.BadParameter(
             f"must be smaller than --num-shards ({values['num_shards']})", param_hint="--shard-index"
         )
+    if values["ray_address"] is not None and values["engine"] != "ray":
+        raise click.BadParameter("needs --engine ray", param_hint="--ray-address")
+    if values["engine"] == "ray" and not ray_installed():
+        raise click.UsageError(RAY_MISSING)
     options = JobOptions(
         overwrite=values["overwrite"],
         workers=values["workers"],
@@ -120,6 +131,8 @@ def job_options_from(kwargs: dict, seed: int = 0, **overrides) -> tuple[JobOptio
         shard_index=values["shard_index"],
         seed=seed,
         progress=not values["quiet"],
+        engine=values["engine"],
+        ray_address=values["ray_address"],
         **overrides,
     )
     return options, values["json_mode"]
@@ -165,9 +178,9 @@ def guarded(out: str | None = None, inputs: tuple[str, ...] = (), input_errors: 
     paths, or None when not given). Before the command runs, the output must not equal,
     contain or lie inside any input. While it runs, an existing or unsafe output becomes a
     usage error (exit 2); a ShardSetError, or one of ``input_errors`` (exception classes of
-    unreadable inputs), an :class:`InputSetError` (exit 2); any other ValueError or
-    FileNotFoundError raised before the work starts (a dataset that cannot be listed, an
-    inconsistent configuration) a usage error.
+    unreadable inputs), an :class:`InputSetError` (exit 2); any other DataError or
+    FileNotFoundError (a dataset that cannot be listed, an inconsistent configuration) a
+    usage error. Anything else is a bug and keeps its traceback.
     """
 
     def decorate(func):
@@ -188,7 +201,7 @@ def guarded(out: str | None = None, inputs: tuple[str, ...] = (), input_errors: 
                 raise click.UsageError(str(err)) from None
             except (ShardSetError, *input_errors) as err:
                 raise InputSetError(str(err)) from None
-            except (ValueError, FileNotFoundError) as err:
+            except (DataError, FileNotFoundError) as err:
                 raise click.UsageError(str(err)) from None
 
         return wrapper

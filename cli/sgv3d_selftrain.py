@@ -9,6 +9,7 @@ import click
 from sgv3d_cli.options import (
     DEFAULT_PRESET,
     detector_options,
+    device_option,
     guarded,
     images_per_background_option,
     json_option,
@@ -22,9 +23,10 @@ from sgv3d_cli.options import (
     t_conf_option,
     t_iou_option,
 )
-from sgv3d_cli.selftrain import LOOP_MARKERS, SelfTrainConfig, format_ap_table, self_train
+from sgv3d_cli.selftrain import LOOP_MARKERS, format_ap_table, self_train, selftrain_config
 from sgv3d_cli.steps import StepFailed
 from sgv3d_data.output_guard import check_removable
+from sgv3d_data.pipeline.segmenters import SegmenterError
 
 _shards = click.Path(exists=True, file_okay=False, path_type=Path)
 
@@ -48,12 +50,16 @@ _shards = click.Path(exists=True, file_okay=False, path_type=Path)
 @click.option("--pseudo-frames", is_flag=True,
               help="Also train students on the pseudo-labelled frames (their missed road users count as background).")
 @seed_option
+@click.option("--workers", type=click.IntRange(min=1), default=1, show_default=True,
+              help="Local worker processes of every SSDG step.")
+@device_option
 @overwrite_option
 @quiet_option
 @json_option
 @guarded(out="out", inputs=("labeled", "unlabeled", "val"))
 def command(labeled, unlabeled, val, out, rounds, preset, no_bsm, fg_threshold, epochs, student_epochs, t_conf, t_iou,
-            segmenter, max_height_diff, images_per_background, pseudo_frames, seed, overwrite, quiet, json_mode):
+            segmenter, max_height_diff, images_per_background, pseudo_frames, seed, workers, device, overwrite, quiet,
+            json_mode):
     """Self-train a detector for new cameras: teacher, SSDG, student (paper section 3.2).
 
     Round 0 trains the teacher on LABELED; each round predicts UNLABELED, keeps
@@ -62,11 +68,16 @@ def command(labeled, unlabeled, val, out, rounds, preset, no_bsm, fg_threshold, 
     a student on labelled + composed data, which becomes the next teacher. Every
     model is scored on VAL. Rerunning with the same --out resumes; --overwrite starts over.
     """
-    config = SelfTrainConfig(rounds=rounds, preset=preset or DEFAULT_PRESET, epochs=epochs,
-                             student_epochs=student_epochs, t_conf=t_conf, t_iou=t_iou,
-                             segmenter=segmenter_name(segmenter, has_backgrounds=True),
-                             max_height_diff=max_height_diff, images_per_background=images_per_background, seed=seed,
-                             bsm=not no_bsm, pseudo_frames=pseudo_frames, t_fg=fg_threshold)
+    config = selftrain_config(rounds=rounds, preset=preset or DEFAULT_PRESET, epochs=epochs,
+                              student_epochs=student_epochs, t_conf=t_conf, t_iou=t_iou,
+                              segmenter=segmenter_name(segmenter, has_backgrounds=True),
+                              max_height_diff=max_height_diff, images_per_background=images_per_background,
+                              seed=seed, bsm=not no_bsm, pseudo_frames=pseudo_frames, t_fg=fg_threshold,
+                              workers=workers, device=device)
+    try:
+        config.segment.create()
+    except SegmenterError as err:
+        raise click.BadParameter(str(err), param_hint="--segmenter") from None
     if overwrite and out.is_dir() and any(out.iterdir()):
         check_removable(out, LOOP_MARKERS)
         shutil.rmtree(out)

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 from dataclasses import asdict
 from functools import partial
+from operator import attrgetter
 from pathlib import Path
 
 import numpy as np
@@ -32,7 +33,7 @@ def import_dataset(src: Path, out: Path, config: ImportConfig, options: JobOptio
     for where, reason in listing.problems:
         problems.add(Path(where).stem, where, reason)
     result = run_shard_job(out, listing.frames, partial(_load, config=config), options=options, command="ssdg import",
-                           arguments=arguments, describe=lambda ref: ref.sample_id, listing_rejects=problems.entries)
+                           arguments=arguments, describe=attrgetter("sample_id"), listing_rejects=problems.entries)
     notes = list(listing.notes)
     if result.complete and config.kind == "labeled" and config.max_ground_gap_m is None:
         notes += off_ground_warnings(Path(out))

@@ -7,9 +7,10 @@ pool initializer) and the parent, on any exception, terminates them
 (:func:`stop_pool`) before it re-raises; what a killed worker was writing only ever
 exists under a hidden temporary name (``atomic.temp_path_for``).
 
-A SIGINT that arrives while the pool forks would be raised inside the fork handlers,
-where Python ignores it; so the workers are started inside :func:`sigint_deferred`,
-which holds the signal back until they exist and then delivers it.
+A SIGINT that arrives while a pool forks its workers would be raised inside Python's
+at-fork handlers, where it is ignored and lost; so workers are started inside
+:func:`sigint_deferred`, which holds the signal back until they exist and then delivers
+it (a worker inherits the blocked signal, and ignores it anyway).
 """
 from __future__ import annotations
 

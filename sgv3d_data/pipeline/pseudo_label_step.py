@@ -1,6 +1,6 @@
 """``ssdg pseudo-label``: ``kind=pseudo`` rows from frames and a teacher's predictions (Eq. 9).
 
-Work item = one frame. A frame without a prediction is rejected with that reason (not
+Work item = one frame with its own predictions (:class:`PseudoItem`). A frame without a prediction is rejected with that reason (not
 silently dropped); a frame whose predictions are all below T_conf becomes a pseudo row
 with no objects. Instance masks are removed (they described the old objects).
 """
@@ -11,8 +11,9 @@ from pathlib import Path
 
 import numpy as np
 
+from sgv3d_data.errors import DataError, Rejected
 from sgv3d_data.geometry.kitti_label import LabelFormatError
-from sgv3d_data.jobs import JobOptions, JobResult, Rejected, run_shard_job
+from sgv3d_data.jobs import ItemContext, JobOptions, JobResult, run_shard_job
 from sgv3d_data.pipeline.pseudo_label import PseudoLabelConfig, confident, objects_from_kitti_file, with_projection
 from sgv3d_data.pipeline.rows import RowLocation, read_row, row_index
 from sgv3d_data.sample import Sample
@@ -24,11 +25,19 @@ COMMAND = "ssdg pseudo-label"
 
 @dataclass(frozen=True)
 class Predictions:
-    """Where each sample's predictions are: KITTI files by stem, or rows of a shard set."""
+    """Where each sample's predictions are: KITTI files by stem, or rows of a shard set.
+
+    Attributes:
+        path: the predictions folder or shard set.
+        kitti_files: ``{sample_id: label file}`` (a folder of KITTI files).
+        shard_rows: ``{sample_id: row location}`` (a shard set).
+        shard_set: whether ``path`` is a shard set.
+    """
 
     path: Path
     kitti_files: dict[str, Path]
     shard_rows: dict[str, RowLocation]
+    shard_set: bool = False
 
     @staticmethod
     def open(path) -> "Predictions":
@@ -36,14 +45,21 @@ class Predictions:
         else a folder of ``<sample_id>.txt`` KITTI files."""
         path = Path(path)
         if (path / MANIFEST_NAME).exists() or any(path.glob("part-*.parquet")):
-            return Predictions(path, {}, {loc.sample_id: loc for loc in row_index(ShardSet(path))})
+            return Predictions(path, {}, {loc.sample_id: loc for loc in row_index(ShardSet(path))}, True)
         if not path.is_dir():
-            raise ValueError(f"{path}: predictions must be a folder of KITTI label files or a shard set")
+            raise DataError(f"{path}: predictions must be a folder of KITTI label files or a shard set")
         return Predictions(path, {p.stem: p for p in sorted(path.glob("*.txt"))}, {})
 
     @property
     def sample_ids(self) -> set[str]:
         return set(self.kitti_files) | set(self.shard_rows)
+
+    def of(self, sample_id: str) -> "Predictions":
+        """Only ``sample_id``'s predictions (what its work item carries)."""
+        def one(found: dict) -> dict:
+            return {sample_id: found[sample_id]} if sample_id in found else {}
+
+        return Predictions(self.path, one(self.kitti_files), one(self.shard_rows), self.shard_set)
 
 
 def pseudo_sample(sample: Sample, predictions: Predictions, config: PseudoLabelConfig) -> Sample:
@@ -55,21 +71,21 @@ def pseudo_sample(sample: Sample, predictions: Predictions, config: PseudoLabelC
             objects = objects_from_kitti_file(path, camera)
         except LabelFormatError as err:
             raise Rejected(err.where or str(path), err.reason) from None
-        except ValueError as err:
+        except DataError as err:
             raise Rejected(str(path), str(err)) from None
         source = str(path)
     elif sample.sample_id in predictions.shard_rows:
         pred = read_row(predictions.shard_rows[sample.sample_id])
         if not np.allclose(pred.cam_from_ground, sample.cam_from_ground, atol=1e-6):
-            raise Rejected(sample.sample_id, f"prediction row has another calibration than the frame")
+            raise Rejected(sample.sample_id, "prediction row has another calibration than the frame")
         objects = with_projection(pred.objects, camera)
         source = f"{predictions.path}:{pred.sample_id}"
     else:
-        what = "file" if not predictions.shard_rows else "row"
+        what = "row" if predictions.shard_set else "file"
         raise Rejected(sample.sample_id, f"no prediction {what} for this sample in {predictions.path}")
     try:
         kept = confident(objects, config)
-    except ValueError as err:  # scores outside [0, 1] in a prediction row
+    except DataError as err:  # scores outside [0, 1] in a prediction row
         raise Rejected(source, str(err)) from None
     provenance = {"command": COMMAND, "parents": [sample.sample_id], "predictions": source,
                   "t_conf": config.t_conf, "predicted": len(objects), "kept": len(kept),
@@ -77,17 +93,36 @@ def pseudo_sample(sample: Sample, predictions: Predictions, config: PseudoLabelC
     return sample.with_changes(kind="pseudo", objects=kept, instance_mask=None, provenance=provenance)
 
 
+@dataclass(frozen=True)
+class PseudoItem:
+    """One work item: a frame and its own predictions."""
+
+    frame: RowLocation
+    predictions: Predictions
+
+
+@dataclass(frozen=True)
+class PseudoLabelWork:
+    """The per-item work of ``ssdg pseudo-label``: one frame's pseudo row."""
+
+    config: PseudoLabelConfig
+
+    def __call__(self, item: PseudoItem, ctx: ItemContext) -> list[Sample]:
+        return [pseudo_sample(read_row(item.frame), item.predictions, self.config)]
+
+    def describe(self, item: PseudoItem) -> str:
+        return item.frame.sample_id
+
+
 def pseudo_label_shards(shards, predictions_path, out, config: PseudoLabelConfig,
                         options: JobOptions) -> tuple[JobResult, int]:
     """Write pseudo rows for every frame of ``shards``; returns the result and the number of unmatched predictions."""
-    items = row_index(ShardSet(shards))
+    frames = row_index(ShardSet(shards))
     predictions = Predictions.open(predictions_path)
-    unmatched = len(predictions.sample_ids - {loc.sample_id for loc in items})
-
-    def process(loc, ctx) -> list[Sample]:
-        return [pseudo_sample(read_row(loc), predictions, config)]
-
+    unmatched = len(predictions.sample_ids - {loc.sample_id for loc in frames})
+    items = [PseudoItem(loc, predictions.of(loc.sample_id)) for loc in frames]
+    work = PseudoLabelWork(config)
     arguments = {"shards": str(shards), "predictions": str(predictions_path), "t_conf": config.t_conf}
-    result = run_shard_job(out, items, process, options=options, command=COMMAND, arguments=arguments,
-                           describe=lambda loc: loc.sample_id)
+    result = run_shard_job(out, items, work, options=options, command=COMMAND, arguments=arguments,
+                           describe=work.describe)
     return result, unmatched

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from sgv3d_data.errors import DataError
 from sgv3d_data.imageio import decode_instance_mask, decode_rgb, decode_valid_mask
 from sgv3d_data.jobs import RejectLog
 from sgv3d_data.outdir import file_stem, staged_output_dir
@@ -42,7 +43,7 @@ def render_preview(sample: Sample, *, max_height: int = 720, bev_range=((0.0, 10
     Drawing happens at the stored resolution, then the camera view is shrunk to at most
     ``max_height`` rows; the BEV plot (``bev_range`` = x and y ranges in G, metres) is
     rendered at that height. Scores are printed when any object has a score below 1.
-    Raises ValueError (GeometryError, ImageDecodeError) on a bad calibration or image.
+    Raises DataError (GeometryError, ImageDecodeError) on a bad calibration or image.
     """
     camera = sample.camera
     image = decode_rgb(sample.image)
@@ -107,7 +108,7 @@ def write_previews(
             try:
                 path = Path(tmp) / f"{file_stem(sample.sample_id)}.png"
                 preview = render_preview(sample)
-            except ValueError as err:
+            except DataError as err:
                 rejects.add(sample.sample_id, str(shards.path), f"{type(err).__name__}: {err}")
             else:
                 save_png(path, preview)
