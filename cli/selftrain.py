@@ -58,6 +58,8 @@ from sgv3d_det.train.loop import train
 
 #: Score threshold of the predictions the loop writes (that of ``sgv3d predict``).
 PREDICTION_SCORE_THRESHOLD = 0.1
+#: Files that say a folder is the output of this loop (what ``--overwrite`` may replace).
+LOOP_MARKERS = ("steps.log", "config.json")
 
 
 @dataclass(frozen=True)
@@ -87,9 +89,8 @@ class SelfTrainConfig:
     pseudo_label: PseudoLabelConfig = field(default_factory=PseudoLabelConfig)
     background: BackgroundConfig = field(default_factory=BackgroundConfig)
     segment: SegmentConfig = field(default_factory=SegmentConfig)
-    rectify: RectifyConfig = field(default_factory=lambda: RectifyConfig(max_height_diff=0.5,
-                                                                         include_own_camera=True))
-    compose: ComposeConfig = field(default_factory=lambda: ComposeConfig(images_per_background=40))
+    rectify: RectifyConfig = field(default_factory=lambda: RectifyConfig(include_own_camera=True))
+    compose: ComposeConfig = field(default_factory=ComposeConfig)
     seed: int = 0
     pseudo_frames: bool = False
     workers: int = 1
@@ -112,8 +113,10 @@ def detector_config(preset: str, *, epochs: int | None = None, seed: int = 0, bs
 
 
 def selftrain_config(*, rounds: int = 5, preset: str = "tiny", epochs: int | None = None,
-                     student_epochs: int | None = None, t_conf: float = 0.7, t_iou: float = 0.25,
-                     segmenter: str = "bgdiff", max_height_diff: float = 0.5, images_per_background: int = 40,
+                     student_epochs: int | None = None, t_conf: float = PseudoLabelConfig().t_conf,
+                     t_iou: float = ComposeConfig().t_iou, segmenter: str = "bgdiff",
+                     max_height_diff: float = RectifyConfig().max_height_diff,
+                     images_per_background: int = ComposeConfig().images_per_background,
                      seed: int = 0, bsm: bool = True, pseudo_frames: bool = False, t_fg: float | None = None,
                      workers: int = 1, device: str | None = None) -> SelfTrainConfig:
     """A :class:`SelfTrainConfig` from the loop's command-line knobs (``sgv3d selftrain``).
@@ -162,7 +165,7 @@ def predict_kitti(checkpoint: Path, shards: Path, out: Path, device: str | None 
     ``out`` is replaced). Returns exit code 0.
     """
     model = Detector.from_checkpoint(checkpoint, device=device)
-    with staged_output_dir(out, overwrite=True) as tmp:
+    with staged_output_dir(out, overwrite=True, command="sgv3d predict") as tmp:
         for sample in predict_shards(model, [shards], PREDICTION_SCORE_THRESHOLD):
             h, w = sample.image.shape[:2]
             lines = kitti_lines(sample.prediction, sample.K, sample.cam_from_ground, w, h, fine_classes=False)

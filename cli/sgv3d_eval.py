@@ -7,13 +7,14 @@ from pathlib import Path
 
 import click
 
-from sgv3d_cli.options import overwrite_option
+from sgv3d_cli.options import guarded, overwrite_option
 from sgv3d_data.atomic import write_text_atomic
 from sgv3d_data.evaluation import (
     FRAMES,
     PROTOCOLS,
     RULES,
     EvalInputError,
+    EvalInputSetError,
     RoiMasks,
     evaluate_with_intervals,
     load_frames,
@@ -41,7 +42,7 @@ def _check_out(out_path: Path | None, overwrite: bool) -> None:
 @click.option("--pred", "pred_path", required=True, type=click.Path(exists=True, file_okay=False, path_type=Path),
               help="Predictions: a shard set or a dir of 16-column KITTI .txt files (one per frame).")
 @click.option("--protocol", type=click.Choice(sorted(PROTOCOLS)), default="dair-v2x-i", show_default=True,
-              help="Classes, name mapping and IoU thresholds.")
+              help="Evaluation protocol (classes, IoU thresholds, difficulties).")
 @click.option("--frame", "frame_kind", type=click.Choice(FRAMES), default="camera", show_default=True,
               help="camera: the reference's camera-frame IoU; ground: IoU in each frame's ground frame.")
 @click.option("--rules", "rules_name", type=click.Choice(sorted(RULES)), default="toolkit", show_default=True,
@@ -49,24 +50,29 @@ def _check_out(out_path: Path | None, overwrite: bool) -> None:
                    "DAIR-V2X-I / Rope3D tools; toolkit: stored truncation, every prediction.")
 @click.option("--roi-masks", "roi_dir", type=click.Path(exists=True, file_okay=False, path_type=Path), default=None,
               help="Rope3D per-camera ROI mask images (<fx>_*.jpg): keep only objects whose 2D-box centre is on "
-                   "the mask, as the official Rope3D evaluation.")
+                   "the mask, as the official Rope3D evaluation [default: none].")
 @click.option("--split", "split_path", type=click.Path(exists=True, dir_okay=False, path_type=Path), default=None,
-              help="Evaluate only the frames listed in this file (one id per line, e.g. ImageSets/val.txt).")
+              help="Evaluate only the frames listed in this file (one id per line, e.g. ImageSets/val.txt) "
+                   "[default: every frame].")
 @click.option("--bootstrap", "resamples", type=click.IntRange(min=0), default=0, show_default=True,
               help="Add 95 %% bootstrap intervals (ci95) from this many frame resamples (0: none; 1000 is usual).")
 @click.option("--bootstrap-seed", type=int, default=0, show_default=True, help="Seed of the bootstrap draws.")
 @click.option("--json", "json_mode", is_flag=True, help="Print the result as JSON.")
 @click.option("--out", "out_path", type=click.Path(path_type=Path), default=None,
-              help="Also write the JSON result to this file (atomically; an existing one needs --overwrite).")
+              help="Also write the JSON result to this file (atomically; an existing one needs --overwrite) "
+                   "[default: none].")
 @overwrite_option
+@guarded(input_errors=(EvalInputSetError,))
 def command(gt_path, pred_path, protocol, frame_kind, rules_name, roi_dir, split_path, resamples, bootstrap_seed,
             json_mode, out_path, overwrite):
     """Score predictions PRED against ground truth GT (AP|R40, both IoU threshold sets).
 
     Frames without a prediction file count as frames without detections and are
-    listed (exit 0). Unreadable input (malformed lines, NaN values, a shard set without
-    manifest, predictions for frames that are not in GT) exits 2 with the file named,
-    as do usage errors; Ctrl-C exits 130.
+    listed (exit 0). Malformed lines, NaN values, predictions for frames that are not
+    in GT, or a frame without the plane, calib or ROI mask it needs exit 1 with the
+    file named; usage errors, an existing --out without --overwrite, and an input set
+    that cannot be read (incomplete or damaged shard set, no label files, no ROI masks)
+    exit 2.
     """
     _check_out(out_path, overwrite)
     try:
@@ -77,12 +83,11 @@ def command(gt_path, pred_path, protocol, frame_kind, rules_name, roi_dir, split
             gt, pred = restrict_frames(gt, pred, read_frame_list(split_path), split_source=str(split_path))
         result = evaluate_with_intervals(gt, pred, protocol=protocol, frame=frame_kind, rules=RULES[rules_name],
                                          roi_masks=roi_masks, resamples=resamples, seed=bootstrap_seed)
+    except EvalInputSetError:
+        raise  # an input set that cannot be read: exit 2 (``guarded``)
     except EvalInputError as err:
         click.echo(f"sgv3d eval: error: {err}", err=True)
-        sys.exit(2)
-    except KeyboardInterrupt:
-        click.echo("sgv3d eval: interrupted", err=True)
-        sys.exit(130)
+        sys.exit(1)
     result["gt"], result["pred"] = str(gt_path), str(pred_path)
     result["split"] = None if split_path is None else str(split_path)
     text = json.dumps(result, indent=2, sort_keys=True)

@@ -23,6 +23,8 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from typing import Protocol
 
+from sgv3d_data.interrupt import ignore_sigint, sigint_deferred, stop_pool
+
 #: Names accepted by ``--engine``.
 ENGINES = ("local", "ray")
 
@@ -57,17 +59,19 @@ class LocalEngine:
                 spec.run_chunk(chunk, bar.update)
             return
         context = multiprocessing.get_context(self.start_method)
-        with ProcessPoolExecutor(min(self.workers, len(chunks)), mp_context=context) as pool:
-            pending = {pool.submit(run_chunk, spec, chunk): chunk for chunk in chunks}
-            try:
-                while pending:
-                    done, _ = wait(pending, return_when=FIRST_COMPLETED)
-                    for future in done:
-                        future.result()  # a worker's exception (a bug) surfaces here
-                        bar.update(len(pending.pop(future)))
-            except BaseException:
-                pool.shutdown(wait=True, cancel_futures=True)
-                raise
+        pool = ProcessPoolExecutor(min(self.workers, len(chunks)), mp_context=context, initializer=ignore_sigint)
+        try:
+            with sigint_deferred():  # submitting starts the workers
+                pending = {pool.submit(run_chunk, spec, chunk): chunk for chunk in chunks}
+            while pending:
+                done, _ = wait(pending, return_when=FIRST_COMPLETED)
+                for future in done:
+                    future.result()  # a worker's exception (a bug) surfaces here
+                    bar.update(len(pending.pop(future)))
+        except BaseException:  # Ctrl-C included: stop the workers now, not after their chunks
+            stop_pool(pool)
+            raise
+        pool.shutdown()
 
 
 @dataclass(frozen=True)

@@ -4,6 +4,7 @@ from sgv3d_data.evaluation.evaluate import FRAMES, LEVELS, evaluate
 from sgv3d_data.evaluation.inputs import (
     EvalFrame,
     EvalInputError,
+    EvalInputSetError,
     frame_from_sample,
     load_frames,
     load_kitti_dir,
@@ -22,6 +23,7 @@ __all__ = [
     "RULES",
     "EvalFrame",
     "EvalInputError",
+    "EvalInputSetError",
     "EvalRules",
     "RoiMasks",
     "evaluate",

@@ -32,11 +32,15 @@ from sgv3d_data.geometry.kitti_label import (
     kitti_from_ground_boxes,
     read_kitti_label_file,
 )
-from sgv3d_data.shards import MANIFEST_NAME, METADATA_COLUMNS, ShardSet, ShardSetError
+from sgv3d_data.shards import MANIFEST_NAME, METADATA_COLUMNS, ShardSet
 
 
 class EvalInputError(DataError):
     """Unreadable evaluation input; the message names the file and the problem."""
+
+
+class EvalInputSetError(EvalInputError):
+    """An evaluation input that cannot be read at all (no label files, no ROI masks)."""
 
 
 @dataclass
@@ -168,7 +172,7 @@ def load_kitti_dir(root, *, predictions: bool, intrinsics: bool = False) -> dict
     denorm_dir, calib_dir = labels.parent / "denorm", labels.parent / "calib"
     files = sorted(labels.glob("*.txt"))
     if not files and not predictions:
-        raise EvalInputError(_no_labels_message(root))
+        raise EvalInputSetError(_no_labels_message(root))
     frames = {}
     for path in files:
         denorm, calib = denorm_dir / path.name, calib_dir / path.name
@@ -199,11 +203,11 @@ def frame_from_sample(sample, *, predictions: bool, source: str | None = None) -
 
 
 def load_shard_set(root, *, predictions: bool) -> dict[str, EvalFrame]:
-    """Frames of a shard set: one per row, objects converted to KITTI camera-frame columns."""
-    try:
-        shards = ShardSet(root)
-    except ShardSetError as err:
-        raise EvalInputError(str(err)) from None
+    """Frames of a shard set: one per row, objects converted to KITTI camera-frame columns.
+
+    An incomplete or damaged set raises ShardSetError (an unreadable input set, exit 2).
+    """
+    shards = ShardSet(root)
     frames = {}
     for sample in shards.iter_samples(columns=METADATA_COLUMNS):
         source = f"{root}#{sample.sample_id}"

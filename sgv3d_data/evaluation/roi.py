@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sgv3d_data.evaluation.inputs import EvalFrame, EvalInputError
+from sgv3d_data.evaluation.inputs import EvalFrame, EvalInputError, EvalInputSetError
 from sgv3d_data.evaluation.rules import select_objects
 from sgv3d_data.imageio import ImageDecodeError, decode_rgb
 
@@ -78,7 +78,7 @@ class RoiMasks:
         """Index ``folder``'s mask files; error when none is named ``<fx>_...`` or two share an fx."""
         folder = Path(folder)
         if not folder.is_dir():
-            raise EvalInputError(f"{folder}: ROI mask folder not found")
+            raise EvalInputSetError(f"{folder}: ROI mask folder not found")
         by_fx = {}
         for path in sorted(p for p in folder.iterdir() if p.suffix.lower() in MASK_SUFFIXES):
             fx = _mask_fx(path)
@@ -86,10 +86,10 @@ class RoiMasks:
                 continue
             twin = next((other for f, other in by_fx.items() if abs(f - fx) <= FX_TOLERANCE_PX), None)
             if twin is not None:
-                raise EvalInputError(f"{path}: same focal length as {twin.name}; one mask per camera")
+                raise EvalInputSetError(f"{path}: same focal length as {twin.name}; one mask per camera")
             by_fx[fx] = path
         if not by_fx:
-            raise EvalInputError(f"{folder}: no mask images named <fx>_*.jpg (e.g. 2173.237993_camera7_mask.jpg)")
+            raise EvalInputSetError(f"{folder}: no mask images named <fx>_*.jpg (e.g. 2173.237993_camera7_mask.jpg)")
         return cls(folder, by_fx)
 
     def mask_for(self, fx: float, source: str) -> tuple[Path, np.ndarray]:
@@ -104,7 +104,7 @@ class RoiMasks:
             try:
                 rgb = decode_rgb(path.read_bytes())
             except (OSError, ImageDecodeError) as err:
-                raise EvalInputError(f"{path}: unreadable ROI mask ({err})") from None
+                raise EvalInputSetError(f"{path}: unreadable ROI mask ({err})") from None
             self._white[key] = (rgb == 255).all(axis=2)
         return self.by_fx[key], self._white[key]
 

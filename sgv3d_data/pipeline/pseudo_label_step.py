@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from sgv3d_data.errors import DataError, Rejected
+from sgv3d_data.geometry.kitti_label import LabelFormatError
 from sgv3d_data.jobs import ItemContext, JobOptions, JobResult, run_shard_job
 from sgv3d_data.pipeline.pseudo_label import PseudoLabelConfig, confident, objects_from_kitti_file, with_projection
 from sgv3d_data.pipeline.rows import RowLocation, read_row, row_index
@@ -40,9 +41,10 @@ class Predictions:
 
     @staticmethod
     def open(path) -> "Predictions":
-        """A shard set when ``path`` has a manifest, else a folder of ``<sample_id>.txt`` KITTI files."""
+        """A shard set when ``path`` has a manifest or part files (an incomplete set is refused),
+        else a folder of ``<sample_id>.txt`` KITTI files."""
         path = Path(path)
-        if (path / MANIFEST_NAME).exists():
+        if (path / MANIFEST_NAME).exists() or any(path.glob("part-*.parquet")):
             return Predictions(path, {}, {loc.sample_id: loc for loc in row_index(ShardSet(path))}, True)
         if not path.is_dir():
             raise DataError(f"{path}: predictions must be a folder of KITTI label files or a shard set")
@@ -67,6 +69,8 @@ def pseudo_sample(sample: Sample, predictions: Predictions, config: PseudoLabelC
         path = predictions.kitti_files[sample.sample_id]
         try:
             objects = objects_from_kitti_file(path, camera)
+        except LabelFormatError as err:
+            raise Rejected(err.where or str(path), err.reason) from None
         except DataError as err:
             raise Rejected(str(path), str(err)) from None
         source = str(path)
@@ -79,7 +83,10 @@ def pseudo_sample(sample: Sample, predictions: Predictions, config: PseudoLabelC
     else:
         what = "row" if predictions.shard_set else "file"
         raise Rejected(sample.sample_id, f"no prediction {what} for this sample in {predictions.path}")
-    kept = confident(objects, config)
+    try:
+        kept = confident(objects, config)
+    except DataError as err:  # scores outside [0, 1] in a prediction row
+        raise Rejected(source, str(err)) from None
     provenance = {"command": COMMAND, "parents": [sample.sample_id], "predictions": source,
                   "t_conf": config.t_conf, "predicted": len(objects), "kept": len(kept),
                   "source_provenance": sample.provenance}

@@ -1,6 +1,6 @@
 """Writing a synthetic world as the KITTI-with-denorm layout plus its exact truth.
 
-Layout (``docs/synthetic_world.md``; ``formats.md`` 3.2-3.4 for the file formats)::
+Layout (``docs/synthetic_world.md``; ``docs/datasets.md`` for the file formats)::
 
     OUT/training/image_2/<id>.png|jpg     rendered frames
     OUT/training/calib/<id>.txt           P2: fx 0 cx 0 0 fy cy 0 0 0 1 0
@@ -29,6 +29,7 @@ import numpy as np
 from sgv3d_data.export_kitti import denorm_text
 from sgv3d_data.geometry.kitti_label import format_kitti_line, kitti_from_ground_boxes
 from sgv3d_data.imageio import encode_instance_mask, encode_rgb
+from sgv3d_data.interrupt import ignore_sigint, sigint_deferred, stop_pool
 from sgv3d_data.outdir import staged_output_dir
 from sgv3d_data.progress import Progress
 from sgv3d_data.synth.config import SynthConfig
@@ -102,15 +103,22 @@ def generate(out, config: SynthConfig, *, overwrite: bool = False, progress: boo
     """
     out = Path(out)
     total = config.scenes * config.frames
-    with staged_output_dir(out, overwrite=overwrite) as tmp, Progress(total, "synth", enabled=progress) as bar:
+    with (staged_output_dir(out, overwrite=overwrite, command="ssdg synth") as tmp,
+          Progress(total, "synth", enabled=progress) as bar):
         for d in _dirs(tmp).values():
             d.mkdir(parents=True)
         if workers > 1 and config.scenes > 1:
-            with ProcessPoolExecutor(max_workers=min(workers, config.scenes)) as pool:
-                futures = [pool.submit(_render_scene, tmp, config, i) for i in range(config.scenes)]
+            pool = ProcessPoolExecutor(max_workers=min(workers, config.scenes), initializer=ignore_sigint)
+            try:
+                with sigint_deferred():  # submitting forks the workers
+                    futures = [pool.submit(_render_scene, tmp, config, i) for i in range(config.scenes)]
                 for future in as_completed(futures):
                     bar.update(config.frames)
                 results = [f.result() for f in futures]
+            except BaseException:  # Ctrl-C included: stop the workers before the folder is removed
+                stop_pool(pool)
+                raise
+            pool.shutdown()
         else:
             results = [_render_scene(tmp, config, i, on_frame=bar.update) for i in range(config.scenes)]
         splits = {name: [] for name in SPLITS}

@@ -117,20 +117,20 @@ def test_missing_prediction_file_is_a_warning(kitti_pair):
     ("Car 0 0 0 800 500 1000 600 1.5 1.8 4.2 1 6 20 0.1", "expected 16"),  # no score
     ("Car 0 0 0 800 500 1000 600 1.5 1.8 4.2 1 6 nan 0.1 0.9", "NaN"),
 ])
-def test_malformed_predictions_exit_2_naming_the_file(kitti_pair, line, problem):
+def test_malformed_predictions_exit_1_naming_the_file(kitti_pair, line, problem):
     gt, pred = kitti_pair
     with open(pred / "000003.txt", "a") as f:
         f.write(line + "\n")
     r = run("--gt", gt, "--pred", pred)
-    assert r.exit_code == 2
+    assert r.exit_code == 1
     assert "000003.txt:3" in r.stderr and problem in r.stderr
 
 
-def test_prediction_for_unknown_frame_exits_2(kitti_pair):
+def test_prediction_for_unknown_frame_exits_1(kitti_pair):
     gt, pred = kitti_pair
     (pred / "999999.txt").write_text("")
     r = run("--gt", gt, "--pred", pred)
-    assert r.exit_code == 2 and "999999" in r.stderr and "not in the ground truth" in r.stderr
+    assert r.exit_code == 1 and "999999" in r.stderr and "not in the ground truth" in r.stderr
 
 
 def test_usage_errors_exit_2(kitti_pair, tmp_path):
@@ -147,7 +147,7 @@ def test_ground_frame_needs_denorm(tmp_path):
     pred = write_kitti(tmp_path / "pred", predictions=True)
     assert run("--gt", gt, "--pred", pred).exit_code == 0
     r = run("--gt", gt, "--pred", pred, "--frame", "ground")
-    assert r.exit_code == 2 and "denorm" in r.stderr and "000000" in r.stderr
+    assert r.exit_code == 1 and "denorm" in r.stderr and "000000" in r.stderr
 
 
 def _flat(result):
@@ -193,7 +193,7 @@ def test_split_file_restricts_frames(kitti_pair, tmp_path):
     assert data["num_frames"] == 3 and data["num_gt"]["Car"]["easy"] == 3 and data["split"] == str(split)
     split.write_text("000001\n123456\n")
     r = run("--gt", gt, "--pred", pred, "--split", split)
-    assert r.exit_code == 2 and "val.txt" in r.stderr and "123456" in r.stderr
+    assert r.exit_code == 1 and "val.txt" in r.stderr and "123456" in r.stderr
 
 
 def test_in_memory_samples_give_the_shard_set_result(tmp_path):
@@ -265,7 +265,7 @@ def test_roi_masks_with_kitti_calib_and_shard_sets(tmp_path):
     gt = write_kitti(tmp_path / "gt", predictions=False)
     pred = write_kitti(tmp_path / "pred", predictions=True)
     r = run("--gt", gt, "--pred", pred, "--roi-masks", masks)
-    assert r.exit_code == 2 and "calib" in r.stderr  # KITTI GT needs calib/<frame>.txt for the camera
+    assert r.exit_code == 1 and "calib" in r.stderr  # KITTI GT needs calib/<frame>.txt for the camera
     (gt / "calib").mkdir()
     for i in range(N_FRAMES):
         (gt / "calib" / f"{i:06d}.txt").write_text("P2: 1000.000000 0 960 0 0 1000.000000 540 0 0 0 1 0\n")
@@ -279,4 +279,8 @@ def test_roi_masks_with_kitti_calib_and_shard_sets(tmp_path):
     other.mkdir()
     cv2.imwrite(str(other / "2000_mask.jpg"), image)
     r = run("--gt", gt, "--pred", pred, "--roi-masks", other)
-    assert r.exit_code == 2 and "no ROI mask for fx 1000.000000" in r.stderr
+    assert r.exit_code == 1 and "no ROI mask for fx 1000.000000" in r.stderr
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    r = run("--gt", gt, "--pred", pred, "--roi-masks", empty)
+    assert r.exit_code == 2 and "no mask images" in r.output
