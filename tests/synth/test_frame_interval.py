@@ -62,3 +62,12 @@ def test_cli_records_the_interval_and_the_step(tmp_path):
     assert r.exit_code == 0, r.output
     scene = json.loads((out / "truth" / "scenes.json").read_text())["scenes"]["scene0"]
     assert scene["frame_interval_s"] == 45.0 and scene["simulation_step_s"] == 1.0
+
+
+def test_traffic_docstring_examples_run():
+    import doctest
+
+    from sgv3d_data.synth import traffic
+
+    result = doctest.testmod(traffic)
+    assert result.attempted > 0 and result.failed == 0
