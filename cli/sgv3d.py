@@ -1,4 +1,4 @@
-"""The ``sgv3d`` command group: train, predict, evaluate, self-train."""
+"""The ``sgv3d`` command group: train, predict, export-onnx, evaluate, self-train."""
 from __future__ import annotations
 
 import click
@@ -8,6 +8,7 @@ from sgv3d_cli.registry import add_commands
 SGV3D_COMMANDS = (
     "sgv3d_cli.sgv3d_train",
     "sgv3d_cli.sgv3d_predict",
+    "sgv3d_cli.sgv3d_export_onnx",
     "sgv3d_cli.sgv3d_eval",
     "sgv3d_cli.sgv3d_selftrain",
 )

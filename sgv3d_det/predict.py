@@ -1,6 +1,16 @@
 """Prediction: boxes in each sample's ground frame G, as arrays (no file formats here).
 
-``sgv3d predict`` (``cli/sgv3d_predict.py``) turns these into KITTI label files or shards.
+One path for both kinds of model, a :class:`~sgv3d_det.model.detector.Detector` from a
+checkpoint and an :class:`~sgv3d_det.export.onnx_detector.OnnxDetector` from an ONNX
+file::
+
+    image (H, W, 3) uint8, K, cam_from_ground
+      --network_inputs--> image (B, 3, h, w) float in [0, 1] at the model's input size,
+                          K of that input (the resize folded in), cam_from_ground
+      --head_outputs-->   heatmap (B, K_cls, Nx, Ny), regression (B, 8, Nx, Ny)
+      --model.decode-->   boxes, scores, labels        (the head's decoding, shared)
+
+``sgv3d predict`` (``cli/predictions.py``) turns these into KITTI label files or shards.
 """
 from __future__ import annotations
 
@@ -9,7 +19,9 @@ from typing import Iterator
 
 import numpy as np
 import torch
+from torch import nn
 
+from sgv3d_det.config import ImageSize
 from sgv3d_det.data.augment import resize_matrix, warp
 from sgv3d_det.data.shards import ShardReader
 from sgv3d_det.model.lift import check_sees_ground
@@ -45,30 +57,53 @@ def _check_shape(value, name: str, shape: tuple) -> np.ndarray:
     return arr
 
 
-def _inputs(model, images, Ks, Ts) -> dict:
-    cfg = model.config
-    dst = (cfg.image.height, cfg.image.width)
-    device = next(model.parameters()).device
-    warped, mats = [], []
+def network_inputs(size: ImageSize, images, Ks, Ts) -> dict[str, np.ndarray]:
+    """The model inputs of images (H, W, 3) uint8 RGB with K (3, 3) and cam_from_ground (4, 4).
+
+    Returns ``image`` (B, 3, h, w) float32 RGB in [0, 1], resized to ``size``; ``K``
+    (B, 3, 3) float32, the intrinsics of that resized input (``resize_matrix @ K``, pixel
+    centres at integer coordinates); ``cam_from_ground`` (B, 4, 4) float32. Raises
+    CalibrationError when a camera sees no ground.
+    """
+    dst = (size.height, size.width)
+    warped, K_input = [], []
     for img, K, T in zip(images, Ks, Ts):
         check_sees_ground(K, T, img.shape[1], img.shape[0])
         A = resize_matrix(img.shape[:2], dst)
-        warped.append(torch.from_numpy(warp(img, A, dst)).permute(2, 0, 1).float() / 255.0)  # (3, h, w)
-        mats.append(A)
-    stacked = {name: torch.as_tensor(np.stack(arrs), dtype=torch.float32, device=device)
-               for name, arrs in (("K", Ks), ("cam_from_ground", Ts), ("input_from_image", mats))}
-    return {"image": torch.stack(warped).to(device), **stacked}  # image (B, 3, h, w)
+        warped.append(warp(img, A, dst).transpose(2, 0, 1))  # (3, h, w)
+        K_input.append(A @ np.asarray(K, np.float64))
+    return {"image": np.stack(warped).astype(np.float32) / np.float32(255.0),
+            "K": np.stack(K_input).astype(np.float32),
+            "cam_from_ground": np.stack([np.asarray(T, np.float64) for T in Ts]).astype(np.float32)}
 
 
-@torch.no_grad()
-def predict_batch(model, images, Ks, Ts, score_threshold: float | None = None) -> list[Prediction]:
-    """Predictions for lists of images (H, W, 3) uint8 RGB, K (3, 3), cam_from_ground (4, 4)."""
+def head_outputs(model, inputs: dict[str, np.ndarray]):
+    """Run ``model`` on :func:`network_inputs` -> a DetectorOutput (eval mode, no gradients).
+
+    A torch Detector gets the inputs on its device with ``input_from_image`` = identity
+    (the resize is already in K); any other model (the ONNX one) is called with them.
+    """
+    if not isinstance(model, nn.Module):
+        return model(**inputs)
+    device = next(model.parameters()).device
+    tensors = {name: torch.from_numpy(arr).to(device) for name, arr in inputs.items()}
+    eye = torch.eye(3, device=device).expand(len(inputs["image"]), 3, 3)
     was_training = model.training
     model.eval()
     try:
-        dets = model.decode(model(**_inputs(model, images, Ks, Ts)), score_threshold)
+        with torch.no_grad():
+            return model(**tensors, input_from_image=eye)
     finally:
         model.train(was_training)
+
+
+def predict_batch(model, images, Ks, Ts, score_threshold: float | None = None) -> list[Prediction]:
+    """Predictions for lists of images (H, W, 3) uint8 RGB, K (3, 3), cam_from_ground (4, 4).
+
+    ``model`` is a Detector or an OnnxDetector; ``score_threshold`` defaults to the model's.
+    """
+    out = head_outputs(model, network_inputs(model.config.image, images, Ks, Ts))
+    dets = model.decode(out, score_threshold)
     classes = model.config.head.classes
     return [Prediction(d.boxes.double().cpu().numpy(), d.scores.double().cpu().numpy(),
                        [classes[int(i)] for i in d.labels]) for d in dets]
@@ -78,7 +113,7 @@ def predict_image(model, image, K, cam_from_ground, score_threshold: float | Non
     """One image (H, W, 3) uint8 RGB with K (3, 3) and cam_from_ground (4, 4) -> Prediction.
 
     Any image size works: it is resized to the model's input with the resize folded
-    into the geometry. Raises CalibrationError when no pixel can see the ground.
+    into K. Raises CalibrationError when no pixel can see the ground.
     """
     image = _check_shape(image, "image", (-1, -1, 3))
     if image.dtype != np.uint8:

@@ -48,3 +48,26 @@ def make_sample():
         )
 
     return factory
+
+
+@pytest.fixture(scope="session")
+def trained_tiny(tmp_path_factory):
+    """A tiny detector trained for one step on frames of two cameras (``tests/det/trained.py``)."""
+    from tests.det.trained import train_tiny
+    return train_tiny(tmp_path_factory.mktemp("trained-tiny"))
+
+
+@pytest.fixture(scope="session")
+def exported_tiny(trained_tiny, tmp_path_factory):
+    """``trained_tiny`` exported by ``sgv3d export-onnx --json``: ``(path, summary)``."""
+    import json
+
+    from click.testing import CliRunner
+
+    pytest.importorskip("onnxruntime", reason="the [onnx] extra is not installed")
+    pytest.importorskip("onnxscript", reason="the [onnx] extra is not installed")
+    from sgv3d_cli.sgv3d import sgv3d
+    path = tmp_path_factory.mktemp("onnx") / "tiny.onnx"
+    res = CliRunner().invoke(sgv3d, ["export-onnx", str(trained_tiny.checkpoint), str(path), "--json"])
+    assert res.exit_code == 0, res.output
+    return path, json.loads(res.output)

@@ -115,6 +115,14 @@ class Detector(nn.Module):
         from sgv3d_det.train.checkpoint import load_detector
         return load_detector(path, device)
 
+    @staticmethod
+    def from_onnx(path, threads: int | None = None):
+        """An :class:`~sgv3d_det.export.onnx_detector.OnnxDetector` for a file of
+        ``sgv3d export-onnx``: onnxruntime on the CPU (``threads``: intra-op threads, None
+        for all cores), with the same ``predict`` as a checkpoint. Needs the ``[onnx]`` extra."""
+        from sgv3d_det.export.onnx_detector import OnnxDetector
+        return OnnxDetector(path, threads)
+
     def predict(self, image: np.ndarray, K, cam_from_ground, score_threshold: float | None = None):
         """Detect objects in one image; see :func:`sgv3d_det.predict.predict_image`."""
         from sgv3d_det.predict import predict_image

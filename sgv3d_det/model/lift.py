@@ -35,6 +35,25 @@ def feature_pixel_centres(feat_hw: tuple[int, int], stride: int, device=None, dt
     return torch.stack([uu, vv, torch.ones_like(uu)], dim=-1)
 
 
+def inverse_3x3(m: torch.Tensor) -> torch.Tensor:
+    """Inverse of (..., 3, 3) matrices by the adjugate: ``inv(m) = adj(m) / det(m)``.
+
+    Plain products and sums (no LAPACK call), so the lift exports to ONNX, which has no
+    matrix inverse. The columns of ``adj(m)`` are cross products of the rows of ``m``.
+
+    >>> m = torch.tensor([[2.0, 0.0, 1.0], [0.0, 4.0, 0.0], [0.0, 0.0, 1.0]])
+    >>> inverse_3x3(m)
+    tensor([[ 0.5000,  0.0000, -0.5000],
+            [ 0.0000,  0.2500,  0.0000],
+            [ 0.0000,  0.0000,  1.0000]])
+    """
+    r0, r1, r2 = m[..., 0, :], m[..., 1, :], m[..., 2, :]
+    adj = torch.stack([torch.cross(r1, r2, dim=-1), torch.cross(r2, r0, dim=-1), torch.cross(r0, r1, dim=-1)],
+                      dim=-1)  # (..., 3, 3), column k = row_{k+1} x row_{k+2}
+    det = (r0 * adj[..., :, 0]).sum(-1)  # (...,) = r0 . (r1 x r2)
+    return adj / det[..., None, None]
+
+
 def rays_in_ground(pixels: torch.Tensor, K: torch.Tensor, cam_from_ground: torch.Tensor,
                    input_from_image: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
     """Rays of input pixels in G.
@@ -44,7 +63,7 @@ def rays_in_ground(pixels: torch.Tensor, K: torch.Tensor, cam_from_ground: torch
     directions (B, h, w, 3) (not normalised).
     """
     rot, t = cam_from_ground[:, :3, :3], cam_from_ground[:, :3, 3]
-    ground_from_input = rot.transpose(1, 2) @ torch.linalg.inv(K) @ torch.linalg.inv(input_from_image)  # (B, 3, 3)
+    ground_from_input = rot.transpose(1, 2) @ inverse_3x3(input_from_image @ K)  # (B, 3, 3)
     dirs = torch.einsum("bij,hwj->bhwi", ground_from_input, pixels)  # (B, h, w, 3)
     origin = -(rot.transpose(1, 2) @ t[..., None])[..., 0]  # (B, 3)
     return origin, dirs

@@ -4,7 +4,8 @@ Each lifted point (b, k, v, u) carries ``height_prob[b, k, v, u] * context[b, :,
 points falling in BEV cell (i, j) are summed. Roadside cameras do not move, so the flat
 BEV index of every point is cached per camera fingerprint (K, cam_from_ground,
 input_from_image and the feature shape); the cache is used at inference only (training
-augmentation changes the geometry every sample).
+augmentation changes the geometry every sample) and not while exporting the network
+(the ONNX graph computes the geometry from its K and cam_from_ground inputs).
 """
 from __future__ import annotations
 
@@ -85,7 +86,7 @@ class VoxelPool(nn.Module):
 
     def indices(self, lift, feat_hw, K, cam_from_ground, input_from_image, use_cache: bool) -> torch.Tensor:
         """(B, D, h, w) BEV indices for a batch; ``lift`` is the HeightLift module."""
-        if not use_cache:
+        if not use_cache or torch.compiler.is_exporting():
             return bev_indices(*lift(feat_hw, K, cam_from_ground, input_from_image), self.grid)
         rows = []
         for b in range(K.shape[0]):

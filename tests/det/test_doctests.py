@@ -4,7 +4,8 @@ import importlib
 
 import pytest
 
-MODULES = ["sgv3d_det.presets", "sgv3d_det.data.augment", "sgv3d_det.data.targets"]
+MODULES = ["sgv3d_det.presets", "sgv3d_det.data.augment", "sgv3d_det.data.targets", "sgv3d_det.model.lift",
+           "sgv3d_det.export.extra"]
 
 
 @pytest.mark.parametrize("name", MODULES)

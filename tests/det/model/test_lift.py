@@ -73,3 +73,16 @@ def test_calibration_above_horizon_is_refused():
     K_up, T_up = camera(pitch_deg=-40.0)  # camera looking 40 deg up: the whole image is sky
     with pytest.raises(CalibrationError, match="above the horizon"):
         check_sees_ground(K_up, T_up, 640, 360)
+
+
+def test_inverse_3x3_matches_linalg_inv_and_round_trips():
+    from sgv3d_det.model.lift import inverse_3x3
+    g = torch.Generator().manual_seed(0)
+    m = torch.randn(5, 3, 3, generator=g, dtype=torch.float64) + 3 * torch.eye(3, dtype=torch.float64)
+    inv = inverse_3x3(m)
+    assert torch.allclose(inv, torch.linalg.inv(m), atol=1e-12)
+    assert torch.allclose(m @ inv, torch.eye(3, dtype=torch.float64).expand(5, 3, 3), atol=1e-12)
+    # Known value: an intrinsics matrix inverts to (1/f, -c/f) by hand.
+    K = torch.tensor([[500.0, 0.0, 320.0], [0.0, 400.0, 180.0], [0.0, 0.0, 1.0]], dtype=torch.float64)
+    want = torch.tensor([[1 / 500, 0.0, -320 / 500], [0.0, 1 / 400, -180 / 400], [0.0, 0.0, 1.0]], dtype=torch.float64)
+    assert torch.allclose(inverse_3x3(K), want, atol=1e-15)

@@ -1,0 +1,205 @@
+"""``sgv3d export-onnx``: a trained detector as one ONNX file that serves every camera.
+
+1. The model is copied to the CPU in eval mode, at the requested input size.
+2. :class:`~sgv3d_det.export.graph.DetectorGraph` is exported with torch's ONNX exporter
+   (``torch.onnx.export(dynamo=True)``, which needs onnxscript), batch dimension dynamic,
+   height and width fixed.
+3. The metadata (``METADATA_*`` keys) carries the format tag, the resolved detector
+   config (classes, input size, BEV grid, decoding settings), the class names, the input
+   size and the score threshold as their own keys, and the result of step 4.
+4. The export checks itself: onnxruntime and PyTorch run a batch of two random cameras
+   (:func:`random_camera`) and random images; every output element must agree within
+   ``atol + rtol * |torch|``. Only then is the file renamed into place; otherwise
+   ExportCheckError and no file.
+"""
+from __future__ import annotations
+
+import copy
+import json
+import os
+import time
+import warnings
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from sgv3d_det import __version__
+from sgv3d_det.config import ImageSize, config_to_dict
+from sgv3d_det.export.extra import require
+from sgv3d_det.export.graph import INPUT_NAMES, OUTPUT_NAMES, DetectorGraph
+
+ONNX_FORMAT = "sgv3d_det.onnx/1"
+DEFAULT_OPSET = 20
+MIN_OPSET = 18  # the oldest opset torch's dynamo exporter writes
+METADATA_FORMAT = "sgv3d.format"
+METADATA_CONFIG = "sgv3d.config"
+METADATA_CLASSES = "sgv3d.classes"
+METADATA_IMAGE_SIZE = "sgv3d.image_size"
+METADATA_SCORE_THRESHOLD = "sgv3d.score_threshold"
+METADATA_CHECK = "sgv3d.export_check"
+DEFAULT_TOLERANCE = (1e-3, 1e-3)  # (atol, rtol) on heatmap logits and regression outputs
+
+
+class ExportSettingsError(ValueError):
+    """An input size or opset the export cannot use."""
+
+
+class ExportCheckError(RuntimeError):
+    """onnxruntime's outputs differ from PyTorch's beyond the tolerance."""
+
+
+@dataclass(frozen=True)
+class ExportReport:
+    """What ``export_onnx`` wrote and measured.
+
+    Attributes:
+        path: the ONNX file.
+        image_size: input size ``HxW`` of the graph.
+        opset: ONNX opset.
+        bytes: file size.
+        max_abs_diff: largest |onnxruntime - PyTorch| per output on the check batch.
+        atol, rtol: the tolerance the check applied.
+        seconds: export and check time.
+    """
+
+    path: str
+    image_size: str
+    opset: int
+    bytes: int
+    max_abs_diff: dict
+    atol: float
+    rtol: float
+    seconds: float
+
+
+def size_text(size: ImageSize) -> str:
+    """``"352x640"`` (height x width), as ``--image-size`` takes it."""
+    return f"{size.height}x{size.width}"
+
+
+def random_camera(rng: np.random.Generator, size: ImageSize) -> tuple[np.ndarray, np.ndarray]:
+    """K (3, 3) and cam_from_ground (4, 4) of a random roadside camera for an image of ``size``.
+
+    Height 4-9 m, pitch 8-20 deg down, roll -3..3 deg, focal 0.6-1.4 x width, principal
+    point within 5 % of the centre. Frames (see ``docs/conventions.md``): G x forward, y
+    left, z up; C OpenCV. With pitch p the optical axis in G is (cos p, 0, -sin p), the
+    camera's x axis (right) is -y_G rolled about the optical axis by the roll angle.
+    """
+    h_m = rng.uniform(4.0, 9.0)
+    p, r = np.deg2rad(rng.uniform(8.0, 20.0)), np.deg2rad(rng.uniform(-3.0, 3.0))
+    z_c = np.array([np.cos(p), 0.0, -np.sin(p)])
+    x_level = np.array([0.0, -1.0, 0.0])
+    y_level = np.cross(z_c, x_level)
+    x_c, y_c = np.cos(r) * x_level + np.sin(r) * y_level, -np.sin(r) * x_level + np.cos(r) * y_level
+    rot = np.stack([x_c, y_c, z_c])  # rows: camera axes in G
+    T = np.eye(4)
+    T[:3, :3] = rot
+    T[:3, 3] = -rot @ np.array([0.0, 0.0, h_m])
+    f = rng.uniform(0.6, 1.4) * size.width
+    cx, cy = ((np.array([size.width, size.height]) - 1) / 2) * (1 + rng.uniform(-0.05, 0.05, 2))
+    K = np.array([[f, 0.0, cx], [0.0, f, cy], [0.0, 0.0, 1.0]])
+    return K, T
+
+
+def random_inputs(rng: np.random.Generator, size: ImageSize, batch: int) -> dict[str, np.ndarray]:
+    """A batch of random images (uniform in [0, 1]) with :func:`random_camera` calibrations."""
+    cams = [random_camera(rng, size) for _ in range(batch)]
+    return {"image": rng.random((batch, 3, size.height, size.width), dtype=np.float32),
+            "K": np.stack([K for K, _ in cams]).astype(np.float32),
+            "cam_from_ground": np.stack([T for _, T in cams]).astype(np.float32)}
+
+
+def _export_copy(model, size: ImageSize):
+    """The model on the CPU in eval mode at input ``size``, ready for tracing.
+
+    The BSM keeps a step counter buffer that its forward reads with ``int()`` (data the
+    exporter cannot branch on); the copy holds its current value as a plain int, so the
+    graph bakes the mode the trained model is in.
+    """
+    net = copy.deepcopy(model).cpu().eval()
+    net.config = replace(model.config, image=size)
+    bsm = getattr(net, "bsm", None)
+    if bsm is not None and "supervised_steps" in bsm._buffers:
+        steps = int(bsm._buffers.pop("supervised_steps"))
+        bsm.supervised_steps = steps
+    return net
+
+
+def _metadata(config, check: dict) -> dict[str, str]:
+    return {
+        METADATA_FORMAT: ONNX_FORMAT,
+        "sgv3d.version": __version__,
+        METADATA_CONFIG: json.dumps(config_to_dict(config), sort_keys=True),
+        METADATA_CLASSES: json.dumps(list(config.head.classes)),
+        METADATA_IMAGE_SIZE: size_text(config.image),
+        METADATA_SCORE_THRESHOLD: repr(float(config.head.score_threshold)),
+        "sgv3d.inputs": "image (B,3,H,W) float32 RGB in [0,1]; K (B,3,3) float32 intrinsics of that image; "
+                        "cam_from_ground (B,4,4) float32, p_C = cam_from_ground @ p_G",
+        "sgv3d.outputs": "heatmap (B,num_classes,Nx,Ny) logits; regression (B,8,Nx,Ny); decode with sgv3d_det",
+        METADATA_CHECK: json.dumps(check, sort_keys=True),
+    }
+
+
+def compare_outputs(graph: DetectorGraph, session, inputs: dict[str, np.ndarray], atol: float,
+                    rtol: float) -> tuple[dict, bool]:
+    """Run both on ``inputs``: ``({output: max |diff|}, every element within atol + rtol*|torch|)``."""
+    with torch.no_grad():
+        expected = [t.numpy() for t in graph(*(torch.from_numpy(inputs[n]) for n in INPUT_NAMES))]
+    got = session.run(list(OUTPUT_NAMES), {n: inputs[n] for n in INPUT_NAMES})
+    diffs = {name: float(np.abs(g - e).max()) for name, g, e in zip(OUTPUT_NAMES, got, expected)}
+    ok = all(np.allclose(g, e, atol=atol, rtol=rtol) for g, e in zip(got, expected))
+    return diffs, ok
+
+
+def to_onnx_proto(graph: DetectorGraph, example: dict[str, np.ndarray], opset: int):
+    """``torch.onnx.export`` (dynamo) of ``graph`` traced on ``example``, batch dimension dynamic -> ModelProto."""
+    batch = torch.export.Dim("batch", min=1, max=1024)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        program = torch.onnx.export(graph, tuple(torch.from_numpy(example[n]) for n in INPUT_NAMES), dynamo=True,
+                                    opset_version=opset, input_names=list(INPUT_NAMES),
+                                    output_names=list(OUTPUT_NAMES), verbose=False,
+                                    dynamic_shapes={n: {0: batch} for n in INPUT_NAMES})
+    return program.model_proto
+
+
+def export_onnx(model, path, *, image_size: ImageSize | None = None, opset: int = DEFAULT_OPSET,
+                tolerance: tuple[float, float] = DEFAULT_TOLERANCE, seed: int = 0) -> ExportReport:
+    """Export ``model`` (a Detector) to the ONNX file ``path`` and check it (module docstring).
+
+    ``image_size`` defaults to the model's input size; height and width must be
+    multiples of 32. Raises OnnxUnavailable without the ``[onnx]`` extra, ExportSettingsError for
+    a bad size or opset, ExportCheckError when onnxruntime disagrees with PyTorch.
+    """
+    onnx, ort, _ = require("onnx", "onnxruntime", "onnxscript", purpose="sgv3d export-onnx")
+    size = image_size or model.config.image
+    if size.height % 32 or size.width % 32 or min(size.height, size.width) < 32:
+        raise ExportSettingsError(f"image size {size_text(size)}: height and width must be positive multiples of 32")
+    if opset < MIN_OPSET:
+        raise ExportSettingsError(f"opset {opset}: torch's ONNX exporter writes opset {MIN_OPSET} or newer")
+    start = time.perf_counter()
+    net = _export_copy(model, size)
+    graph = DetectorGraph(net).eval()
+    rng = np.random.default_rng(seed)
+    example = random_inputs(rng, size, 2)  # batch 2: torch.export would specialise a batch of 1
+    proto = to_onnx_proto(graph, example, opset)
+    session = ort.InferenceSession(proto.SerializeToString(), providers=["CPUExecutionProvider"])
+    atol, rtol = tolerance
+    diffs, ok = compare_outputs(graph, session, random_inputs(rng, size, 2), atol, rtol)
+    if not ok:
+        raise ExportCheckError(f"onnxruntime differs from PyTorch beyond {atol:g} + {rtol:g}*|x| on a random "
+                               f"camera and image (max |diff| {diffs}); {path} was not written")
+    check = {"max_abs_diff": diffs, "atol": atol, "rtol": rtol, "cameras": 2, "seed": seed}
+    onnx.helper.set_model_props(proto, _metadata(net.config, check))
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp")
+    try:
+        onnx.save(proto, str(tmp))
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return ExportReport(path=str(path), image_size=size_text(size), opset=opset, bytes=path.stat().st_size,
+                        max_abs_diff=diffs, atol=atol, rtol=rtol, seconds=round(time.perf_counter() - start, 2))
