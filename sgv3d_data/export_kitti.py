@@ -80,11 +80,12 @@ def label_type(category: str, source_category: str) -> str:
     return src if rope3d_style and canonical_category(src) == category else category
 
 
-def label_texts(sample: Sample, camera: Camera) -> tuple[str, str]:
+def label_texts(sample: Sample, camera: Camera, *, scores: bool = False) -> tuple[str, str]:
     """``(label_2 text, label_eval text)`` of a sample's objects, one KITTI line per object.
 
     A stored 2D box with NaN (never written by this package's steps) is replaced by the
     clipped projection of the 3D box through ``camera``, as the schema defines it.
+    ``scores`` appends each object's score as a 16th column (predictions, Rope3D style).
     """
     objects = sample.objects
     if len(objects) == 0:
@@ -96,7 +97,8 @@ def label_texts(sample: Sample, camera: Camera) -> tuple[str, str]:
         box2d = np.nan_to_num(box2d)
     fine, evaluated = [], []
     for i, category in enumerate(objects.category):
-        args = (float(objects.truncated[i]), int(objects.occluded[i]), box2d[i], hwl_xyz_ry[i])
+        args = (float(objects.truncated[i]), int(objects.occluded[i]), box2d[i], hwl_xyz_ry[i],
+                float(objects.score[i]) if scores else None)
         fine.append(format_kitti_line(label_type(category, objects.source_category[i]), *args))
         if category in EVAL_CLASS:
             evaluated.append(format_kitti_line(EVAL_CLASS[category], *args))

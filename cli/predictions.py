@@ -1,0 +1,208 @@
+"""Predictions as a job: a detector (checkpoint or ONNX file) over every row of a shard set.
+
+Work item = one shard row; the shared job runner (``sgv3d_data.jobs``) gives workers,
+``--num-shards`` pieces, resume of an interrupted run, one part file per chunk (memory
+stays bounded) and ``_rejected.jsonl`` for rows that cannot be predicted (undecodable
+image, a camera that sees no ground, an id unusable as a file name). Layout of ``OUT``::
+
+    --format shards   a shard set: each input row with the predicted boxes as its objects
+                      (scores kept, 2D box and truncation from the projection, no mask)
+    --format kitti    OUT/<sample_id>.txt: one 16-column KITTI line per box, score last
+                      (Rope3D convention; classes Car/Pedestrian/Cyclist, or the fine
+                      names with fine_classes); the runner's bookkeeping in OUT/_job/
+    both              OUT/_rejected.jsonl; OUT/viz/<id>.png and <id>_bev.png with viz
+
+The label lines come from ``sgv3d_data.export_kitti.label_texts``, as ``ssdg export-kitti``
+writes them. The per-item work :class:`PredictRow` is a picklable object holding its
+config; the model is loaded once per process (:func:`load_model`).
+"""
+from __future__ import annotations
+
+import operator
+import shutil
+from dataclasses import dataclass, replace
+from functools import lru_cache
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pyarrow.compute as pc
+import pyarrow.parquet as pq
+
+from sgv3d_data.atomic import write_text_atomic
+from sgv3d_data.export_kitti import label_texts
+from sgv3d_data.geometry.camera import Camera, GeometryError
+from sgv3d_data.geometry.ground import GroundPlaneError
+from sgv3d_data.geometry.projection import project_boxes
+from sgv3d_data.imageio import ImageDecodeError
+from sgv3d_data.jobs import JOB_FILE, ItemContext, JobOptions, JobResult, OutputExistsError, Rejected, run_shard_job
+from sgv3d_data.outdir import file_stem
+from sgv3d_data.pipeline.common import decoded_image
+from sgv3d_data.pipeline.rows import RowLocation, read_row, row_index
+from sgv3d_data.sample import Objects, Sample
+from sgv3d_data.shards.reader import ShardSet
+from sgv3d_data.shards.schema import REJECTED_NAME
+from sgv3d_det.draw import draw, draw_bev
+from sgv3d_det.model.detector import Detector
+from sgv3d_det.model.lift import CalibrationError
+from sgv3d_det.predict import Prediction, predict_image
+
+COMMAND = "sgv3d predict"
+FORMATS = ("kitti", "shards")
+JOB_DIR = "_job"
+VIZ_DIR = "viz"
+
+
+@dataclass(frozen=True)
+class PredictConfig:
+    """What ``sgv3d predict`` computes.
+
+    Attributes:
+        model: a training checkpoint (``*.pt``) or a file of ``sgv3d export-onnx`` (``*.onnx``).
+        format: ``kitti`` (label files) or ``shards`` (a shard set), see the module docstring.
+        score_threshold: drop boxes scoring below this (None: the model's own threshold).
+        fine_classes: KITTI types as canonical fine names (car, van, ...) instead of Car/Pedestrian/Cyclist.
+        viz: also draw each prediction on its image and in bird's-eye view.
+        device: torch device of a checkpoint (None: CUDA when available, else CPU).
+    """
+
+    model: str
+    format: str = "kitti"
+    score_threshold: float | None = None
+    fine_classes: bool = False
+    viz: bool = False
+    device: str | None = None
+
+    def __post_init__(self):
+        if self.format not in FORMATS:
+            raise ValueError(f"format must be one of {FORMATS}, got {self.format!r}")
+        if self.score_threshold is not None and not 0.0 <= self.score_threshold <= 1.0:
+            raise ValueError(f"score_threshold must be in [0, 1], got {self.score_threshold}")
+
+    @property
+    def arguments(self) -> dict:
+        """The fields that decide the output (JSON-able; the job's fingerprint)."""
+        return {"model": str(self.model), "format": self.format, "score_threshold": self.score_threshold,
+                "fine_classes": self.fine_classes, "viz": self.viz}
+
+
+@lru_cache(maxsize=2)
+def load_model(path: str, device: str | None = None):
+    """The detector in ``path``, loaded once per process: ``*.onnx`` runs with onnxruntime
+    (:meth:`Detector.from_onnx`), anything else is a checkpoint on ``device``.
+
+    Raises CheckpointError / OnnxModelError for an unusable file, OnnxUnavailable when
+    the ``[onnx]`` extra is not installed.
+    """
+    if Path(path).suffix.lower() == ".onnx":
+        return Detector.from_onnx(path)
+    return Detector.from_checkpoint(path, device=device)
+
+
+def predicted_objects(prediction: Prediction, camera: Camera) -> Objects:
+    """A prediction as objects of ``camera``'s image: 2D boxes and truncation from the
+    projection (all zero for a box out of view), occlusion unknown (0)."""
+    proj = project_boxes(camera, prediction.boxes)
+    n = len(prediction.boxes)
+    return Objects(category=prediction.categories, source_category=prediction.categories, boxes=prediction.boxes,
+                   score=prediction.scores, box2d=np.nan_to_num(proj.box2d), truncated=proj.truncation,
+                   occluded=np.zeros(n))
+
+
+class PredictRow:
+    """Per-item work: one shard row -> its predicted sample (``shards``) or label file (``kitti``).
+
+    Holds only its config and output folder, so it pickles; the model comes from
+    :func:`load_model` (once per process).
+    """
+
+    def __init__(self, config: PredictConfig, out: Path):
+        self.config, self.out = config, Path(out)
+
+    def __call__(self, location: RowLocation, ctx: ItemContext) -> list[Sample]:
+        cfg = self.config
+        model = load_model(cfg.model, cfg.device)
+        sample = read_row(location)
+        try:
+            stem = file_stem(sample.sample_id)
+            camera = sample.camera
+            image = decoded_image(sample)
+            prediction = predict_image(model, image, sample.K, sample.cam_from_ground, cfg.score_threshold)
+        except (ImageDecodeError, GeometryError, GroundPlaneError, CalibrationError) as err:
+            raise Rejected(sample.sample_id, f"{type(err).__name__}: {err}") from None
+        except ValueError as err:  # file_stem, or the image size disagreeing with the row
+            raise Rejected(sample.sample_id, str(err)) from None
+        predicted = sample.with_changes(objects=predicted_objects(prediction, camera), instance_mask=None,
+                                        provenance={"command": COMMAND, "parents": [sample.sample_id],
+                                                    **cfg.arguments})
+        if cfg.viz:
+            self._write_viz(stem, image, predicted, model.config.bev)
+        if cfg.format == "shards":
+            return [predicted]
+        fine, evaluated = label_texts(predicted, camera, scores=True)
+        write_text_atomic(self.out / f"{stem}.txt", fine if cfg.fine_classes else evaluated)
+        return []
+
+    def _write_viz(self, stem: str, image: np.ndarray, sample: Sample, grid) -> None:
+        folder = self.out / VIZ_DIR
+        folder.mkdir(exist_ok=True)
+        objects = sample.objects
+        picture = draw(image, objects.boxes, sample.K, sample.cam_from_ground, labels=objects.category,
+                       scores=objects.score)
+        cv2.imwrite(str(folder / f"{stem}.png"), cv2.cvtColor(picture, cv2.COLOR_RGB2BGR))
+        bev = draw_bev(grid, [(objects.boxes, (0, 255, 0))])
+        cv2.imwrite(str(folder / f"{stem}_bev.png"), cv2.cvtColor(bev, cv2.COLOR_RGB2BGR))
+
+
+class OutputOverlapsInput(ValueError):
+    """The output folder is, holds or lies inside an input."""
+
+
+def refuse_overlap(out: Path, shards: Path, model: Path) -> None:
+    """OutputOverlapsInput when ``out`` equals, contains or lies inside ``shards``, or contains ``model``
+    (``--overwrite`` would delete an input)."""
+    out, shards, model = (Path(p).resolve() for p in (out, shards, model))
+    if out == shards or out in shards.parents or shards in out.parents:
+        raise OutputOverlapsInput(f"output {out} overlaps the input shard set {shards}")
+    if out in model.parents:
+        raise OutputOverlapsInput(f"output {out} contains the model {model}")
+
+
+def count_boxes(out: Path, fmt: str) -> int:
+    """Boxes written to a finished output ``out`` (label lines, or objects of the shard set)."""
+    if fmt == "kitti":
+        return sum(len(p.read_text().splitlines()) for p in Path(out).glob("*.txt"))
+    files = [str(f) for f in ShardSet(out).files]
+    return int(pc.sum(pc.list_value_length(pq.read_table(files, columns=["objects"])["objects"])).as_py() or 0)
+
+
+def predict_rows(shards, out, config: PredictConfig, options: JobOptions) -> tuple[JobResult, int | None]:
+    """Predict every row of the shard set ``shards`` into ``out`` (layout in the module docstring).
+
+    Returns the job result (``rows`` = predicted rows of this piece) and the number of
+    boxes written (None until every piece has finished). Raises ShardSetError for an
+    unreadable input set, CheckpointError / OnnxModelError / OnnxUnavailable for the
+    model, OutputExistsError when ``out`` holds something else and not ``overwrite``,
+    OutputOverlapsInput when ``out`` overlaps an input.
+    """
+    shards, out = Path(shards), Path(out)
+    items = row_index(ShardSet(shards))
+    refuse_overlap(out, shards, Path(config.model))
+    load_model(config.model, config.device)  # a bad model fails before any output exists
+    work = PredictRow(config, out)
+    describe = operator.attrgetter("sample_id")
+    arguments = {"shards": str(shards), **config.arguments}
+    if config.format == "shards":
+        result = run_shard_job(out, items, work, options=options, command=COMMAND, arguments=arguments,
+                               describe=describe)
+    else:
+        if out.exists() and options.overwrite:
+            shutil.rmtree(out) if out.is_dir() else out.unlink()
+        elif out.exists() and not (out / JOB_DIR / JOB_FILE).exists():
+            raise OutputExistsError(f"{out} exists and was not written by {COMMAND}; pass --overwrite to replace it")
+        job = run_shard_job(out / JOB_DIR, items, work, options=replace(options, overwrite=False), command=COMMAND,
+                            arguments=arguments, describe=describe)
+        if job.complete:
+            write_text_atomic(out / REJECTED_NAME, (out / JOB_DIR / REJECTED_NAME).read_text())
+        result = replace(job, out=out, rows=job.items - len(job.rejected))
+    return result, count_boxes(out, config.format) if result.complete else None
