@@ -9,7 +9,9 @@ warm-up. The PyTorch model
 caches the lift geometry per camera; the ONNX graph recomputes it every frame (its cost
 is the ``geometry`` column: PyTorch's recompute time of the same lift).
 
-    python bench/onnx_latency.py --json docs/results/onnx_latency.json
+    python bench/onnx_latency.py --json docs/results/onnx_latency.json [--presets r50]
+
+With ``--presets``, the other presets' rows of an existing ``--json`` file are kept.
 """
 from __future__ import annotations
 
@@ -149,14 +151,19 @@ def main() -> None:
                 row[engine] = _child("--engine", preset, engine, path, str(iters))
             rows.append(row)
             print(json.dumps(row), flush=True)
-    threads = sorted({1, os.cpu_count() or 1})
-    print(table(rows, threads))
-    result = {"rows": rows, "frame": f"{FRAME.height}x{FRAME.width}",
-              "machine": {"cpus": os.cpu_count(), "processor": platform.processor() or platform.machine(),
-                          "torch": torch.__version__, "onnxruntime": __import__("onnxruntime").__version__}}
+    machine = {"cpus": os.cpu_count(), "processor": platform.processor() or platform.machine(),
+               "load_average": os.getloadavg(), "torch": torch.__version__,
+               "onnxruntime": __import__("onnxruntime").__version__}
+    for row in rows:
+        row["machine"] = machine
+    if args.json and Path(args.json).exists():  # keep the rows of presets not run this time
+        rows = [r for r in json.loads(Path(args.json).read_text())["rows"] if r["preset"] not in args.presets] + rows
+    rows.sort(key=lambda r: list(SIZES).index(r["preset"]))
+    print(table(rows, sorted({1, os.cpu_count() or 1})))
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps(result, indent=2) + "\n")
+        Path(args.json).write_text(json.dumps({"frame": f"{FRAME.height}x{FRAME.width}", "rows": rows}, indent=2)
+                                   + "\n")
 
 
 if __name__ == "__main__":

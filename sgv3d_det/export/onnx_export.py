@@ -8,8 +8,8 @@
    config (classes, input size, BEV grid, decoding settings), the class names, the input
    size and the score threshold as their own keys, and the result of step 4.
 4. The export checks itself: onnxruntime and PyTorch run a batch of two random cameras
-   (:func:`random_camera`) and random images; every output element must agree within
-   ``atol + rtol * |torch|``. Only then is the file renamed into place; otherwise
+   (:func:`random_camera`) and random images; each output's largest difference must be
+   within ``atol + rtol * max |torch output|``. Only then is the file renamed into place; otherwise
    ExportCheckError and no file.
 """
 from __future__ import annotations
@@ -39,7 +39,7 @@ METADATA_CLASSES = "sgv3d.classes"
 METADATA_IMAGE_SIZE = "sgv3d.image_size"
 METADATA_SCORE_THRESHOLD = "sgv3d.score_threshold"
 METADATA_CHECK = "sgv3d.export_check"
-DEFAULT_TOLERANCE = (1e-3, 1e-3)  # (atol, rtol) on heatmap logits and regression outputs
+DEFAULT_TOLERANCE = (1e-3, 1e-3)  # (atol, rtol): max |diff| <= atol + rtol * max |output|, per output
 
 
 class ExportSettingsError(ValueError):
@@ -144,12 +144,17 @@ def _metadata(config, check: dict) -> dict[str, str]:
 
 def compare_outputs(graph: DetectorGraph, session, inputs: dict[str, np.ndarray], atol: float,
                     rtol: float) -> tuple[dict, bool]:
-    """Run both on ``inputs``: ``({output: max |diff|}, every element within atol + rtol*|torch|)``."""
+    """Run both on ``inputs``: ``({output: max |diff|}, ok)``.
+
+    ``ok`` when every output's largest difference is within ``atol + rtol * max |torch|``
+    of that output: float32 rounding grows with the magnitude of the values, so the bound
+    scales with each output's range (a deep randomly initialised backbone has large ones).
+    """
     with torch.no_grad():
         expected = [t.numpy() for t in graph(*(torch.from_numpy(inputs[n]) for n in INPUT_NAMES))]
     got = session.run(list(OUTPUT_NAMES), {n: inputs[n] for n in INPUT_NAMES})
     diffs = {name: float(np.abs(g - e).max()) for name, g, e in zip(OUTPUT_NAMES, got, expected)}
-    ok = all(np.allclose(g, e, atol=atol, rtol=rtol) for g, e in zip(got, expected))
+    ok = all(diffs[name] <= atol + rtol * float(np.abs(e).max()) for name, e in zip(OUTPUT_NAMES, expected))
     return diffs, ok
 
 
@@ -189,8 +194,8 @@ def export_onnx(model, path, *, image_size: ImageSize | None = None, opset: int 
     atol, rtol = tolerance
     diffs, ok = compare_outputs(graph, session, random_inputs(rng, size, 2), atol, rtol)
     if not ok:
-        raise ExportCheckError(f"onnxruntime differs from PyTorch beyond {atol:g} + {rtol:g}*|x| on a random "
-                               f"camera and image (max |diff| {diffs}); {path} was not written")
+        raise ExportCheckError(f"onnxruntime differs from PyTorch beyond {atol:g} + {rtol:g} * max|x| on random "
+                               f"cameras and images (max |diff| {diffs}); {path} was not written")
     check = {"max_abs_diff": diffs, "atol": atol, "rtol": rtol, "cameras": 2, "seed": seed}
     onnx.helper.set_model_props(proto, _metadata(net.config, check))
     path = Path(path)

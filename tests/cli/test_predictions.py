@@ -152,3 +152,9 @@ def test_onnx_without_the_extra_says_what_to_install(trained_tiny, tmp_path, mon
     res = CliRunner().invoke(sgv3d, ["predict", str(model), str(trained_tiny.shards), str(tmp_path / "p"), "--quiet"])
     assert res.exit_code == 2 and "pip install 'sgv3d[onnx]'" in res.output
     assert not (tmp_path / "p").exists()
+
+
+def test_incomplete_input_set_is_a_usage_error(trained_tiny, tmp_path):
+    (tmp_path / "s").mkdir()
+    res = CliRunner().invoke(sgv3d, ["predict", str(trained_tiny.checkpoint), str(tmp_path / "s"), str(tmp_path / "p")])
+    assert res.exit_code == 2 and "_manifest.json" in res.output and "Traceback" not in res.output

@@ -152,3 +152,16 @@ def test_missing_extra_names_it(monkeypatch):
     monkeypatch.setitem(sys.modules, "onnxruntime", None)
     with pytest.raises(OnnxUnavailable, match=r"pip install 'sgv3d\[onnx\]'"):
         onnxruntime()
+
+
+def test_export_cli_refuses_existing_output_and_bad_size(trained_tiny, exported_tiny):
+    from click.testing import CliRunner
+
+    from sgv3d_cli.sgv3d import sgv3d
+    path, _ = exported_tiny
+    res = CliRunner().invoke(sgv3d, ["export-onnx", str(trained_tiny.checkpoint), str(path)])
+    assert res.exit_code == 2 and "--overwrite" in res.output
+    for size, message in (("100x160", "multiples of 32"), ("96-160", "HEIGHTxWIDTH")):
+        res = CliRunner().invoke(sgv3d, ["export-onnx", str(trained_tiny.checkpoint), str(path), "--overwrite",
+                                         "--image-size", size])
+        assert res.exit_code == 2 and message in res.output
