@@ -91,13 +91,13 @@ def run_engine(preset: str, engine: str, path: str, iters: int) -> dict:
             torch.set_num_threads(1)  # decoding only
             model = None  # one session at a time
             model = Detector.from_onnx(path, threads=threads)
-        inputs = network_inputs(model.config.image, [image], [K], [T])
+        inputs = network_inputs(model.input_hw, [image], [K], [T])
         res[f"predict_ms_{threads}t"] = 1e3 * _timed(lambda: model.predict(image, K, T), iters)
         res[f"network_ms_{threads}t"] = 1e3 * _timed(lambda: head_outputs(model, inputs), iters)
         if engine == "torch":
             inp = {k: torch.from_numpy(v) for k, v in inputs.items()}
             eye = torch.eye(3)[None]
-            hw = (model.config.image.height // 16, model.config.image.width // 16)
+            hw = (model.input_hw[0] // 16, model.input_hw[1] // 16)
             res[f"geometry_ms_{threads}t"] = 1e3 * _timed(lambda: model.voxel_pool.indices(
                 model.lift, hw, inp["K"], inp["cam_from_ground"], eye, use_cache=False), iters)
     res["peak_rss_mb"] = _peak_rss_mb()

@@ -125,18 +125,24 @@ class PredictRow:
         sample = read_row(location)
         try:
             stem = file_stem(sample.sample_id)
+        except ValueError as err:  # an id that cannot name a file
+            raise Rejected(sample.sample_id, str(err)) from None
+        try:
             camera = sample.camera
             image = decoded_image(sample)
-            prediction = predict_image(model, image, sample.K, sample.cam_from_ground, cfg.score_threshold)
-        except (ImageDecodeError, GeometryError, GroundPlaneError, CalibrationError) as err:
+        except (ImageDecodeError, GeometryError, GroundPlaneError) as err:
             raise Rejected(sample.sample_id, f"{type(err).__name__}: {err}") from None
-        except ValueError as err:  # file_stem, or the image size disagreeing with the row
+        except ValueError as err:  # the decoded image's size disagrees with the row
             raise Rejected(sample.sample_id, str(err)) from None
+        try:
+            prediction = predict_image(model, image, sample.K, sample.cam_from_ground, cfg.score_threshold)
+        except CalibrationError as err:
+            raise Rejected(sample.sample_id, f"{type(err).__name__}: {err}") from None
         predicted = sample.with_changes(objects=predicted_objects(prediction, camera), instance_mask=None,
                                         provenance={"command": COMMAND, "parents": [sample.sample_id],
                                                     **cfg.arguments})
         if cfg.viz:
-            self._write_viz(stem, image, predicted, model.config.bev)
+            self._write_viz(stem, image, predicted, model.bev)
         if cfg.format == "shards":
             return [predicted]
         fine, evaluated = label_texts(predicted, camera, scores=True)

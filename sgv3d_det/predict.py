@@ -21,7 +21,6 @@ import numpy as np
 import torch
 from torch import nn
 
-from sgv3d_det.config import ImageSize
 from sgv3d_det.data.augment import resize_matrix, warp
 from sgv3d_det.data.shards import ShardReader
 from sgv3d_det.model.lift import check_sees_ground
@@ -57,15 +56,15 @@ def _check_shape(value, name: str, shape: tuple) -> np.ndarray:
     return arr
 
 
-def network_inputs(size: ImageSize, images, Ks, Ts) -> dict[str, np.ndarray]:
+def network_inputs(input_hw: tuple[int, int], images, Ks, Ts) -> dict[str, np.ndarray]:
     """The model inputs of images (H, W, 3) uint8 RGB with K (3, 3) and cam_from_ground (4, 4).
 
-    Returns ``image`` (B, 3, h, w) float32 RGB in [0, 1], resized to ``size``; ``K``
+    Returns ``image`` (B, 3, h, w) float32 RGB in [0, 1], resized to ``input_hw``; ``K``
     (B, 3, 3) float32, the intrinsics of that resized input (``resize_matrix @ K``, pixel
     centres at integer coordinates); ``cam_from_ground`` (B, 4, 4) float32. Raises
     CalibrationError when a camera sees no ground.
     """
-    dst = (size.height, size.width)
+    dst = tuple(input_hw)
     warped, K_input = [], []
     for img, K, T in zip(images, Ks, Ts):
         check_sees_ground(K, T, img.shape[1], img.shape[0])
@@ -100,11 +99,12 @@ def head_outputs(model, inputs: dict[str, np.ndarray]):
 def predict_batch(model, images, Ks, Ts, score_threshold: float | None = None) -> list[Prediction]:
     """Predictions for lists of images (H, W, 3) uint8 RGB, K (3, 3), cam_from_ground (4, 4).
 
-    ``model`` is a Detector or an OnnxDetector; ``score_threshold`` defaults to the model's.
+    ``model`` is a Detector or an OnnxDetector (both give ``input_hw``, ``classes`` and
+    ``decode``); ``score_threshold`` defaults to the model's.
     """
-    out = head_outputs(model, network_inputs(model.config.image, images, Ks, Ts))
+    out = head_outputs(model, network_inputs(model.input_hw, images, Ks, Ts))
     dets = model.decode(out, score_threshold)
-    classes = model.config.head.classes
+    classes = model.classes
     return [Prediction(d.boxes.double().cpu().numpy(), d.scores.double().cpu().numpy(),
                        [classes[int(i)] for i in d.labels]) for d in dets]
 

@@ -4,9 +4,9 @@
 2. :class:`~sgv3d_det.export.graph.DetectorGraph` is exported with torch's ONNX exporter
    (``torch.onnx.export(dynamo=True)``, which needs onnxscript), batch dimension dynamic,
    height and width fixed.
-3. The metadata (``METADATA_*`` keys) carries the format tag, the resolved detector
-   config (classes, input size, BEV grid, decoding settings), the class names, the input
-   size and the score threshold as their own keys, and the result of step 4.
+3. The metadata (``METADATA_*`` keys) carries the format tag, the class names, the
+   input size, the score threshold, the head's decoding settings (``HeadConfig``) and
+   its BEV grid (``BevGrid``), and the result of step 4.
 4. The export checks itself: onnxruntime and PyTorch run a batch of two random cameras
    (:func:`random_camera`) and random images; each output's largest difference must be
    within ``atol + rtol * max |torch output|``. Only then is the file renamed into place; otherwise
@@ -19,14 +19,14 @@ import json
 import os
 import time
 import warnings
-from dataclasses import dataclass, replace
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
 import torch
 
 from sgv3d_det import __version__
-from sgv3d_det.config import ImageSize, config_to_dict
+from sgv3d_det.config import ImageSize
 from sgv3d_det.export.extra import require
 from sgv3d_det.export.graph import INPUT_NAMES, OUTPUT_NAMES, DetectorGraph
 
@@ -34,7 +34,8 @@ ONNX_FORMAT = "sgv3d_det.onnx/1"
 DEFAULT_OPSET = 20
 MIN_OPSET = 18  # the oldest opset torch's dynamo exporter writes
 METADATA_FORMAT = "sgv3d.format"
-METADATA_CONFIG = "sgv3d.config"
+METADATA_HEAD = "sgv3d.head"
+METADATA_BEV = "sgv3d.bev"
 METADATA_CLASSES = "sgv3d.classes"
 METADATA_IMAGE_SIZE = "sgv3d.image_size"
 METADATA_SCORE_THRESHOLD = "sgv3d.score_threshold"
@@ -111,15 +112,14 @@ def random_inputs(rng: np.random.Generator, size: ImageSize, batch: int) -> dict
             "cam_from_ground": np.stack([T for _, T in cams]).astype(np.float32)}
 
 
-def _export_copy(model, size: ImageSize):
-    """The model on the CPU in eval mode at input ``size``, ready for tracing.
+def _export_copy(model):
+    """The model on the CPU in eval mode, ready for tracing.
 
     The BSM keeps a step counter buffer that its forward reads with ``int()`` (data the
     exporter cannot branch on); the copy holds its current value as a plain int, so the
     graph bakes the mode the trained model is in.
     """
     net = copy.deepcopy(model).cpu().eval()
-    net.config = replace(model.config, image=size)
     bsm = getattr(net, "bsm", None)
     if bsm is not None and "supervised_steps" in bsm._buffers:
         steps = int(bsm._buffers.pop("supervised_steps"))
@@ -127,14 +127,16 @@ def _export_copy(model, size: ImageSize):
     return net
 
 
-def _metadata(config, check: dict) -> dict[str, str]:
+def _metadata(model, size: ImageSize, check: dict) -> dict[str, str]:
+    head = model.head.config
     return {
         METADATA_FORMAT: ONNX_FORMAT,
         "sgv3d.version": __version__,
-        METADATA_CONFIG: json.dumps(config_to_dict(config), sort_keys=True),
-        METADATA_CLASSES: json.dumps(list(config.head.classes)),
-        METADATA_IMAGE_SIZE: size_text(config.image),
-        METADATA_SCORE_THRESHOLD: repr(float(config.head.score_threshold)),
+        METADATA_CLASSES: json.dumps(list(head.classes)),
+        METADATA_IMAGE_SIZE: size_text(size),
+        METADATA_SCORE_THRESHOLD: repr(float(head.score_threshold)),
+        METADATA_HEAD: json.dumps(asdict(head), sort_keys=True),
+        METADATA_BEV: json.dumps(asdict(model.bev), sort_keys=True),
         "sgv3d.inputs": "image (B,3,H,W) float32 RGB in [0,1]; K (B,3,3) float32 intrinsics of that image; "
                         "cam_from_ground (B,4,4) float32, p_C = cam_from_ground @ p_G",
         "sgv3d.outputs": "heatmap (B,num_classes,Nx,Ny) logits; regression (B,8,Nx,Ny); decode with sgv3d_det",
@@ -179,13 +181,13 @@ def export_onnx(model, path, *, image_size: ImageSize | None = None, opset: int 
     a bad size or opset, ExportCheckError when onnxruntime disagrees with PyTorch.
     """
     onnx, ort, _ = require("onnx", "onnxruntime", "onnxscript", purpose="sgv3d export-onnx")
-    size = image_size or model.config.image
+    size = image_size or ImageSize(*model.input_hw)
     if size.height % 32 or size.width % 32 or min(size.height, size.width) < 32:
         raise ExportSettingsError(f"image size {size_text(size)}: height and width must be positive multiples of 32")
     if opset < MIN_OPSET:
         raise ExportSettingsError(f"opset {opset}: torch's ONNX exporter writes opset {MIN_OPSET} or newer")
     start = time.perf_counter()
-    net = _export_copy(model, size)
+    net = _export_copy(model)
     graph = DetectorGraph(net).eval()
     rng = np.random.default_rng(seed)
     example = random_inputs(rng, size, 2)  # batch 2: torch.export would specialise a batch of 1
@@ -197,7 +199,7 @@ def export_onnx(model, path, *, image_size: ImageSize | None = None, opset: int 
         raise ExportCheckError(f"onnxruntime differs from PyTorch beyond {atol:g} + {rtol:g} * max|x| on random "
                                f"cameras and images (max |diff| {diffs}); {path} was not written")
     check = {"max_abs_diff": diffs, "atol": atol, "rtol": rtol, "cameras": 2, "seed": seed}
-    onnx.helper.set_model_props(proto, _metadata(net.config, check))
+    onnx.helper.set_model_props(proto, _metadata(net, size, check))
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp")

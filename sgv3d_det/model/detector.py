@@ -20,7 +20,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from sgv3d_det.config import DetectorConfig
+from sgv3d_det.config import BevGrid, DetectorConfig
 from sgv3d_det.data.targets import seg_targets_at_stride
 from sgv3d_det.model.bsm import BSM
 from sgv3d_det.model.head import CenterHead, Detections
@@ -104,8 +104,23 @@ class Detector(nn.Module):
         losses["total"] = sum(losses.values())
         return losses
 
+    @property
+    def input_hw(self) -> tuple[int, int]:
+        """(H, W) of the network input."""
+        return (self.config.image.height, self.config.image.width)
+
+    @property
+    def classes(self) -> tuple[str, ...]:
+        """Head classes (decoded labels index into these)."""
+        return self.head.config.classes
+
+    @property
+    def bev(self) -> BevGrid:
+        """The BEV grid of the head and the pooling."""
+        return self.head.grid
+
     def decode(self, out: DetectorOutput, score_threshold: float | None = None) -> list[Detections]:
-        """Per image: boxes (N, 7) in G, scores, labels (indices into ``config.head.classes``)."""
+        """Per image: boxes (N, 7) in G, scores, labels (indices into :attr:`classes`)."""
         return self.head.decode(out.head, score_threshold)
 
     @classmethod

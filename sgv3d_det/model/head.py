@@ -3,7 +3,8 @@
 Outputs on the BEV grid (B, *, Nx, Ny): ``heatmap`` logits (num_classes) and ``regression``
 (8 channels, layout in :mod:`sgv3d_det.data.targets`). Decoding: sigmoid, 3x3 max-pool
 peak picking, top-k over classes and cells, then greedy same-class BEV centre-distance
-NMS. Boxes come out in G as (x, y, z, l, w, h, yaw).
+NMS (:func:`decode_head_outputs`, shared by the PyTorch and ONNX paths). Boxes come out
+in G as (x, y, z, l, w, h, yaw).
 """
 from __future__ import annotations
 
@@ -102,27 +103,39 @@ class CenterHead(nn.Module):
         return {"heatmap": heat.mean() * self.config.heatmap_weight,
                 "regression": l1.mean() * self.config.regression_weight}
 
-    @torch.no_grad()
     def decode(self, out: dict, score_threshold: float | None = None) -> list[Detections]:
         """Boxes in G per image; ``score_threshold`` defaults to the config's."""
-        cfg, grid = self.config, self.grid
-        thr = cfg.score_threshold if score_threshold is None else score_threshold
-        heat = torch.sigmoid(out["heatmap"].float())  # (B, K, Nx, Ny)
-        peaks = heat * (F.max_pool2d(heat, 3, 1, 1) == heat)
-        b, k, nx, ny = heat.shape
-        scores, flat = peaks.reshape(b, -1).topk(min(cfg.max_detections, k * nx * ny))  # (B, top)
-        labels, cell = flat // (nx * ny), flat % (nx * ny)
-        reg = gather_cells(out["regression"].float(), cell)  # (B, top, 8)
-        i, j = (cell // ny).float(), (cell % ny).float()
-        x = (i + reg[..., 0]) * grid.cell_m + grid.x_min_m
-        y = (j + reg[..., 1]) * grid.cell_m + grid.y_min_m
-        dims = reg[..., 3:6].clamp(max=4.0).exp()
-        yaw = torch.atan2(reg[..., 6], reg[..., 7])
-        boxes = torch.cat([x[..., None], y[..., None], reg[..., 2:3], dims, yaw[..., None]], dim=-1)  # (B, top, 7)
-        results = []
-        for n in range(b):
-            sel = scores[n] > thr
-            bx, sc, lb = boxes[n][sel], scores[n][sel], labels[n][sel]
-            keep = nms_bev_distance(bx, sc, lb, cfg.nms_distance_m)
-            results.append(Detections(bx[keep], sc[keep], lb[keep]))
-        return results
+        return decode_head_outputs(out["heatmap"], out["regression"], self.grid, self.config, score_threshold)
+
+
+@torch.no_grad()
+def decode_head_outputs(heatmap: torch.Tensor, regression: torch.Tensor, grid: BevGrid, cfg: HeadConfig,
+                        score_threshold: float | None = None) -> list[Detections]:
+    """Decode head outputs into boxes in G: the one decoding rule of the PyTorch and ONNX paths.
+
+    heatmap (B, K, Nx, Ny) logits, regression (B, 8, Nx, Ny) (layout in
+    :mod:`sgv3d_det.data.targets`); any float dtype and device (e.g. ``torch.from_numpy``
+    of an ONNX session's outputs). Sigmoid, 3x3 max-pool peaks, top ``cfg.max_detections``
+    over classes and cells, score threshold (default ``cfg.score_threshold``), then
+    same-class BEV centre-distance NMS.
+    """
+    thr = cfg.score_threshold if score_threshold is None else score_threshold
+    heat = torch.sigmoid(heatmap.float())  # (B, K, Nx, Ny)
+    peaks = heat * (F.max_pool2d(heat, 3, 1, 1) == heat)
+    b, k, nx, ny = heat.shape
+    scores, flat = peaks.reshape(b, -1).topk(min(cfg.max_detections, k * nx * ny))  # (B, top)
+    labels, cell = flat // (nx * ny), flat % (nx * ny)
+    reg = gather_cells(regression.float(), cell)  # (B, top, 8)
+    i, j = (cell // ny).float(), (cell % ny).float()
+    x = (i + reg[..., 0]) * grid.cell_m + grid.x_min_m
+    y = (j + reg[..., 1]) * grid.cell_m + grid.y_min_m
+    dims = reg[..., 3:6].clamp(max=4.0).exp()
+    yaw = torch.atan2(reg[..., 6], reg[..., 7])
+    boxes = torch.cat([x[..., None], y[..., None], reg[..., 2:3], dims, yaw[..., None]], dim=-1)  # (B, top, 7)
+    results = []
+    for n in range(b):
+        sel = scores[n] > thr
+        bx, sc, lb = boxes[n][sel], scores[n][sel], labels[n][sel]
+        keep = nms_bev_distance(bx, sc, lb, cfg.nms_distance_m)
+        results.append(Detections(bx[keep], sc[keep], lb[keep]))
+    return results

@@ -35,15 +35,17 @@ def test_export_report_and_metadata(exported):
     assert path.is_file() and summary["bytes"] == path.stat().st_size and summary["image_size"] == "96x160"
     assert max(summary["max_abs_diff"].values()) <= summary["atol"]
     meta = onnxruntime().InferenceSession(str(path)).get_modelmeta().custom_metadata_map
-    assert json.loads(meta["sgv3d.classes"]) == list(model.config.head.classes)
+    assert json.loads(meta["sgv3d.classes"]) == list(model.classes)
     assert meta["sgv3d.image_size"] == "96x160"
-    assert float(meta["sgv3d.score_threshold"]) == model.config.head.score_threshold
+    assert float(meta["sgv3d.score_threshold"]) == model.head.config.score_threshold
     assert json.loads(meta["sgv3d.export_check"])["max_abs_diff"] == summary["max_abs_diff"]
 
 
-def test_onnx_config_equals_checkpoint_config(exported):
+def test_onnx_settings_equal_the_checkpoint_s(exported):
     model, _, path = exported
-    assert Detector.from_onnx(path).config == model.config
+    onnx_model = Detector.from_onnx(path)
+    assert onnx_model.head_config == model.head.config and onnx_model.bev == model.bev
+    assert onnx_model.input_hw == model.input_hw and onnx_model.classes == model.classes
 
 
 def _matched(a, b):
