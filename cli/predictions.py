@@ -37,8 +37,8 @@ from sgv3d_data.geometry.projection import project_boxes
 from sgv3d_data.imageio import ImageDecodeError
 from sgv3d_data.jobs import JOB_FILE, ItemContext, JobOptions, JobResult, OutputExistsError, Rejected, run_shard_job
 from sgv3d_data.outdir import file_stem
-from sgv3d_data.pipeline.common import decoded_image
-from sgv3d_data.pipeline.rows import RowLocation, read_row, row_index
+from sgv3d_data.output_guard import OWNER_MARKERS, check_removable, refuse_overlap
+from sgv3d_data.pipeline.rows import RowLocation, decoded_image, read_row, row_index
 from sgv3d_data.sample import Objects, Sample
 from sgv3d_data.shards.reader import ShardSet
 from sgv3d_data.shards.schema import REJECTED_NAME
@@ -160,20 +160,6 @@ class PredictRow:
         cv2.imwrite(str(folder / f"{stem}_bev.png"), cv2.cvtColor(bev, cv2.COLOR_RGB2BGR))
 
 
-class OutputOverlapsInput(ValueError):
-    """The output folder is, holds or lies inside an input."""
-
-
-def refuse_overlap(out: Path, shards: Path, model: Path) -> None:
-    """OutputOverlapsInput when ``out`` equals, contains or lies inside ``shards``, or contains ``model``
-    (``--overwrite`` would delete an input)."""
-    out, shards, model = (Path(p).resolve() for p in (out, shards, model))
-    if out == shards or out in shards.parents or shards in out.parents:
-        raise OutputOverlapsInput(f"output {out} overlaps the input shard set {shards}")
-    if out in model.parents:
-        raise OutputOverlapsInput(f"output {out} contains the model {model}")
-
-
 def count_boxes(out: Path, fmt: str) -> int:
     """Boxes written to a finished output ``out`` (label lines, or objects of the shard set)."""
     if fmt == "kitti":
@@ -185,15 +171,18 @@ def count_boxes(out: Path, fmt: str) -> int:
 def predict_rows(shards, out, config: PredictConfig, options: JobOptions) -> tuple[JobResult, int | None]:
     """Predict every row of the shard set ``shards`` into ``out`` (layout in the module docstring).
 
-    Returns the job result (``rows`` = predicted rows of this piece) and the number of
-    boxes written (None until every piece has finished). Raises ShardSetError for an
+    Returns the job result (``rows`` = predicted rows of this piece, ``set_rows`` of the
+    whole output once complete) and the number of boxes written (None until every piece has finished). Raises ShardSetError for an
     unreadable input set, CheckpointError / OnnxModelError / OnnxUnavailable for the
     model, OutputExistsError when ``out`` holds something else and not ``overwrite``,
-    OutputOverlapsInput when ``out`` overlaps an input.
+    UnsafeOutputError when ``out`` overlaps an input or ``overwrite`` would remove a folder
+    sgv3d did not write.
     """
     shards, out = Path(shards), Path(out)
     items = row_index(ShardSet(shards))
-    refuse_overlap(out, shards, Path(config.model))
+    refuse_overlap(out, [shards, config.model])
+    if out.exists() and options.overwrite:  # before the model is read or anything removed
+        check_removable(out, (*OWNER_MARKERS, f"{JOB_DIR}/{JOB_FILE}"))
     load_model(config.model, config.device)  # a bad model fails before any output exists
     work = PredictRow(config, out)
     describe = operator.attrgetter("sample_id")
@@ -203,12 +192,14 @@ def predict_rows(shards, out, config: PredictConfig, options: JobOptions) -> tup
                                describe=describe)
     else:
         if out.exists() and options.overwrite:
-            shutil.rmtree(out) if out.is_dir() else out.unlink()
+            shutil.rmtree(out)
         elif out.exists() and not (out / JOB_DIR / JOB_FILE).exists():
             raise OutputExistsError(f"{out} exists and was not written by {COMMAND}; pass --overwrite to replace it")
         job = run_shard_job(out / JOB_DIR, items, work, options=replace(options, overwrite=False), command=COMMAND,
                             arguments=arguments, describe=describe)
+        set_rows = None
         if job.complete:
             write_text_atomic(out / REJECTED_NAME, (out / JOB_DIR / REJECTED_NAME).read_text())
-        result = replace(job, out=out, rows=job.items - len(job.rejected))
+            set_rows = sum(1 for _ in out.glob("*.txt"))
+        result = replace(job, out=out, rows=job.items - len(job.rejected), set_rows=set_rows)
     return result, count_boxes(out, config.format) if result.complete else None

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import click
 
-from sgv3d_cli.options import json_option, overwrite_option, report
+from sgv3d_cli.options import guarded, json_option, overwrite_option, report
 from sgv3d_det.config import ImageSize
 from sgv3d_det.export.extra import OnnxUnavailable
 from sgv3d_det.export.onnx_export import DEFAULT_OPSET, MIN_OPSET, ExportCheckError, ExportSettingsError, export_onnx
@@ -30,11 +30,12 @@ def parse_image_size(ctx, param, value: str | None) -> ImageSize | None:
 @click.argument("checkpoint", type=click.Path(exists=True, dir_okay=False))
 @click.argument("out", type=click.Path(dir_okay=False, path_type=Path))
 @click.option("--image-size", callback=parse_image_size,
-              help="Input size HxW of the graph, multiples of 32 (default: the model's training size).")
+              help="Input size HxW of the graph, multiples of 32 [default: the model's training size].")
 @click.option("--opset", type=click.IntRange(min=MIN_OPSET), default=DEFAULT_OPSET, show_default=True,
               help="ONNX opset version.")
 @overwrite_option
 @json_option
+@guarded(out="out", inputs=("checkpoint",), input_errors=(CheckpointError,))
 def command(checkpoint, out, image_size, opset, overwrite, json_mode):
     """Export CHECKPOINT as one ONNX graph OUT: image, K and cam_from_ground in, head outputs out.
 
@@ -50,12 +51,12 @@ def command(checkpoint, out, image_size, opset, overwrite, json_mode):
         model = Detector.from_checkpoint(checkpoint, device="cpu")
         logging.getLogger("torch.onnx").setLevel(logging.ERROR)  # the exporter's notes on absent torchvision ops
         result = export_onnx(model, out, image_size=image_size, opset=opset)
-    except (CheckpointError, OnnxUnavailable, ExportSettingsError) as err:
+    except (OnnxUnavailable, ExportSettingsError) as err:
         raise click.UsageError(str(err)) from None
     except ExportCheckError as err:
         raise click.ClickException(str(err)) from None
     diff = max(result.max_abs_diff.values())
     summary = {"command": "sgv3d export-onnx", "out": str(out), "checkpoint": str(checkpoint), **asdict(result),
-               "rows": 0, "items": 1, "extra": f"{result.image_size} input, opset {result.opset}, "
+               "rows": 1, "items": 1, "extra": f"{result.image_size} input, opset {result.opset}, "
                                                f"{result.bytes / 2**20:.1f} MiB, max |onnxruntime - torch| {diff:.1e}"}
     report(summary, 0, json_mode)

@@ -5,9 +5,8 @@ from pathlib import Path
 
 import click
 
-from sgv3d_cli.options import fail_on_existing_output, job_options, job_options_from, report
-from sgv3d_cli.predictions import FORMATS, OutputOverlapsInput, PredictConfig, predict_rows
-from sgv3d_data.shards.reader import ShardSetError
+from sgv3d_cli.options import device_option, guarded, job_options, job_options_from, report
+from sgv3d_cli.predictions import FORMATS, PredictConfig, predict_rows
 from sgv3d_det.export.extra import OnnxUnavailable
 from sgv3d_det.export.onnx_detector import OnnxModelError
 from sgv3d_det.train.checkpoint import CheckpointError
@@ -17,14 +16,15 @@ from sgv3d_det.train.checkpoint import CheckpointError
 @click.argument("model", type=click.Path(exists=True, dir_okay=False))
 @click.argument("shards", type=click.Path(exists=True, file_okay=False))
 @click.argument("out", type=click.Path())
-@click.option("--format", "fmt", type=click.Choice(FORMATS), default="kitti", show_default=True)
+@click.option("--format", "fmt", type=click.Choice(FORMATS), default="kitti", show_default=True,
+              help="kitti: OUT/<sample_id>.txt with a score column; shards: a shard set of predicted rows.")
 @click.option("--viz", is_flag=True, help="Also write OUT/viz/<id>.png (boxes on the image) and <id>_bev.png.")
 @click.option("--score-threshold", type=click.FloatRange(0, 1), default=None,
-              help="Drop boxes below this score (default: the model's, 0.1 for the presets).")
+              help="Keep boxes with a score above this [default: the model's, 0.1 for the presets].")
 @click.option("--fine-classes", is_flag=True, help="KITTI types as canonical fine names (car, van, ...).")
-@click.option("--device", help="torch device of a checkpoint (default: CUDA when available, else CPU).")
+@device_option
 @job_options
-@fail_on_existing_output
+@guarded(out="out", inputs=("model", "shards"), input_errors=(CheckpointError, OnnxModelError))
 def command(model, shards, out, fmt, viz, score_threshold, fine_classes, device, **kwargs):
     """Predict 3D boxes for every row of SHARDS with MODEL into OUT.
 
@@ -38,7 +38,7 @@ def command(model, shards, out, fmt, viz, score_threshold, fine_classes, device,
                            viz=viz, device=device)
     try:
         result, boxes = predict_rows(Path(shards), Path(out), config, options)
-    except (ShardSetError, CheckpointError, OnnxModelError, OnnxUnavailable, OutputOverlapsInput) as err:
+    except OnnxUnavailable as err:
         raise click.UsageError(str(err)) from None
     summary = dict(result.summary, format=fmt, boxes=boxes)
     if boxes is not None:

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from sgv3d_data.errors import DataError
 from sgv3d_data.categories import canonical_category
 from sgv3d_data.geometry.boxes import validate_boxes
 from sgv3d_data.geometry.camera import Camera
@@ -41,7 +42,7 @@ def objects_from_kitti_file(path: Path, camera: Camera) -> Objects:
     """All 3D predictions of a KITTI label file with scores, as ground-frame objects of ``camera``.
 
     Raises LabelFormatError naming the file and line for a malformed line (wrong column
-    count, non-numeric, NaN) or a non-positive size.
+    count, non-numeric, NaN), a non-positive size or a score outside [0, 1].
     """
     category, source, rows, scores, occluded = [], [], [], [], []
     for number, label in read_kitti_label_file(path, require_score=True):
@@ -49,6 +50,9 @@ def objects_from_kitti_file(path: Path, camera: Camera) -> Objects:
             continue
         if min(label.hwl_xyz_ry[:3]) <= 0:
             raise LabelFormatError(f"non-positive size h w l = {label.hwl_xyz_ry[:3]}", where=f"{path}:{number}")
+        if not 0.0 <= label.score <= 1.0:
+            raise LabelFormatError(f"score {label.score:g} is outside [0, 1] (column 16 is the confidence)",
+                                   where=f"{path}:{number}")
         category.append(canonical_category(label.type))
         source.append(label.type)
         rows.append(label.hwl_xyz_ry)
@@ -64,14 +68,12 @@ def with_projection(objects: Objects, camera: Camera) -> Objects:
     """``objects`` in view of ``camera``, with 2D boxes and truncation from their projection."""
     validate_boxes(objects.boxes)
     proj = project_boxes(camera, objects.boxes)
-    out = objects.select(proj.visible)
-    out.box2d = proj.box2d[proj.visible]
-    out.truncated = proj.truncation[proj.visible]
-    return out
+    return objects.select(proj.visible).replace(box2d=proj.box2d[proj.visible],
+                                                truncated=proj.truncation[proj.visible])
 
 
 def confident(objects: Objects, config: PseudoLabelConfig) -> Objects:
     """The objects with ``score > t_conf``; scores must be finite and in [0, 1]."""
     if not (np.isfinite(objects.score).all() and ((objects.score >= 0) & (objects.score <= 1)).all()):
-        raise ValueError(f"prediction scores must be finite and in [0, 1], got {objects.score.tolist()}")
+        raise DataError(f"prediction scores must be finite and in [0, 1], got {objects.score.tolist()}")
     return objects.select(objects.score > config.t_conf)

@@ -115,7 +115,7 @@ def test_work_is_picklable_and_loads_the_model_once(trained_tiny, tmp_path):
 def test_output_overlapping_the_input_is_refused(trained_tiny):
     res = CliRunner().invoke(sgv3d, ["predict", str(trained_tiny.checkpoint), str(trained_tiny.shards),
                                      str(trained_tiny.shards / "pred"), "--quiet"])
-    assert res.exit_code == 2 and "overlaps the input shard set" in res.output
+    assert res.exit_code == 2 and "lies inside the input" in res.output
 
 
 def test_existing_output_needs_overwrite(trained_tiny, tmp_path):
