@@ -179,11 +179,11 @@ def predict_rows(shards, out, config: PredictConfig, options: JobOptions) -> tup
     sgv3d did not write.
     """
     shards, out = Path(shards), Path(out)
-    items = row_index(ShardSet(shards))
     refuse_overlap(out, [shards, config.model])
     if out.exists() and options.overwrite:  # before the model is read or anything removed
         check_removable(out, (*OWNER_MARKERS, f"{JOB_DIR}/{JOB_FILE}"))
     load_model(config.model, config.device)  # a bad model fails before any output exists
+    items = row_index(ShardSet(shards))
     work = PredictRow(config, out)
     describe = operator.attrgetter("sample_id")
     arguments = {"shards": str(shards), **config.arguments}
