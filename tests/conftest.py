@@ -52,7 +52,7 @@ def make_sample():
 
 @pytest.fixture(scope="session")
 def trained_tiny(tmp_path_factory):
-    """A tiny detector trained for one step on frames of two cameras (``tests/det/trained.py``)."""
+    """A tiny detector trained for one epoch on frames of two cameras (``tests/det/trained.py``)."""
     from tests.det.trained import train_tiny
     return train_tiny(tmp_path_factory.mktemp("trained-tiny"))
 

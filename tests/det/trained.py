@@ -1,11 +1,11 @@
-"""A tiny detector trained for one step on frames of two cameras (shared by the ONNX and
-prediction tests through the session fixture ``trained_tiny`` in ``tests/conftest.py``).
+"""A tiny detector trained for one epoch (four steps) on frames of two cameras, shared by the
+ONNX and prediction tests through the session fixture ``trained_tiny`` in ``tests/conftest.py``).
 
-Input 96x160 keeps export and inference fast. One step leaves the segmentation branch
+Input 96x160 keeps export and inference fast. A few steps leave the segmentation branch
 untrained, so T_fg is set to 0.02 (every pixel passes the BSM gate and the lift carries
-features; the whole BSM is still in the graph), and the large learning rate gives the
-heatmaps a few peaks that stand clear of the rest (the comparison tests need boxes whose
-scores are not ties).
+features; the whole BSM is still in the graph), and the large learning rate (one image
+per step) gives the heatmaps a few peaks that stand clear of the rest (the comparison
+tests need boxes whose scores are not ties).
 """
 from __future__ import annotations
 
@@ -44,11 +44,11 @@ def two_camera_shards(out, frames_per_camera: int = 2, seed: int = 0) -> Path:
 
 
 def train_tiny(root) -> TrainedTiny:
-    """Train the tiny preset (random backbone, 96x160 input) for one step on two cameras."""
+    """Train the tiny preset (random backbone, 96x160 input) for one epoch on two cameras."""
     root = Path(root)
     shards = two_camera_shards(root / "shards")
     cfg = tiny()
     cfg = replace(cfg, image=ImageSize(height=96, width=160), backbone=EfficientNetLite0Backbone(pretrained=False),
-                  bsm=replace(cfg.bsm, fg_threshold=0.02), train=replace(cfg.train, epochs=1, batch_size=4, lr=3e-2, seed=0))
+                  bsm=replace(cfg.bsm, fg_threshold=0.02), train=replace(cfg.train, epochs=1, batch_size=1, lr=1e-2, seed=0))
     train([shards], root / "run", cfg, progress=False, device="cpu")
     return TrainedTiny(shards, root / "run" / "checkpoints" / "last.pt")
