@@ -172,11 +172,11 @@ def predict_rows(shards, out, config: PredictConfig, options: JobOptions) -> tup
     """Predict every row of the shard set ``shards`` into ``out`` (layout in the module docstring).
 
     Returns the job result (``rows`` = predicted rows of this piece, ``set_rows`` of the
-    whole output once complete) and the number of boxes written (None until every piece has finished). Raises ShardSetError for an
-    unreadable input set, CheckpointError / OnnxModelError / OnnxUnavailable for the
-    model, OutputExistsError when ``out`` holds something else and not ``overwrite``,
-    UnsafeOutputError when ``out`` overlaps an input or ``overwrite`` would remove a folder
-    sgv3d did not write.
+    whole output once complete) and the number of boxes written (None until every piece
+    has finished). Raises ShardSetError for an unreadable input set, CheckpointError /
+    OnnxModelError / OnnxUnavailable for the model, OutputExistsError when ``out`` holds
+    something else and not ``overwrite``, UnsafeOutputError when ``out`` overlaps an input
+    or ``overwrite`` would remove a folder sgv3d did not write.
     """
     shards, out = Path(shards), Path(out)
     refuse_overlap(out, [shards, config.model])

@@ -1,5 +1,5 @@
 """A tiny detector trained for one epoch (four steps) on frames of two cameras, shared by the
-ONNX and prediction tests through the session fixture ``trained_tiny`` in ``tests/conftest.py``).
+ONNX and prediction tests through the session fixture ``trained_tiny`` in ``tests/conftest.py``.
 
 Input 96x160 keeps export and inference fast. A few steps leave the segmentation branch
 untrained, so T_fg is set to 0.02 (every pixel passes the BSM gate and the lift carries
@@ -49,6 +49,7 @@ def train_tiny(root) -> TrainedTiny:
     shards = two_camera_shards(root / "shards")
     cfg = tiny()
     cfg = replace(cfg, image=ImageSize(height=96, width=160), backbone=EfficientNetLite0Backbone(pretrained=False),
-                  bsm=replace(cfg.bsm, fg_threshold=0.02), train=replace(cfg.train, epochs=1, batch_size=1, lr=1e-2, seed=0))
+                  bsm=replace(cfg.bsm, fg_threshold=0.02),
+                  train=replace(cfg.train, epochs=1, batch_size=1, lr=1e-2, seed=0))
     train([shards], root / "run", cfg, progress=False, device="cpu")
     return TrainedTiny(shards, root / "run" / "checkpoints" / "last.pt")
