@@ -9,8 +9,10 @@ from click.testing import CliRunner
 
 from sgv3d_cli.predictions import JOB_DIR, PredictConfig, PredictRow, load_model, predict_rows
 from sgv3d_cli.sgv3d import sgv3d
+from sgv3d_data.evaluation import load_frames
 from sgv3d_data.export_kitti import label_texts
 from sgv3d_data.jobs import ItemContext, JobOptions
+from sgv3d_data.pipeline.pseudo_label_step import Predictions
 from sgv3d_data.pipeline.rows import row_index
 from sgv3d_data.shards.reader import ShardSet
 from sgv3d_data.shards.schema import MANIFEST_NAME, REJECTED_NAME
@@ -43,6 +45,8 @@ def test_kitti_layout_uses_the_shared_label_texts(trained_tiny, tmp_path):
     assert all(len(line.split()) == 16 for t in texts.values() for line in t.splitlines())
     assert (tmp_path / "kitti" / REJECTED_NAME).read_text() == ""
     assert not (tmp_path / "kitti" / MANIFEST_NAME).exists()  # not mistaken for a shard set by eval/pseudo-label
+    assert sorted(load_frames(tmp_path / "kitti", predictions=True)) == sorted(texts)
+    assert Predictions.open(tmp_path / "kitti").sample_ids == set(texts)
     # The shard-set output holds the same predictions: its label texts are the KITTI files.
     result, _ = predict_rows(shards, tmp_path / "rows", PredictConfig(ckpt, "shards", 0.0), _options())
     assert result.rows == 4
