@@ -169,3 +169,13 @@ def test_export_cli_refuses_existing_output_and_bad_size(trained_tiny, exported_
         res = CliRunner().invoke(sgv3d, ["export-onnx", str(trained_tiny.checkpoint), str(path), "--overwrite",
                                          "--image-size", size])
         assert res.exit_code == 2 and message in res.output
+
+
+def test_export_without_the_extra_says_what_to_install(trained_tiny, tmp_path, monkeypatch):
+    from click.testing import CliRunner
+
+    from sgv3d_cli.sgv3d import sgv3d
+    monkeypatch.setitem(sys.modules, "onnxscript", None)
+    res = CliRunner().invoke(sgv3d, ["export-onnx", str(trained_tiny.checkpoint), str(tmp_path / "m.onnx")])
+    assert res.exit_code == 2 and "'onnxscript'" in res.output and "pip install 'sgv3d[onnx]'" in res.output
+    assert not (tmp_path / "m.onnx").exists()
