@@ -101,21 +101,24 @@ def semantic_map(instance_mask: np.ndarray, object_classes: np.ndarray) -> np.nd
     return lut[instance_mask.astype(np.int64)]
 
 
-def seg_targets_at_stride(semantic: torch.Tensor, stride: int, num_classes: int,
-                          min_fg_fraction: float = 0.25) -> tuple[torch.Tensor, torch.Tensor]:
-    """Downsample input-resolution semantic maps to the feature grid.
+def seg_labels_at_stride(semantic: torch.Tensor, stride: int, num_classes: int) -> torch.Tensor:
+    """Segmentation labels of the stride-``stride`` feature cells from input-resolution maps.
 
-    semantic (B, H, W) int64, -1 where unknown (no mask). Returns labels (B, h, w) int64
-    (the dominant foreground class where foreground covers >= ``min_fg_fraction`` of the
-    cell, else 0; -1 where unknown) and fg (B, 1, h, w) float: 1 where any foreground
-    pixel falls in the cell (the lift mask used in training).
+    semantic (B, H, W) int64 BSM class ids, -1 where unknown (rows without a mask).
+    Returns (B, h, w) int64: a cell is foreground when *any* of its pixels is (the official
+    labels take the max over the cell), labelled with its most frequent foreground class;
+    0 when all its pixels are background; -1 when any pixel is unknown. Under this rule a
+    cell the lift sees an object in is a cell the segmentation branch is taught to keep.
+
+    >>> sem = torch.zeros(1, 4, 8, dtype=torch.long)
+    >>> sem[0, 0, 0] = 5  # one pedestrian pixel of 16 in the left cell
+    >>> seg_labels_at_stride(sem, 4, 7).tolist()
+    [[[5, 0]]]
     """
     unknown = semantic < 0
     onehot = F.one_hot(semantic.clamp(min=0), num_classes).permute(0, 3, 1, 2).float()  # (B, C_s, H, W)
-    frac = F.avg_pool2d(onehot, stride)  # (B, C_s, h, w)
-    fg_frac = frac[:, 1:].sum(dim=1)  # (B, h, w)
-    labels = torch.where(fg_frac >= min_fg_fraction, frac[:, 1:].argmax(dim=1) + 1, torch.zeros_like(fg_frac).long())
+    counts = F.avg_pool2d(onehot, stride)[:, 1:]  # (B, C_s - 1, h, w) foreground fractions per class
+    foreground = counts.sum(dim=1) > 0  # (B, h, w)
+    labels = torch.where(foreground, counts.argmax(dim=1) + 1, torch.zeros_like(foreground, dtype=torch.long))
     unknown_cells = F.max_pool2d(unknown[:, None].float(), stride)[:, 0] > 0
-    labels = torch.where(unknown_cells, torch.full_like(labels, -1), labels)
-    fg = (fg_frac > 0).float()[:, None]
-    return labels, fg
+    return torch.where(unknown_cells, torch.full_like(labels, -1), labels)

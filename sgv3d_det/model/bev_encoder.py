@@ -5,7 +5,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from sgv3d_det.model.height_net import _ResBlock
+from sgv3d_det.model.blocks import ResBlock
 
 
 def _conv(cin: int, cout: int, stride: int = 1) -> nn.Sequential:
@@ -17,8 +17,8 @@ class BevEncoder(nn.Module):
 
     def __init__(self, in_channels: int, channels: int):
         super().__init__()
-        self.stem = nn.Sequential(_conv(in_channels, channels), _ResBlock(channels))
-        self.down = nn.Sequential(_conv(channels, 2 * channels, 2), _ResBlock(2 * channels), _ResBlock(2 * channels))
+        self.stem = nn.Sequential(_conv(in_channels, channels), ResBlock(channels))
+        self.down = nn.Sequential(_conv(channels, 2 * channels, 2), ResBlock(2 * channels), ResBlock(2 * channels))
         self.fuse = _conv(3 * channels, channels)
 
     def forward(self, bev: torch.Tensor) -> torch.Tensor:

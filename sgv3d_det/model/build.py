@@ -31,7 +31,8 @@ def build_detector(*, config: DetectorConfig, load_weights: bool = True) -> Dete
     """All parts of ``config``; the BSM is omitted when ``config.bsm.enabled`` is False."""
     backbone = build_backbone(config.backbone, load_weights)
     ctx = config.context_channels
-    bsm = BSM(ctx, config.bsm.num_classes, config.bsm.fg_threshold) if config.bsm.enabled else None
+    bsm = (BSM(ctx, config.bsm.num_classes, config.bsm.fg_threshold, coarse_head=config.bsm.seg_scales == 2)
+           if config.bsm.enabled else None)
     return Detector(
         backbone=backbone,
         fpn=FPN(backbone.out_channels, config.fpn_channels),

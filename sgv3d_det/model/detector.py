@@ -4,7 +4,7 @@ One method per step, as in lift-splat-shoot::
 
     get_cam_feats   image (B, 3, H, W) -> backbone -> FPN (stride 16) -> HeightNet
                     -> height logits (B, D, h, w), context (B, C, h, w) -> BSM (optional)
-    get_geometry    BEV cell index of every (height bin, feature pixel) (cached per camera)
+    bev_cell_indices  BEV cell index of every (height bin, feature pixel) (cached per camera)
     voxel_pooling   softmax(height) x context summed into BEV (B, C, Nx, Ny)
     bev_encode      BEV encoder -> CenterPoint head
 
@@ -17,26 +17,28 @@ from dataclasses import dataclass
 
 import numpy as np
 import torch
-import torch.nn.functional as F
 from torch import nn
 
 from sgv3d_det.config import DetectorConfig
-from sgv3d_det.data.targets import seg_targets_at_stride
+from sgv3d_det.data.targets import seg_labels_at_stride
 from sgv3d_det.model.bsm import BSM
 from sgv3d_det.model.head import CenterHead, Detections
 from sgv3d_det.model.height_net import HeightNet, camera_params
 from sgv3d_det.model.lift import HeightLift
+from sgv3d_det.model.seg_loss import segmentation_loss
 from sgv3d_det.model.voxel_pool import VoxelPool
 
 
 @dataclass
 class DetectorOutput:
-    """head: {"heatmap", "regression"} on the BEV grid; seg_logits (B, C_s, h, w) and
-    fg_mask (B, 1, h, w) from the BSM (None when it is off)."""
+    """head: {"heatmap", "regression"} on the BEV grid; seg_logits (B, C_s, h, w), fg_mask
+    (B, 1, h, w) and coarse_logits (B, C_s, h, w) (two-scale supervision only) from the BSM
+    (None when it is off)."""
 
     head: dict
     seg_logits: torch.Tensor | None
     fg_mask: torch.Tensor | None
+    coarse_logits: torch.Tensor | None = None
 
 
 class Detector(nn.Module):
@@ -52,55 +54,64 @@ class Detector(nn.Module):
         self.register_buffer("pixel_mean", torch.tensor(backbone.mean).reshape(1, 3, 1, 1), persistent=False)
         self.register_buffer("pixel_std", torch.tensor(backbone.std).reshape(1, 3, 1, 1), persistent=False)
 
-    def get_cam_feats(self, image, K, cam_from_ground, input_from_image, gt_fg=None):
-        """-> height logits (B, D, h, w), lifted features (B, C, h, w), seg logits, fg mask."""
+    def get_cam_feats(self, image, K, cam_from_ground, input_from_image):
+        """-> height logits (B, D, h, w), lifted features (B, C, h, w) and the BSM output (or None)."""
         c16, c32 = self.backbone((image - self.pixel_mean) / self.pixel_std)
         feats = self.fpn(c16, c32)
         K_input = input_from_image @ K  # intrinsics of the network input (rotation/flip folded in)
         cam = camera_params(K_input, cam_from_ground, image.shape[-2:])
         height_logits, context = self.height_net(feats, cam)
         if self.bsm is None:
-            return height_logits, context, None, None
-        out = self.bsm(context, gt_fg)
-        return height_logits, out.features, out.seg_logits, out.fg_mask
+            return height_logits, context, None
+        out = self.bsm(context)
+        return height_logits, out.features, out
 
-    def get_geometry(self, feat_hw, K, cam_from_ground, input_from_image) -> torch.Tensor:
-        """(B, D, h, w) BEV cell indices (-1 = dropped); cached per camera in eval mode."""
+    def bev_cell_indices(self, feat_hw, K, cam_from_ground, input_from_image) -> torch.Tensor:
+        """(B, D, h, w) flat BEV cell index of every (height bin, feature pixel), -1 = dropped;
+        cached per camera in eval mode."""
         return self.voxel_pool.indices(self.lift, feat_hw, K, cam_from_ground, input_from_image,
                                        use_cache=not self.training)
 
+    def voxel_pooling(self, height_logits: torch.Tensor, feats: torch.Tensor, index: torch.Tensor) -> torch.Tensor:
+        """softmax(height) (B, D, h, w) x features (B, C, h, w) summed into BEV (B, C, Nx, Ny)."""
+        return self.voxel_pool(height_logits.softmax(dim=1), feats.float(), index)
+
+    def bev_encode(self, bev: torch.Tensor) -> dict:
+        """BEV (B, C, Nx, Ny) -> encoder -> head outputs {"heatmap", "regression"}."""
+        return self.head(self.bev_encoder(bev))
+
     def forward(self, image: torch.Tensor, K: torch.Tensor, cam_from_ground: torch.Tensor,
-                input_from_image: torch.Tensor, gt_fg: torch.Tensor | None = None) -> DetectorOutput:
+                input_from_image: torch.Tensor) -> DetectorOutput:
         """image (B, 3, H, W) in [0, 1]; K (B, 3, 3); cam_from_ground (B, 4, 4);
-        input_from_image (B, 3, 3); gt_fg (B, 1, h, w) training-time lift mask (see bsm.py)."""
-        height_logits, feats, seg, fg = self.get_cam_feats(image, K, cam_from_ground, input_from_image, gt_fg)
-        index = self.get_geometry(feats.shape[-2:], K, cam_from_ground, input_from_image)
-        bev = self.voxel_pool(height_logits.softmax(dim=1), feats.float(), index)  # (B, C, Nx, Ny)
-        return DetectorOutput(self.head(self.bev_encoder(bev)), seg, fg)
+        input_from_image (B, 3, 3). The same computation in train and eval mode."""
+        height_logits, feats, bsm = self.get_cam_feats(image, K, cam_from_ground, input_from_image)
+        index = self.bev_cell_indices(feats.shape[-2:], K, cam_from_ground, input_from_image)
+        head = self.bev_encode(self.voxel_pooling(height_logits, feats, index))
+        if bsm is None:
+            return DetectorOutput(head, None, None)
+        return DetectorOutput(head, bsm.seg_logits, bsm.fg_mask, bsm.coarse_logits)
 
     def training_inputs(self, batch: dict) -> dict:
-        """Forward keyword arguments from a collated batch (adds the training lift mask)."""
-        inputs = {k: batch[k] for k in ("image", "K", "cam_from_ground", "input_from_image")}
-        if self.bsm is not None:
-            _, fg = seg_targets_at_stride(batch["semantic"], self.lift.stride, self.config.bsm.num_classes)
-            no_mask = ~batch["has_mask"]
-            fg[no_mask] = 1.0  # rows without masks are not suppressed in training
-            inputs["gt_fg"] = fg
-        return inputs
+        """Forward keyword arguments from a collated batch (the same inputs as at inference)."""
+        return {k: batch[k] for k in ("image", "K", "cam_from_ground", "input_from_image")}
 
     def loss(self, out: DetectorOutput, batch: dict) -> dict[str, torch.Tensor]:
         """Losses (each a scalar) and their sum under ``"total"``.
 
-        The segmentation loss is a per-sample mean cross-entropy; rows without a mask
-        contribute zero (their labels are all -1).
+        The segmentation labels are computed here, once per batch, from the input-resolution
+        ``batch["semantic"]`` (after any on-device pose augmentation) by the any-pixel rule of
+        :func:`~sgv3d_det.data.targets.seg_labels_at_stride`; rows without a mask contribute
+        zero. A batch with masks counts as a supervised step of the BSM.
         """
         losses = self.head.loss(out.head, batch["heatmap"], batch["index"], batch["mask"], batch["regression"])
         if out.seg_logits is not None:
-            labels, _ = seg_targets_at_stride(batch["semantic"], self.lift.stride, self.config.bsm.num_classes)
-            ce = F.cross_entropy(out.seg_logits.float(), labels, ignore_index=-1, reduction="none")  # (B, h, w)
-            known = (labels >= 0).float()
-            per_sample = (ce * known).sum(dim=(1, 2)) / known.sum(dim=(1, 2)).clamp(min=1)
-            losses["segmentation"] = per_sample.mean() * self.config.bsm.seg_loss_weight
+            bsm = self.config.bsm
+            labels = seg_labels_at_stride(batch["semantic"], self.lift.stride, bsm.num_classes)
+            logits = [out.seg_logits] + ([out.coarse_logits] if out.coarse_logits is not None else [])
+            seg = segmentation_loss(logits, labels, bsm.seg_loss, bsm.focal_alpha, bsm.focal_gamma)
+            losses["segmentation"] = seg * bsm.seg_loss_weight
+            if self.training and bool(batch["has_mask"].any()):
+                self.bsm.count_supervised_step()
         losses["total"] = sum(losses.values())
         return losses
 

@@ -11,6 +11,8 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from sgv3d_det.model.blocks import ResBlock
+
 NUM_CAMERA_PARAMS = 14
 
 
@@ -38,17 +40,6 @@ class _SE(nn.Module):
         return x * torch.sigmoid(self.mlp(cam))[:, :, None, None]  # (B, C, 1, 1) gate
 
 
-class _ResBlock(nn.Module):
-    def __init__(self, ch: int):
-        super().__init__()
-        self.body = nn.Sequential(nn.Conv2d(ch, ch, 3, 1, 1, bias=False), nn.GroupNorm(8, ch),
-                                  nn.ReLU(inplace=True), nn.Conv2d(ch, ch, 3, 1, 1, bias=False),
-                                  nn.GroupNorm(8, ch))
-
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return torch.relu(x + self.body(x))
-
-
 class HeightNet(nn.Module):
     """(B, C_in, h, w) features + (B, 14) camera -> height logits (B, D, h, w), context (B, C_ctx, h, w)."""
 
@@ -59,7 +50,7 @@ class HeightNet(nn.Module):
         self.context_se = _SE(mid_channels)
         self.height_se = _SE(mid_channels)
         self.context = nn.Conv2d(mid_channels, context_channels, 1)
-        self.height = nn.Sequential(_ResBlock(mid_channels), _ResBlock(mid_channels),
+        self.height = nn.Sequential(ResBlock(mid_channels), ResBlock(mid_channels),
                                     nn.Conv2d(mid_channels, num_bins, 1))
 
     def forward(self, x: torch.Tensor, cam: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:

@@ -6,7 +6,7 @@ import torch
 
 from sgv3d_det.config import Augment
 from sgv3d_det.data.dataset import ShardDataset, collate, head_labels
-from sgv3d_det.data.targets import semantic_map, seg_targets_at_stride
+from sgv3d_det.data.targets import semantic_map, seg_labels_at_stride
 from sgv3d_det.model.lift import CalibrationError
 from sgv3d_det.presets import tiny
 from tests.det.fixtures import camera, make_row, random_boxes, render, synthetic_shards, write_shards
@@ -71,7 +71,23 @@ def test_semantic_classes_and_stride_targets():
     inst[16:, 16:] = 2
     sem = semantic_map(inst, np.array([1, 6]))
     assert sem[0, 0] == 1 and sem[31, 31] == 6 and sem[0, 31] == 0
-    labels, fg = seg_targets_at_stride(torch.from_numpy(sem)[None], 16, 7)
-    assert labels.tolist() == [[[1, 0], [0, 6]]]
-    assert fg[0, 0].tolist() == [[1.0, 0.0], [0.0, 1.0]]
+    assert seg_labels_at_stride(torch.from_numpy(sem)[None], 16, 7).tolist() == [[[1, 0], [0, 6]]]
     assert head_labels(["car", "tricyclist", "barrow"], tiny().head.classes).tolist() == [0, 5, -1]
+
+
+def test_stride_labels_any_pixel_rule_dominant_class_and_unknown():
+    sem = torch.zeros(1, 16, 32, dtype=torch.long)
+    sem[0, 0, 0] = 5  # a single pedestrian pixel: the cell is foreground
+    sem[0, :, 16:20] = 3  # right cell: 4 truck columns ...
+    sem[0, :2, 20:22] = 6  # ... and a few cyclist pixels: the most frequent class wins
+    assert seg_labels_at_stride(sem, 16, 7).tolist() == [[[5, 3]]]
+    sem[0, 5, 5] = -1  # any unknown pixel makes the cell unknown
+    assert seg_labels_at_stride(sem, 16, 7).tolist() == [[[-1, 3]]]
+
+
+def test_pose_params_are_drawn_in_training_only(tmp_path):
+    shards = synthetic_shards(tmp_path / "s", n_images=1, size=(160, 96))
+    train_item = ShardDataset(shards, small_config(), train=True)[0]
+    eval_item = ShardDataset(shards, small_config(), train=False)[0]
+    assert train_item["pose_params"].shape == (6,)
+    assert eval_item["pose_params"].tolist() == [0.0, 1.0, 0.0, 0.0, 0.0, 0.0]

@@ -1,42 +1,75 @@
 import pytest
 import torch
 
-from sgv3d_det.model.bsm import BSM
+from sgv3d_det.data.targets import seg_labels_at_stride
+from sgv3d_det.model.bsm import BSM, foreground_mask
 
 
-def test_shapes_and_mask_rule():
+def test_shapes_and_mask_rule_on_the_foreground_probability():
     torch.manual_seed(0)
     bsm = BSM(16, num_classes=7, fg_threshold=0.55)
     out = bsm(torch.randn(2, 16, 5, 6))
     assert out.features.shape == (2, 16, 5, 6) and out.seg_logits.shape == (2, 7, 5, 6)
-    assert out.fg_mask.shape == (2, 1, 5, 6)
-    # Eq. 7: foreground where some class >= 1 has probability above T_fg.
-    logits = torch.zeros(1, 7, 1, 3)
-    logits[0, 3, 0, 0] = 10.0  # confident truck
-    logits[0, 0, 0, 1] = 10.0  # confident background
-    logits[0, 1, 0, 2], logits[0, 2, 0, 2] = 3.0, 3.0  # split between car and van: neither > 0.55
-    assert bsm.foreground(logits).flatten().tolist() == [1.0, 0.0, 0.0]
+    assert out.fg_mask.shape == (2, 1, 5, 6) and out.coarse_logits is None
+    # Eq. 7 as the official code: keep a pixel when 1 - P(background) > T_fg.
+    probs = torch.tensor([[0.01, 0.01, 0.01, 0.94, 0.01, 0.01, 0.01],  # confident truck
+                          [0.94, 0.01, 0.01, 0.01, 0.01, 0.01, 0.01],  # confident background
+                          [0.05, 0.40, 0.24, 0.15, 0.08, 0.04, 0.04],  # vehicle split over car / van / truck
+                          [0.50, 0.20, 0.10, 0.05, 0.05, 0.05, 0.05]])  # 1 - P(bg) = 0.50 < 0.55
+    logits = probs.log().T[None, :, None, :]  # (1, 7, 1, 4)
+    assert bsm.foreground(logits).flatten().tolist() == [1.0, 0.0, 1.0, 0.0]
+
+
+def test_a_20_percent_foreground_cell_is_labelled_foreground_and_opens_the_gate():
+    # One 16x16 cell with 20 % pedestrian pixels (51 of 256), one cell of pure background.
+    semantic = torch.zeros(1, 16, 32, dtype=torch.long)
+    semantic[0, :3, :16] = 5
+    semantic[0, 3, :3] = 5
+    assert (semantic[0, :, :16] == 5).float().mean().item() == pytest.approx(0.2, abs=0.005)
+    labels = seg_labels_at_stride(semantic, 16, 7)
+    assert labels.tolist() == [[[5, 0]]]
+    # A segmentation branch that predicts its labels gates the lift exactly where they are
+    # foreground: label = gate, in training and at inference.
+    logits = 10.0 * torch.nn.functional.one_hot(labels, 7).permute(0, 3, 1, 2).float()
+    gate = foreground_mask(logits, 0.55)
+    assert gate[:, 0].long().tolist() == (labels > 0).long().tolist()
+
+
+def test_the_gate_is_the_prediction_in_training_and_inference():
+    torch.manual_seed(0)
+    bsm = BSM(8)
+    bsm.count_supervised_step()
+    context = torch.randn(1, 8, 4, 4)
+    with torch.no_grad():
+        train_out = bsm.train()(context)
+        eval_out = bsm.eval()(context)
+    assert torch.equal(train_out.fg_mask, eval_out.fg_mask)
+    assert torch.equal(train_out.fg_mask, bsm.foreground(train_out.seg_logits))
 
 
 def test_background_features_are_suppressed():
     torch.manual_seed(0)
     bsm = BSM(8)
+    bsm.count_supervised_step()
     with torch.no_grad():
         bsm.seg_branch[-1].bias.copy_(torch.tensor([10.0, 0, 0, 0, 0, 0, 0]))  # everything background
     out = bsm(torch.randn(1, 8, 4, 4))
     assert out.fg_mask.sum() == 0 and out.features.abs().sum() == 0
-    gt = torch.zeros(1, 1, 4, 4)
-    gt[..., 1, 2] = 1.0  # training: ground-truth foreground opens the mask
-    out = bsm(torch.randn(1, 8, 4, 4), gt)
-    assert out.fg_mask.sum() == 1 and out.features[0, :, 1, 2].abs().sum() > 0
 
 
-def test_untrained_segmentation_branch_warns_instead_of_suppressing_everything():
-    bsm = BSM(8).eval()
+def test_untrained_segmentation_branch_passes_features_in_training_and_warns_at_inference():
+    bsm = BSM(8)
     with torch.no_grad():
         bsm.seg_branch[-1].bias.copy_(torch.tensor([10.0, 0, 0, 0, 0, 0, 0]))
+    assert bsm.train()(torch.randn(1, 8, 4, 4)).fg_mask.min() == 1  # same rule in training ...
     with pytest.warns(UserWarning, match="never trained on instance masks"):
-        out = bsm(torch.randn(1, 8, 4, 4))
+        out = bsm.eval()(torch.randn(1, 8, 4, 4))  # ... and at inference, with a warning
     assert out.fg_mask.min() == 1
-    bsm.supervised_steps += 1
+    bsm.count_supervised_step()
     assert bsm(torch.randn(1, 8, 4, 4)).fg_mask.sum() == 0
+
+
+def test_two_scale_head_gives_a_coarse_prediction_at_the_fine_size():
+    bsm = BSM(8, coarse_head=True)
+    out = bsm(torch.randn(2, 8, 5, 7))
+    assert out.coarse_logits.shape == out.seg_logits.shape == (2, 7, 5, 7)

@@ -53,3 +53,15 @@ def test_predict_notebook_api_checks_shapes():
     assert all(c in model.config.head.classes for c in pred.categories)
     with pytest.raises(ValueError, match=r"K must have shape \(3, 3\)"):
         model.predict(img, K.reshape(-1), T)
+
+
+def test_focal_two_scale_segmentation_loss_trains_the_coarse_head(tmp_path):
+    torch.manual_seed(0)
+    cfg = small()
+    cfg = replace(cfg, bsm=replace(cfg.bsm, seg_loss="focal", seg_loss_weight=500.0, seg_scales=2))
+    model = build_detector(config=cfg).train()
+    batch = collate([ShardDataset(synthetic_shards(tmp_path / "s", 1, (160, 96)), cfg, train=True)[0]])
+    losses = model.loss(model(**model.training_inputs(batch)), batch)
+    losses["total"].backward()
+    assert torch.isfinite(losses["segmentation"]) and model.bsm.coarse_seg.weight.grad.abs().sum() > 0
+    assert int(model.bsm.supervised_steps) == 1  # the detector counts its own supervised steps

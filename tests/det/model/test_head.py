@@ -3,7 +3,8 @@ import torch
 
 from sgv3d_det.config import BevGrid, HeadConfig
 from sgv3d_det.data.targets import build_head_targets, gaussian_radius
-from sgv3d_det.model.head import CenterHead, focal_loss, nms_bev_distance, nms_bev_distance_reference
+from sgv3d_det.model.head import (CenterHead, decode_head_outputs, focal_loss, nms_bev_distance,
+                                  nms_bev_distance_reference)
 
 GRID = BevGrid(x_min_m=0.0, x_max_m=51.2, y_min_m=-25.6, y_max_m=25.6, cell_m=0.8)
 BOXES = np.array([[10.3, 2.1, 0.75, 4.2, 1.8, 1.5, 0.4],
@@ -66,3 +67,32 @@ def test_nms_matches_plain_twin():
     fast = nms_bev_distance(boxes, scores, labels, 1.5).tolist()
     assert fast == nms_bev_distance_reference(boxes, scores, labels, 1.5)
     assert 0 < len(fast) < 60
+
+
+def test_per_class_nms_radii_match_the_plain_twin_and_the_official_groups():
+    torch.manual_seed(1)
+    boxes = torch.rand(80, 7) * 8
+    scores = torch.rand(80)
+    labels = torch.randint(0, 6, (80,))
+    radii = HeadConfig().nms_radius_m
+    fast = nms_bev_distance(boxes, scores, labels, torch.tensor(radii)).tolist()
+    assert fast == nms_bev_distance_reference(boxes, scores, labels, radii)
+    # Official min_radius is a squared distance: car 4 -> 2 m, pedestrian 0.175 -> 0.42 m.
+    assert radii[0] == radii[1] == 2.0 and abs(radii[4] - 0.4183) < 1e-4 and abs(radii[2] - 3.4641) < 1e-4
+    # Two pedestrians 1 m apart both stay; two cars 1 m apart become one.
+    pair = torch.tensor([[10.0, 0, 0, 1, 1, 1, 0], [11.0, 0, 0, 1, 1, 1, 0]])
+    for label, kept in ((4, 2), (0, 1)):
+        assert len(nms_bev_distance(pair, torch.tensor([0.9, 0.8]), torch.tensor([label, label]),
+                                    torch.tensor(radii))) == kept
+
+
+def test_decoding_function_works_on_plain_head_outputs():
+    grid = BevGrid(x_min_m=0.0, x_max_m=16.0, y_min_m=-8.0, y_max_m=8.0, cell_m=1.0)
+    heat = torch.full((1, 6, 16, 16), -9.0)
+    heat[0, 4, 5, 8] = 3.0  # one pedestrian at cell (5, 8)
+    reg = torch.zeros(1, 8, 16, 16)
+    reg[0, 0:2, 5, 8] = 0.5
+    reg[0, 7, 5, 8] = 1.0  # cos yaw = 1
+    dets = decode_head_outputs(heat, reg, grid, HeadConfig())
+    assert dets[0].labels.tolist() == [4]
+    assert torch.allclose(dets[0].boxes[0, :2], torch.tensor([5.5, 0.5])) and dets[0].boxes[0, 6] == 0
