@@ -59,6 +59,8 @@ class SelfTrainConfig:
         bsm: train with the background-suppression module (off = the BEVHeight baseline).
         pseudo_frames: also train each student on the pseudo-labelled frames themselves.
         t_fg: BSM foreground threshold of every model (paper T_fg; None: the preset's).
+        backbone_weights: torchvision ResNet .pth every model starts from (r50 / r101 presets).
+        from_scratch: train a preset that expects pretrained weights without them.
     """
 
     rounds: int = 5
@@ -74,6 +76,8 @@ class SelfTrainConfig:
     bsm: bool = True
     pseudo_frames: bool = False
     t_fg: float | None = None
+    backbone_weights: str | None = None
+    from_scratch: bool = False
 
 
 def train_arguments(sources, out: Path, config: SelfTrainConfig, epochs: int | None) -> list:
@@ -84,6 +88,10 @@ def train_arguments(sources, out: Path, config: SelfTrainConfig, epochs: int | N
         args.append("--no-bsm")
     elif config.t_fg is not None:
         args += ["--fg-threshold", config.t_fg]
+    if config.backbone_weights is not None:
+        args += ["--backbone-weights", config.backbone_weights]
+    if config.from_scratch:
+        args.append("--from-scratch")
     return args
 
 

@@ -32,10 +32,13 @@ _shards = click.Path(exists=True, file_okay=False, path_type=Path)
               help="BSM foreground threshold T_fg [default: the preset's, 0.55].")
 @click.option("--pseudo-frames", is_flag=True,
               help="Also train students on the pseudo-labelled frames (their missed road users count as background).")
+@click.option("--backbone-weights", type=click.Path(exists=True, dir_okay=False),
+              help="torchvision ImageNet ResNet .pth every model starts from (r50 / r101 presets).")
+@click.option("--from-scratch", is_flag=True, help="Train a preset that expects pretrained weights without them.")
 @click.option("--seed", type=int, default=0, show_default=True)
 @quiet_option
 def command(labeled, unlabeled, val, out, rounds, preset, epochs, student_epochs, t_conf, t_iou, segmenter, max_height_diff,
-            images_per_background, no_bsm, t_fg, pseudo_frames, seed, quiet):
+            images_per_background, no_bsm, t_fg, pseudo_frames, backbone_weights, from_scratch, seed, quiet):
     """Self-train a detector for new cameras: teacher, SSDG, student (paper section 3.2).
 
     Round 0 trains the teacher on LABELED; each round predicts UNLABELED, keeps
@@ -48,7 +51,8 @@ def command(labeled, unlabeled, val, out, rounds, preset, epochs, student_epochs
                              t_conf=t_conf, t_iou=t_iou,
                              segmenter=segmenter, max_height_diff=max_height_diff,
                              images_per_background=images_per_background, seed=seed,
-                             bsm=not no_bsm, pseudo_frames=pseudo_frames, t_fg=t_fg)
+                             bsm=not no_bsm, pseudo_frames=pseudo_frames, t_fg=t_fg,
+                             backbone_weights=backbone_weights, from_scratch=from_scratch)
     try:
         table = self_train(labeled, unlabeled, val, out, config, quiet=quiet)
     except StepFailed as err:

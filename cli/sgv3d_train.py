@@ -9,19 +9,31 @@ import click
 
 from sgv3d_cli.options import json_option, overwrite_option, quiet_option, report
 from sgv3d_det.data.shards import ShardSetError
+from sgv3d_det.model.backbones.resnet import WeightsError
 from sgv3d_det.model.lift import CalibrationError
+from sgv3d_det.model.pretrained import MissingWeightsError, from_scratch, with_backbone_weights
 from sgv3d_det.presets import PRESETS
-from sgv3d_det.train.checkpoint import CheckpointError, read_checkpoint
+from sgv3d_det.train.checkpoint import CheckpointError, last_checkpoint, read_checkpoint
 from sgv3d_det.train.loop import RunExistsError, train
 
 
-def build_config(preset: str, epochs, seed, batch_size, lr, no_bsm: bool, fg_threshold=None):
-    """The preset's config with the command-line overrides applied."""
+def build_config(preset: str, epochs, seed, batch_size, lr, no_bsm: bool, fg_threshold=None, *,
+                 backbone_weights=None, scratch: bool = False, seg_loss=None, pose_aug: bool = True):
+    """The preset's config with the command-line overrides applied (``backbone_weights``
+    is checked by a strict load and its sha256 recorded)."""
     cfg = PRESETS[preset]()
     overrides = {k: v for k, v in dict(epochs=epochs, seed=seed, batch_size=batch_size, lr=lr).items() if v is not None}
     cfg = replace(cfg, train=replace(cfg.train, **overrides))
     if fg_threshold is not None:
         cfg = replace(cfg, bsm=replace(cfg.bsm, fg_threshold=fg_threshold))
+    if seg_loss is not None:
+        cfg = replace(cfg, bsm=replace(cfg.bsm, seg_loss=seg_loss))
+    if not pose_aug:
+        cfg = replace(cfg, augment=replace(cfg.augment, pose=replace(cfg.augment.pose, p=0.0, brightness_p=0.0)))
+    if backbone_weights is not None:
+        cfg = with_backbone_weights(cfg, backbone_weights)
+    if scratch:
+        cfg = from_scratch(cfg)
     return replace(cfg, bsm=replace(cfg.bsm, enabled=False)) if no_bsm else cfg
 
 
@@ -38,37 +50,47 @@ def build_config(preset: str, epochs, seed, batch_size, lr, no_bsm: bool, fg_thr
 @click.option("--no-bsm", is_flag=True, help="BEVHeight baseline: no Background-Suppressed Module.")
 @click.option("--fg-threshold", type=click.FloatRange(0, 1, min_open=True, max_open=True),
               help="BSM foreground threshold T_fg [default: the preset's, 0.55].")
+@click.option("--backbone-weights", type=click.Path(exists=True, dir_okay=False),
+              help="torchvision ImageNet ResNet .pth (e.g. resnet50-0676ba61.pth); required by r50 / r101.")
+@click.option("--from-scratch", is_flag=True, help="Train a preset that expects pretrained weights without them.")
+@click.option("--seg-loss", type=click.Choice(["cross_entropy", "focal"]),
+              help="BSM segmentation loss [default: the preset's].")
+@click.option("--no-pose-aug", is_flag=True, help="No camera-pose / brightness augmentation.")
 @click.option("--device", help="torch device (default: CUDA when available, else CPU).")
 @overwrite_option
 @quiet_option
 @json_option
-def command(shards, run, preset, epochs, seed, resume, batch_size, lr, no_bsm, fg_threshold, device, overwrite, quiet,
-            json_mode):
+def command(shards, run, preset, epochs, seed, resume, batch_size, lr, no_bsm, fg_threshold, backbone_weights,
+            from_scratch, seg_loss, no_pose_aug, device, overwrite, quiet, json_mode):
     """Train on the shard sets SHARDS (multi-process: launch with torchrun)."""
-    if resume and any(v not in (None, False) for v in (seed, batch_size, lr, no_bsm, fg_threshold)):
+    given = (seed, batch_size, lr, no_bsm, fg_threshold, backbone_weights, from_scratch, seg_loss, no_pose_aug)
+    if resume and any(v not in (None, False) for v in given):
         raise click.UsageError("--resume continues the run's stored config; only --epochs may be given with it")
     try:
         if resume and preset is not None:
-            read_checkpoint(f"{run}/checkpoints/last.pt", preset=preset)
-        cfg = build_config(preset or "tiny", epochs, seed, batch_size, lr, no_bsm, fg_threshold)
+            read_checkpoint(last_checkpoint(run), preset=preset)
+        cfg = build_config(preset or "tiny", epochs, seed, batch_size, lr, no_bsm, fg_threshold,
+                           backbone_weights=backbone_weights, scratch=from_scratch, seg_loss=seg_loss,
+                           pose_aug=not no_pose_aug)
         if resume and epochs is None:
             cfg = replace(cfg, train=replace(cfg.train, epochs=_stored_epochs(run)))
         result = train(list(shards), run, cfg, resume=resume, overwrite=overwrite, progress=not quiet, device=device)
-    except (RunExistsError, ShardSetError, CheckpointError, CalibrationError, FileNotFoundError) as err:
+    except (RunExistsError, ShardSetError, CheckpointError, CalibrationError, FileNotFoundError, MissingWeightsError,
+            WeightsError) as err:
         raise click.UsageError(str(err)) from None
     finite = result.loss == result.loss and abs(result.loss) != float("inf")
     summary = {"command": "sgv3d train", "out": run, "steps": result.step, "epochs": result.epoch,
                "loss": result.loss, "seconds": round(result.seconds, 2),
                "images_per_second": round(result.images_per_second, 3),
-               "checkpoint": f"{run}/checkpoints/last.pt"}
+               "checkpoint": str(last_checkpoint(run))}
     if int(os.environ.get("RANK", "0")) != 0:  # torchrun: only rank 0 reports
         sys.exit(0 if finite else 1)
     if json_mode:
         report(summary, 0 if finite else 1, True)
     click.echo(f"sgv3d train: {result.epoch} epochs, {result.step} steps, loss {result.loss:.4f}, "
-               f"{result.images_per_second:.2f} img/s -> {run}/checkpoints/last.pt")
+               f"{result.images_per_second:.2f} img/s -> {last_checkpoint(run)}")
     sys.exit(0 if finite else 1)
 
 
 def _stored_epochs(run) -> int:
-    return int(read_checkpoint(f"{run}/checkpoints/last.pt")["config"]["train"]["epochs"])
+    return int(read_checkpoint(last_checkpoint(run))["config"]["train"]["epochs"])

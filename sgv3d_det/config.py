@@ -7,6 +7,7 @@ config as JSON-able data. Units: metres, pixels, radians unless a field says oth
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -26,9 +27,18 @@ class ImageSize:
 class HeightBins:
     """Heights above the ground plane (z in the ground frame G) that each pixel ray is cut at.
 
-    BEVHeight's Rope3D config uses ``d_bound = [-2.0, 3.5, ...]`` relative to its reference
-    plane; in G, heights are z above the ground, so bins cover object surfaces (0 to ~4 m)
-    plus a small margin below the road for slopes and calibration error.
+    Bin ``k`` (0 .. num-1) sits at ``min_m + (max_m - min_m) * (k / (num - 1)) ** spacing_power``:
+    power 1 spaces them evenly, power > 1 packs them towards ``min_m``. The official SGV3D
+    code (``bsm_lss_fpn.create_frustum``) uses ``d_bound = [-2.0, 3.5, 90]`` with
+    ``d_k = -2.0 + 5.5 * (k / 90) ** 1.5``; its ``d`` is the height above the ground
+    (``height2localtion`` places the point ``reference_height - d`` below the camera, the
+    reference height being the camera's height). That is exactly
+    ``HeightBins(min_m=-2.0, max_m=-2.0 + 5.5 * (89 / 90) ** 1.5, num=90, spacing_power=1.5)``.
+
+    >>> HeightBins(min_m=0.0, max_m=4.0, num=3).centres().tolist()
+    [0.0, 2.0, 4.0]
+    >>> HeightBins(min_m=0.0, max_m=4.0, num=3, spacing_power=2.0).centres().tolist()
+    [0.0, 1.0, 4.0]
     """
 
     min_m: float
@@ -36,11 +46,14 @@ class HeightBins:
     max_m: float
     """Highest bin centre (m above the ground)."""
     num: int
-    """Number of bins, evenly spaced from ``min_m`` to ``max_m`` inclusive."""
+    """Number of bins from ``min_m`` to ``max_m`` inclusive."""
+    spacing_power: float = 1.0
+    """Exponent of the bin spacing (1: even; the official code: 1.5)."""
 
     def centres(self) -> np.ndarray:
         """(num,) bin centres in metres."""
-        return np.linspace(self.min_m, self.max_m, self.num)
+        k = np.arange(self.num) / max(1, self.num - 1)
+        return self.min_m + (self.max_m - self.min_m) * k ** self.spacing_power
 
 
 @dataclass(frozen=True)
@@ -77,6 +90,10 @@ class ResNetBackbone:
     """18, 34, 50 or 101."""
     weights_path: str | None = None
     """A torchvision-format ``.pth`` state dict to load (None: random initialisation)."""
+    weights_sha256: str | None = None
+    """sha256 of ``weights_path`` when it was loaded (recorded so a checkpoint names its start)."""
+    expects_pretrained: bool = False
+    """Training refuses to start without ``weights_path`` (the paper presets start from ImageNet)."""
 
 
 @dataclass(frozen=True)
@@ -96,9 +113,39 @@ class BsmConfig:
     num_classes: int = 7
     """C_s semantic classes: 0 background, 1 car, 2 van, 3 truck, 4 bus, 5 pedestrian, 6 cyclist."""
     fg_threshold: float = 0.55
-    """T_fg: a pixel is foreground when some class >= 1 has softmax probability above it."""
+    """T_fg: a pixel is foreground when 1 - P(background) > T_fg (softmax; the official code
+    zeroes pixels with P(background) > 0.45)."""
+    seg_loss: str = "cross_entropy"
+    """``"cross_entropy"`` (softmax CE) or ``"focal"`` (the official multi-class focal loss:
+    one sigmoid focal term per class, summed over classes)."""
     seg_loss_weight: float = 1.0
-    """Weight of the segmentation cross-entropy in the total loss."""
+    """Weight of the segmentation loss in the total loss (the official: 500 on the focal loss)."""
+    seg_scales: int = 1
+    """1: the loss on the stride-16 logits; 2: also on a stride-32 auxiliary prediction upsampled
+    to stride 16, the two averaged (as the official averages its two scales)."""
+    focal_alpha: float = 0.25
+    """Focal loss alpha (weight of the positive term)."""
+    focal_gamma: float = 2.0
+    """Focal loss gamma."""
+
+    def __post_init__(self):
+        if self.seg_loss not in ("cross_entropy", "focal"):
+            raise ValueError(f"seg_loss must be 'cross_entropy' or 'focal', got {self.seg_loss!r}")
+        if self.seg_scales not in (1, 2):
+            raise ValueError(f"seg_scales must be 1 or 2, got {self.seg_scales}")
+
+
+#: Circle-NMS radii (m) for car, van, truck, bus, pedestrian, cyclist. The official config
+#: (``exps/sgv3d/bsm_bev_height_lss_r50_864_1536_128x128.py``, ``test_cfg.min_radius``) gives
+#: [4, 12, 10, 1, 0.85, 0.175] for its task groups [car], [truck, construction_vehicle],
+#: [bus, trailer], [barrier], [motorcycle, bicycle], [pedestrian, traffic_cone]; CenterPoint's
+#: ``circle_nms`` compares it with the *squared* centre distance, so the radius in metres is its
+#: square root. Mapping: car and van -> [car] (sqrt 4 = 2 m), truck -> [truck, ...] (sqrt 12),
+#: bus -> [bus, trailer] (sqrt 10), pedestrian -> [pedestrian, traffic_cone] (sqrt 0.175),
+#: cyclist (with motorcyclist, tricyclist) -> [motorcycle, bicycle] (sqrt 0.85); [barrier] is
+#: not a class here.
+OFFICIAL_NMS_RADIUS_M = (math.sqrt(4.0), math.sqrt(4.0), math.sqrt(12.0), math.sqrt(10.0), math.sqrt(0.175),
+                         math.sqrt(0.85))
 
 
 @dataclass(frozen=True)
@@ -115,14 +162,46 @@ class HeadConfig:
     """CenterNet's overlap that sets the Gaussian radius from the box footprint."""
     max_detections: int = 100
     """Top-k candidates kept by decoding."""
-    nms_distance_m: float = 1.0
-    """BEV centre-distance NMS radius (m) among same-class detections."""
+    nms_radius_m: tuple[float, ...] = OFFICIAL_NMS_RADIUS_M
+    """Circle-NMS radius (m) of each class in ``classes`` order: a detection is dropped when a
+    higher-scoring one of its class has its BEV centre closer than this. Default: the
+    official ``min_radius`` of the class's task group (see :data:`OFFICIAL_NMS_RADIUS_M`)."""
     score_threshold: float = 0.1
     """Detections below this score are dropped by decoding."""
     heatmap_weight: float = 1.0
     """Weight of the focal heatmap loss."""
     regression_weight: float = 0.25
     """Weight of the L1 regression loss."""
+
+    def __post_init__(self):
+        if len(self.nms_radius_m) != len(self.classes):
+            raise ValueError(f"nms_radius_m has {len(self.nms_radius_m)} radii for {len(self.classes)} classes")
+
+
+@dataclass(frozen=True)
+class PoseAugment:
+    """Camera-pose augmentation (official SGV3D dataset), applied on the batch in training only.
+
+    With probability ``p`` a sample's camera is virtually zoomed and rotated about its centre:
+    focal length x N(1, focal_sigma), roll N(0, roll_sigma_deg), pitch N(0, pitch_sigma_deg);
+    the image and its masks are warped by the rotation homography, K and ``cam_from_ground``
+    change with them, ground-frame labels stay (:mod:`sgv3d_det.data.pose_augment`).
+    Independently, with probability ``brightness_p`` the brightness is shifted as the
+    official does. ``p = 0`` and ``brightness_p = 0`` switch it off.
+    """
+
+    p: float = 0.5
+    """Probability of the zoom/roll/pitch (official: 0.5)."""
+    focal_sigma: float = 0.2
+    """Standard deviation of the focal-length factor around 1 (official: 0.2)."""
+    roll_sigma_deg: float = 2.0
+    """Standard deviation of the roll (deg; official: 2.0)."""
+    pitch_sigma_deg: float = 0.67
+    """Standard deviation of the pitch (deg; official: 0.67)."""
+    brightness_p: float = 0.3
+    """Probability of the brightness shift (official: 0.3)."""
+    brightness_max: float = 50.0
+    """Largest brightness shift in 8-bit grey levels (official: 50)."""
 
 
 @dataclass(frozen=True)
@@ -135,10 +214,14 @@ class Augment:
     """Largest random scale factor."""
     rotate_deg: float = 5.4
     """Random in-plane rotation in [-rotate_deg, rotate_deg] degrees."""
-    flip: bool = True
-    """Random horizontal flip (probability 0.5)."""
+    flip: bool = False
+    """Random horizontal flip (probability 0.5). Off by default: the geometry undoes the flip,
+    so a mirrored car lands where the real one is with the real heading, teaching headings
+    against what the image shows; the official SGV3D code does not flip either."""
     crop_jitter_px: int = 16
     """Random translation of the crop window (px in the network input)."""
+    pose: PoseAugment = field(default_factory=PoseAugment)
+    """Camera-pose augmentation on the batch."""
 
 
 @dataclass(frozen=True)
@@ -150,7 +233,10 @@ class TrainConfig:
     batch_size: int = 2
     """Images per step and per process (the global batch is this times the world size)."""
     lr: float = 2e-4
-    """Peak AdamW learning rate."""
+    """Peak AdamW learning rate for a global batch of ``lr_reference_batch`` images."""
+    lr_reference_batch: int = 64
+    """The learning rate scales linearly with the global batch: the rate used is
+    ``lr * global_batch / lr_reference_batch`` (official: ``basic_lr_per_img = 2e-4 / 64``)."""
     weight_decay: float = 1e-2
     """AdamW weight decay."""
     warmup_fraction: float = 0.05
@@ -163,6 +249,14 @@ class TrainConfig:
     """DataLoader worker processes."""
     mixed_precision: bool = True
     """Use autocast (bfloat16) when training on CUDA; ignored on CPU."""
+
+    def peak_lr(self, world_size: int = 1) -> float:
+        """The learning rate at the global batch ``batch_size * world_size``.
+
+        >>> TrainConfig(lr=2e-4, lr_reference_batch=64, batch_size=8).peak_lr(world_size=8)
+        0.0002
+        """
+        return self.lr * self.batch_size * world_size / self.lr_reference_batch
 
 
 @dataclass(frozen=True)
@@ -199,6 +293,7 @@ _NESTED = {
     "image": ImageSize, "height_bins": HeightBins, "bev": BevGrid, "bsm": BsmConfig,
     "head": HeadConfig, "augment": Augment, "train": TrainConfig,
 }
+_TUPLES = {"head": ("classes", "nms_radius_m")}
 _BACKBONES = {"resnet": ResNetBackbone, "efficientnet_lite0": EfficientNetLite0Backbone}
 
 
@@ -207,16 +302,21 @@ def config_to_dict(config: DetectorConfig) -> dict:
     out = dataclasses.asdict(config)
     kind = "resnet" if isinstance(config.backbone, ResNetBackbone) else "efficientnet_lite0"
     out["backbone"] = {"kind": kind, **out["backbone"]}
-    out["head"]["classes"] = list(config.head.classes)
+    for key in _TUPLES["head"]:
+        out["head"][key] = list(getattr(config.head, key))
     return out
 
 
 def config_from_dict(data: dict) -> DetectorConfig:
     """Inverse of :func:`config_to_dict`; unknown keys raise TypeError naming them."""
     data = dict(data)
-    kwargs = {k: _NESTED[k](**v) for k, v in data.items() if k in _NESTED}
-    if "head" in kwargs:
-        kwargs["head"] = dataclasses.replace(kwargs["head"], classes=tuple(kwargs["head"].classes))
+    nested = {k: dict(v) for k, v in data.items() if k in _NESTED}
+    for key in _TUPLES["head"]:
+        if key in nested.get("head", {}):
+            nested["head"][key] = tuple(nested["head"][key])
+    if "pose" in nested.get("augment", {}):
+        nested["augment"]["pose"] = PoseAugment(**nested["augment"]["pose"])
+    kwargs = {k: _NESTED[k](**v) for k, v in nested.items()}
     backbone = dict(data["backbone"])
     kwargs["backbone"] = _BACKBONES[backbone.pop("kind")](**backbone)
     rest = {k: v for k, v in data.items() if k not in _NESTED and k != "backbone"}

@@ -10,8 +10,8 @@ change fields with :func:`dataclasses.replace`.
 from __future__ import annotations
 
 from sgv3d_det.config import (
-    Augment, BevGrid, DetectorConfig, EfficientNetLite0Backbone, HeadConfig, HeightBins,
-    ImageSize, ResNetBackbone, TrainConfig,
+    Augment, BevGrid, BsmConfig, DetectorConfig, EfficientNetLite0Backbone, HeadConfig, HeightBins,
+    ImageSize, PoseAugment, ResNetBackbone, TrainConfig,
 )
 
 # The paper's BEV range (BEVHeight's Rope3D / DAIR-V2X-I configs).
@@ -41,37 +41,78 @@ def tiny() -> DetectorConfig:
         bev_channels=48,
         head=HeadConfig(channels=48, regression_weight=0.5),
         augment=Augment(scale_min=0.97, scale_max=1.03, rotate_deg=2.0, flip=False, crop_jitter_px=8),
-        train=TrainConfig(epochs=60, batch_size=1, lr=1e-3),
+        train=TrainConfig(epochs=60, batch_size=1, lr=1e-3, lr_reference_batch=1),
         preset="tiny",
     )
 
 
-def _paper(depth: int) -> DetectorConfig:
+def _paper(depth: int, bev_cells: int) -> DetectorConfig:
+    cell = (_PAPER_X[1] - _PAPER_X[0]) / bev_cells
     return DetectorConfig(
         image=ImageSize(height=864, width=1536),
-        backbone=ResNetBackbone(depth=depth),
+        backbone=ResNetBackbone(depth=depth, expects_pretrained=True),
         fpn_channels=256,
         context_channels=80,
-        height_bins=HeightBins(min_m=-1.0, max_m=4.0, num=90),
+        height_bins=HeightBins(min_m=-2.0, max_m=-2.0 + 5.5 * (89 / 90) ** 1.5, num=90, spacing_power=1.5),
         bev=BevGrid(x_min_m=_PAPER_X[0], x_max_m=_PAPER_X[1], y_min_m=_PAPER_Y[0],
-                    y_max_m=_PAPER_Y[1], cell_m=0.4),
+                    y_max_m=_PAPER_Y[1], cell_m=cell),
         bev_channels=128,
-        head=HeadConfig(channels=64),
-        augment=Augment(scale_min=0.9, scale_max=1.1, rotate_deg=5.4, flip=True, crop_jitter_px=32),
-        train=TrainConfig(epochs=100, batch_size=2, lr=2e-4),
+        bsm=BsmConfig(fg_threshold=0.55, seg_loss="focal", seg_loss_weight=500.0, seg_scales=2),
+        head=HeadConfig(channels=64, regression_weight=0.25, score_threshold=0.1),
+        augment=Augment(scale_min=0.9, scale_max=1.1, rotate_deg=5.4, flip=False, crop_jitter_px=32,
+                        pose=PoseAugment()),
+        train=TrainConfig(epochs=35, batch_size=8, lr=2e-4, lr_reference_batch=64, weight_decay=1e-7),
         preset=f"r{depth}",
     )
 
 
+_PAPER_DOC = """
+
+    Sources, value by value (paper = SGV3D, CVPR 2024; official = yanglei18/SGV3D
+    ``exps/sgv3d/bsm_bev_height_lss_r{depth}_864_1536_{cells}x{cells}.py`` and the modules it
+    uses):
+
+    - input 864 x 1536: official ``final_dim``.
+    - backbone ResNet-{depth} from torchvision's ImageNet weights (official ``init_cfg``
+      ``torchvision://resnet{depth}``): training refuses to start without
+      ``--backbone-weights`` unless ``--from-scratch``. Batch-norm statistics are frozen here
+      (the official trains them with 8 images per GPU; see docs/detector.md).
+    - FPN 256 channels, context 80 channels: official ``output_channels`` 80; the FPN width is
+      ours (the official concatenates four 128-channel SECOND-FPN maps).
+    - height bins: official ``d_bound [-2.0, 3.5, 90]`` with the 1.5-power spacing of
+      ``create_frustum`` (:class:`~sgv3d_det.config.HeightBins` docstring).
+    - BEV x in [0, 102.4], y in [-51.2, 51.2] m, {cells} x {cells} cells ({cell} m): official
+      ``x_bound`` / ``y_bound`` (and the config's file name).
+    - BSM: T_fg 0.55 on 1 - P(background) (official ``semantic[:, 0] > 0.45`` zeroed); focal
+      segmentation loss alpha 0.25, gamma 2, weight 500, averaged over two scales (official
+      ``FocalLoss(...)``, ``semantic_loss * 500``, ``get_loss``).
+    - head: regression weight 0.25 (official ``loss_bbox`` weight), score threshold 0.1
+      (official ``score_threshold``), circle-NMS radii per class group (official
+      ``test_cfg.min_radius``, :data:`~sgv3d_det.config.OFFICIAL_NMS_RADIUS_M`).
+    - augmentation: camera pose p 0.5, focal x N(1, 0.2), roll N(0, 2 deg), pitch N(0, 0.67 deg),
+      brightness p 0.3 (official dataset ``sample_intrin_extrin_augmentation``); no flip (the
+      official ``sample_ida_augmentation`` never flips). Scale 0.9-1.1, rotation +-5.4 deg and
+      crop jitter +-32 px are ours (BEVDepth's ``rot_lim``; the official SGV3D resize and crop
+      are fixed).
+    - training: 35 epochs and AdamW lr 2e-4 (paper); lr 2e-4 per 64 images scaled linearly with
+      the global batch (official ``basic_lr_per_img = 2e-4 / 64``), 8 images per process
+      (official ``batch_size_per_device``), weight decay 1e-7 (official). Schedule: linear
+      warm-up then cosine (ours; the official steps the rate down at epochs 19 and 23).
+    """
+
+
 def r50() -> DetectorConfig:
-    """The paper's ResNet-50 setting: 864x1536 input, BEV x in [0, 102.4], y in [-51.2, 51.2] m."""
-    return _paper(50)
+    """The paper's ResNet-50 setting: 864x1536 input, BEV 128 x 128 cells of 0.8 m."""
+    return _paper(50, 128)
 
 
 def r101() -> DetectorConfig:
-    """The paper's ResNet-101 setting (as :func:`r50` with a deeper backbone)."""
-    return _paper(101)
+    """The paper's ResNet-101 setting: 864x1536 input, BEV 256 x 256 cells of 0.4 m."""
+    return _paper(101, 256)
 
+
+r50.__doc__ += _PAPER_DOC.format(depth=50, cells=128, cell=0.8)
+r101.__doc__ += _PAPER_DOC.format(depth=101, cells=256, cell=0.4)
 
 #: Preset name (as given on the command line) -> builder.
 PRESETS = {"tiny": tiny, "r50": r50, "r101": r101}

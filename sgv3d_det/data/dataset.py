@@ -7,6 +7,8 @@ Each item is a dict of tensors (collate with :func:`collate`):
 - ``semantic`` (h, w) int64 BSM class ids at input resolution, -1 everywhere for rows
   without an instance mask (their segmentation loss is skipped)
 - ``has_mask`` () bool; head targets ``heatmap``, ``index``, ``mask``, ``regression``
+- ``pose_params`` (6,) float32 random camera-pose / brightness parameters applied on the
+  batch by :func:`sgv3d_det.data.pose_augment.apply_pose_augment` (all "off" when not training)
 - ``sample_id`` str, ``gt_boxes`` (N, 7) float64 and ``gt_categories`` for evaluation
 """
 from __future__ import annotations
@@ -18,6 +20,7 @@ import torch
 
 from sgv3d_det.config import DetectorConfig
 from sgv3d_det.data.augment import random_input_from_image, resize_matrix, warp
+from sgv3d_det.data.pose_augment import no_pose_params, sample_pose_params
 from sgv3d_det.data.shards import ShardReader
 from sgv3d_det.data.targets import build_head_targets, semantic_map
 from sgv3d_det.model.lift import check_sees_ground
@@ -75,8 +78,10 @@ class ShardDataset(torch.utils.data.Dataset):
         if self.train:
             rng = np.random.default_rng([self.seed, self.epoch, index])
             input_from_image = random_input_from_image(rng, src_hw, dst_hw, cfg.augment)
+            pose_params = sample_pose_params(rng, cfg.augment.pose)
         else:
             input_from_image = resize_matrix(src_hw, dst_hw)
+            pose_params = no_pose_params()
         image = warp(row.image, input_from_image, dst_hw)
         classes = np.array([SEMANTIC_CLASS.get(c, 0) for c in row.categories], np.int64)
         if row.instance_mask is not None:
@@ -96,6 +101,7 @@ class ShardDataset(torch.utils.data.Dataset):
             "input_from_image": torch.from_numpy(input_from_image).float(),
             "semantic": torch.from_numpy(semantic),
             "has_mask": torch.tensor(row.instance_mask is not None),
+            "pose_params": torch.from_numpy(pose_params).float(),
             "heatmap": torch.from_numpy(targets.heatmap),
             "index": torch.from_numpy(targets.index),
             "mask": torch.from_numpy(targets.mask),

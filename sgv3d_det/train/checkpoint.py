@@ -14,12 +14,18 @@ import torch
 
 from sgv3d_det import __version__
 from sgv3d_det.config import config_from_dict, config_to_dict
+from sgv3d_det.model.state_dict import load_strict
 
 CHECKPOINT_FORMAT = "sgv3d_det.checkpoint/1"
 
 
 class CheckpointError(ValueError):
     """A file that is not a usable detector checkpoint for the request."""
+
+
+def last_checkpoint(run) -> Path:
+    """``RUN/checkpoints/last.pt``: the checkpoint training writes after every epoch."""
+    return Path(run) / "checkpoints" / "last.pt"
 
 
 def save_checkpoint(path, model, optimizer, scheduler, step: int, epoch: int) -> None:
@@ -62,15 +68,7 @@ def read_checkpoint(path, preset: str | None = None) -> dict:
 
 def load_model_state(model, state: dict, path) -> None:
     """Load ``state["model"]`` into ``model``; a mismatch raises CheckpointError naming keys."""
-    own = model.state_dict()
-    theirs = state["model"]
-    missing = sorted(set(own) - set(theirs))
-    unexpected = sorted(set(theirs) - set(own))
-    shapes = [k for k in own if k in theirs and own[k].shape != theirs[k].shape]
-    if missing or unexpected or shapes:
-        raise CheckpointError(f"{path} does not match its stored config: missing {missing[:3]}, "
-                              f"unexpected {unexpected[:3]}, shape mismatch {shapes[:3]}")
-    model.load_state_dict(theirs)
+    load_strict(model, state["model"], f"{path} does not match its stored config", CheckpointError)
 
 
 def load_detector(path, device=None, preset: str | None = None):

@@ -20,8 +20,10 @@ import torch
 
 from sgv3d_det.config import DetectorConfig, config_from_dict
 from sgv3d_det.data.dataset import ShardDataset, collate
+from sgv3d_det.data.pose_augment import apply_pose_augment
 from sgv3d_det.model.build import build_detector
-from sgv3d_det.train.checkpoint import load_model_state, read_checkpoint, save_checkpoint
+from sgv3d_det.model.pretrained import MissingWeightsError, check_backbone_weights  # noqa: F401 (re-exported)
+from sgv3d_det.train.checkpoint import last_checkpoint, load_model_state, read_checkpoint, save_checkpoint
 from sgv3d_det.train.curves import write_loss_png
 from sgv3d_det.train.ddp import (barrier, cleanup_distributed, device_for, mean_over_processes,
                                  setup_distributed)
@@ -84,8 +86,8 @@ class _Progress:
 
 def _prepare_run(out: Path, resume: bool, overwrite: bool, is_main: bool) -> None:
     if resume:
-        if not (out / "checkpoints" / "last.pt").is_file():
-            raise FileNotFoundError(f"--resume: {out / 'checkpoints' / 'last.pt'} does not exist")
+        if not last_checkpoint(out).is_file():
+            raise FileNotFoundError(f"--resume: {last_checkpoint(out)} does not exist")
         return
     if out.exists() and any(out.iterdir()):
         if not overwrite:
@@ -107,24 +109,48 @@ def train(shards, out, config: DetectorConfig, *, resume: bool = False, overwrit
     Writes ``out/checkpoints/last.pt`` after every epoch, ``out/metrics.jsonl`` (one
     JSON object per step and per epoch) and ``out/loss.png``. With ``resume`` the run's
     stored config is used (only ``train.epochs`` is taken from ``config``).
-    ``stop_after_epochs`` ends this invocation early (the run can be resumed).
+    ``stop_after_epochs`` ends this invocation early (the run can be resumed). A backbone
+    that expects pretrained weights and has none raises :class:`MissingWeightsError`.
     """
     out = Path(out)
+    if not resume:
+        check_backbone_weights(config.backbone)
     info = setup_distributed()
     try:
         _prepare_run(out, resume, overwrite, info.is_main)
         barrier(info)
         state = None
         if resume:
-            state = read_checkpoint(out / "checkpoints" / "last.pt")
+            state = read_checkpoint(last_checkpoint(out))
             stored = config_from_dict(state["config"])
             config = replace(stored, train=replace(stored.train, epochs=config.train.epochs))
-        return _run(shards, out, config, state, info, progress, device, stop_after_epochs)
+        session = _build(shards, config, state, info, device)
+        return _run(session, out, progress, stop_after_epochs)
     finally:
         cleanup_distributed()
 
 
-def _run(shards, out, config, state, info, progress, device, stop_after_epochs) -> TrainResult:
+@dataclass
+class _Session:
+    """Everything one training invocation holds: built by :func:`_build`, advanced by
+    :func:`_train_step`, saved by :func:`_end_epoch`."""
+
+    config: DetectorConfig
+    info: object
+    device: torch.device
+    model: torch.nn.Module
+    net: torch.nn.Module
+    dataset: ShardDataset
+    optimizer: torch.optim.Optimizer
+    scheduler: torch.optim.lr_scheduler.LambdaLR
+    total_steps: int
+    step: int
+    start_epoch: int
+    use_amp: bool
+
+
+def _build(shards, config: DetectorConfig, state: dict | None, info, device) -> _Session:
+    """Model (from the checkpoint ``state`` when resuming), data, optimiser and schedule."""
     tc = config.train
     dev = device_for(info, device)
     torch.manual_seed(tc.seed)
@@ -132,60 +158,75 @@ def _run(shards, out, config, state, info, progress, device, stop_after_epochs) 
     dataset = ShardDataset(shards, config, train=True, seed=tc.seed)
     steps_per_epoch = len(epoch_batches(len(dataset), 0, tc.seed, tc.batch_size, info.world_size, info.rank))
     total = steps_per_epoch * tc.epochs
-    optimizer = torch.optim.AdamW(model.parameters(), lr=tc.lr, weight_decay=tc.weight_decay)
+    optimizer = torch.optim.AdamW(model.parameters(), lr=tc.peak_lr(info.world_size), weight_decay=tc.weight_decay)
     scheduler = torch.optim.lr_scheduler.LambdaLR(optimizer, lr_lambda(total, tc.warmup_fraction))
     step, start_epoch = 0, 0
     if state is not None:
-        load_model_state(model, state, out)
+        load_model_state(model, state, "the run's last checkpoint")
         optimizer.load_state_dict(state["optimizer"])
         scheduler.load_state_dict(state["scheduler"])
         step, start_epoch = state["step"], state["epoch"]
     net = model
     if info.world_size > 1:
         net = torch.nn.parallel.DistributedDataParallel(model, device_ids=[dev.index] if dev.type == "cuda" else None)
-    use_amp = dev.type == "cuda" and tc.mixed_precision
-    bar = _Progress(total, progress and info.is_main)
+    return _Session(config, info, dev, model, net, dataset, optimizer, scheduler, total, step, start_epoch,
+                    dev.type == "cuda" and tc.mixed_precision)
+
+
+def _train_step(s: _Session, batch: dict) -> tuple[dict[str, float], float]:
+    """One optimisation step on a collated batch: pose augmentation on the device, forward,
+    loss, backward, clipping, AdamW, schedule. Returns the losses averaged over processes
+    and the gradient norm."""
+    batch = apply_pose_augment(_to(batch, s.device), s.config.augment.pose.brightness_max)
+    with torch.autocast(device_type=s.device.type, dtype=torch.bfloat16, enabled=s.use_amp):
+        out = s.net(**s.model.training_inputs(batch))
+    losses = s.model.loss(out, batch)
+    s.optimizer.zero_grad(set_to_none=True)
+    losses["total"].backward()
+    grad_norm = torch.nn.utils.clip_grad_norm_(s.model.parameters(), s.config.train.grad_clip)
+    s.optimizer.step()
+    s.scheduler.step()
+    s.step += 1
+    return mean_over_processes({k: v.detach() for k, v in losses.items()}, s.info), float(grad_norm)
+
+
+def _end_epoch(s: _Session, out: Path, epoch: int, metrics, last_loss: float) -> None:
+    """Main process: checkpoint, epoch record, loss curve; then every process waits."""
+    if s.info.is_main:
+        save_checkpoint(last_checkpoint(out), s.model, s.optimizer, s.scheduler, s.step, epoch + 1)
+        metrics.write(json.dumps({"type": "epoch", "epoch": epoch + 1, "step": s.step, "loss": last_loss}) + "\n")
+        metrics.flush()
+        write_loss_png(out / "metrics.jsonl", out / "loss.png")
+    barrier(s.info)
+
+
+def _run(s: _Session, out: Path, progress: bool, stop_after_epochs: int | None) -> TrainResult:
+    tc, info = s.config.train, s.info
+    bar = _Progress(s.total_steps, progress and info.is_main)
     metrics = open(out / "metrics.jsonl", "a") if info.is_main else None
-    t0, images, last_loss, epoch = time.perf_counter(), 0, float("nan"), start_epoch
+    t0, images, last_loss, epoch = time.perf_counter(), 0, float("nan"), s.start_epoch
     try:
-        end_epoch = tc.epochs if stop_after_epochs is None else min(tc.epochs, start_epoch + stop_after_epochs)
-        for epoch in range(start_epoch, end_epoch):
-            dataset.set_epoch(epoch)
-            batches = epoch_batches(len(dataset), epoch, tc.seed, tc.batch_size, info.world_size, info.rank)
-            loader = torch.utils.data.DataLoader(dataset, batch_sampler=batches, collate_fn=collate,
+        end_epoch = tc.epochs if stop_after_epochs is None else min(tc.epochs, s.start_epoch + stop_after_epochs)
+        for epoch in range(s.start_epoch, end_epoch):
+            s.dataset.set_epoch(epoch)
+            batches = epoch_batches(len(s.dataset), epoch, tc.seed, tc.batch_size, info.world_size, info.rank)
+            loader = torch.utils.data.DataLoader(s.dataset, batch_sampler=batches, collate_fn=collate,
                                                  num_workers=tc.num_workers)
-            model.train()
+            s.model.train()
             for batch in loader:
-                batch = _to(batch, dev)
-                if model.bsm is not None and bool(batch["has_mask"].any()):
-                    model.bsm.supervised_steps += 1
-                with torch.autocast(device_type=dev.type, dtype=torch.bfloat16, enabled=use_amp):
-                    out_ = net(**model.training_inputs(batch))
-                losses = model.loss(out_, batch)
-                optimizer.zero_grad(set_to_none=True)
-                losses["total"].backward()
-                grad_norm = torch.nn.utils.clip_grad_norm_(model.parameters(), tc.grad_clip)
-                optimizer.step()
-                scheduler.step()
-                step += 1
+                logged, grad_norm = _train_step(s, batch)
                 images += len(batch["sample_id"]) * info.world_size
-                logged = mean_over_processes({k: v.detach() for k, v in losses.items()}, info)
                 last_loss = logged["total"]
                 if metrics is not None:
-                    rec = {"type": "step", "step": step, "epoch": epoch, "lr": scheduler.get_last_lr()[0],
-                           "grad_norm": float(grad_norm), **{f"loss_{k}": v for k, v in logged.items()}}
+                    rec = {"type": "step", "step": s.step, "epoch": epoch, "lr": s.scheduler.get_last_lr()[0],
+                           "grad_norm": grad_norm, **{f"loss_{k}": v for k, v in logged.items()}}
                     metrics.write(json.dumps(rec) + "\n")
-                bar.update(step, f"epoch {epoch + 1}/{tc.epochs} loss {last_loss:.3f}")
-            if info.is_main:
-                save_checkpoint(out / "checkpoints" / "last.pt", model, optimizer, scheduler, step, epoch + 1)
-                metrics.write(json.dumps({"type": "epoch", "epoch": epoch + 1, "step": step, "loss": last_loss}) + "\n")
-                metrics.flush()
-                write_loss_png(out / "metrics.jsonl", out / "loss.png")
-            barrier(info)
+                bar.update(s.step, f"epoch {epoch + 1}/{tc.epochs} loss {last_loss:.3f}")
+            _end_epoch(s, out, epoch, metrics, last_loss)
     finally:
         bar.close()
         if metrics is not None:
             metrics.close()
     seconds = time.perf_counter() - t0
-    epoch_done = max(start_epoch, epoch + 1) if images else start_epoch
-    return TrainResult(str(out), step, epoch_done, last_loss, seconds, images / seconds if seconds > 0 else 0.0)
+    epoch_done = max(s.start_epoch, epoch + 1) if images else s.start_epoch
+    return TrainResult(str(out), s.step, epoch_done, last_loss, seconds, images / seconds if seconds > 0 else 0.0)

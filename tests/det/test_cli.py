@@ -77,3 +77,25 @@ def test_train_config_overrides():
     assert cfg.bsm.enabled and cfg.bsm.fg_threshold == 0.4
     assert build_config("tiny", None, None, None, None, False).bsm.fg_threshold == 0.55
     assert not build_config("tiny", None, None, None, None, True).bsm.enabled
+
+
+def test_paper_preset_without_weights_exits_2_naming_the_option(tmp_path):
+    shards = synthetic_shards(tmp_path / "s", n_images=1, size=(160, 90))
+    res = CliRunner().invoke(sgv3d, ["train", str(shards), "--out", str(tmp_path / "run"), "--preset", "r50"])
+    assert res.exit_code == 2 and "--backbone-weights" in res.output and "--from-scratch" in res.output
+    assert "Traceback" not in res.output and not (tmp_path / "run").exists()
+
+
+def test_weights_of_another_depth_exit_2_naming_the_file(tmp_path):
+    from tests.det.train.test_pretrained import torchvision_file
+    shards = synthetic_shards(tmp_path / "s", n_images=1, size=(160, 90))
+    torchvision_file(tmp_path / "resnet18.pth", 18)
+    res = CliRunner().invoke(sgv3d, ["train", str(shards), "--out", str(tmp_path / "run"), "--preset", "r50",
+                                     "--backbone-weights", str(tmp_path / "resnet18.pth")])
+    assert res.exit_code == 2 and "does not fit a torchvision ResNet-50" in res.output
+
+
+def test_from_scratch_and_ablation_options_reach_the_config():
+    cfg = build_config("r50", None, None, None, None, False, scratch=True, seg_loss="cross_entropy", pose_aug=False)
+    assert not cfg.backbone.expects_pretrained and cfg.bsm.seg_loss == "cross_entropy"
+    assert cfg.augment.pose.p == 0 and cfg.augment.pose.brightness_p == 0

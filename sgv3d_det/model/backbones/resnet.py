@@ -11,6 +11,7 @@ import torch
 from torch import nn
 
 from sgv3d_det.model.backbones.frozen_bn import FrozenBatchNormModule
+from sgv3d_det.model.state_dict import load_strict
 
 _LAYERS = {18: ("basic", (2, 2, 2, 2)), 34: ("basic", (3, 4, 6, 3)),
            50: ("bottleneck", (3, 4, 6, 3)), 101: ("bottleneck", (3, 4, 23, 3))}
@@ -67,6 +68,7 @@ class ResNet(FrozenBatchNormModule):
         if depth not in _LAYERS:
             raise ValueError(f"ResNet depth must be one of {sorted(_LAYERS)}, got {depth}")
         kind, counts = _LAYERS[depth]
+        self.depth = depth
         block = BasicBlock if kind == "basic" else Bottleneck
         self.conv1 = nn.Conv2d(3, 64, 7, 2, 3, bias=False)
         self.bn1 = nn.BatchNorm2d(64)
@@ -100,18 +102,24 @@ class ResNet(FrozenBatchNormModule):
         return c16, self.layer4(c16)
 
 
-def load_torchvision_weights(model: ResNet, path: str) -> None:
-    """Load a torchvision ResNet state dict (the classifier ``fc.*`` is ignored).
+class WeightsError(ValueError):
+    """A weight file that cannot be read or does not fit the ResNet it is loaded into."""
 
-    Raises ValueError naming missing or unexpected keys (e.g. a ResNet-18 file for a ResNet-50).
+
+def load_torchvision_weights(model: ResNet, path) -> None:
+    """Load a torchvision ResNet state dict (``resnet50-0676ba61.pth`` ...) strictly.
+
+    The classifier ``fc.*`` is ignored; every other key must match name and shape (batch
+    norm's ``num_batches_tracked`` may be absent, as in older torchvision files). Raises
+    :class:`WeightsError` naming the file and what does not fit (e.g. a ResNet-18 file for
+    a ResNet-50).
     """
-    state = torch.load(path, map_location="cpu", weights_only=True)
+    try:
+        state = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:  # noqa: BLE001 - any unpickling failure means "not a weight file"
+        raise WeightsError(f"{path} is not a readable torchvision state dict: {exc}") from None
+    if not isinstance(state, dict):
+        raise WeightsError(f"{path} holds a {type(state).__name__}, not a state dict")
     state = {k: v for k, v in state.items() if not k.startswith("fc.")}
-    own = model.state_dict()
-    missing = [k for k in own if k not in state]
-    unexpected = [k for k in state if k not in own]
-    shapes = [k for k in own if k in state and state[k].shape != own[k].shape]
-    if missing or unexpected or shapes:
-        raise ValueError(f"{path} is not a matching torchvision ResNet: missing {missing[:5]}, "
-                         f"unexpected {unexpected[:5]}, wrong shapes {shapes[:5]}")
-    model.load_state_dict(state)
+    load_strict(model, state, f"{path} does not fit a torchvision ResNet-{model.depth}", WeightsError,
+                optional_suffixes=("num_batches_tracked",))

@@ -31,7 +31,7 @@ def test_resnet_loads_a_torchvision_format_file(tmp_path):
     dst = ResNet(18)
     load_torchvision_weights(dst, str(tmp_path / "r18.pth"))
     assert torch.equal(dst.conv1.weight, src.conv1.weight)
-    with pytest.raises(ValueError, match="not a matching torchvision ResNet"):
+    with pytest.raises(ValueError, match="does not fit a torchvision ResNet-50: 165 missing"):
         load_torchvision_weights(ResNet(50), str(tmp_path / "r18.pth"))
 
 
