@@ -1,15 +1,18 @@
 """Does the tiny preset really learn? Train on 16 synthetic frames, predict them, score Car BEV AP.
 
-Data: ``ssdg synth OUT --scenes 1 --heldout-scenes 0 --frames 16 --size 640x360`` when that
-command exists (``--data synth``), else the detector tests' own renderer
-(``tests/det/fixtures.py``, ``--data fixtures``). Scoring: KITTI-style AP|R40 for Car
+Data (``--data synth``, the over-fit bar): ``ssdg synth W --scenes 1 --heldout-scenes 0
+--frames 16 --size 640x360``, ``ssdg import W L --split train``, ``ssdg segment L M
+--segmenter hull``; the run is then scored by ``sgv3d predict`` + ``sgv3d eval`` (Car BEV
+AP|R40 moderate, IoU 0.5, DAIR-V2X-I protocol) next to the own matcher below. ``--data
+fixtures`` uses the detector tests' own renderer (``tests/det/fixtures.py``). Variants:
+``--seg-loss``, ``--no-pose-aug``, ``--no-bsm``. Own matcher: KITTI-style AP|R40 for Car
 (car, van, truck, bus) with BEV rotated IoU >= 0.5 (OpenCV's rotated-rectangle
 intersection), greedy matching by score; ground truth counts when it is inside the BEV
 grid and "moderate" (2D height >= 25 px, occlusion <= 1, truncation <= 0.3), other
 ground truth is "don't care" (detections matched to it are ignored). ``--checkpoint``
 scores an existing run without training.
 
-    .venv/bin/python bench/detector_overfit.py --epochs 60 --out bench_out/overfit
+    OMP_NUM_THREADS=1 .venv/bin/python bench/detector_overfit.py --data synth --epochs 60 --out bench_out/overfit
 """
 from __future__ import annotations
 
@@ -31,6 +34,7 @@ from sgv3d_det.data.shards import ShardReader  # noqa: E402
 from sgv3d_det.model.detector import Detector  # noqa: E402
 from sgv3d_det.predict import predict_shards  # noqa: E402
 from sgv3d_det.presets import tiny  # noqa: E402
+from sgv3d_det.train.checkpoint import last_checkpoint  # noqa: E402
 from sgv3d_det.train.loop import train  # noqa: E402
 
 CAR = {"car", "van", "truck", "bus"}
@@ -88,15 +92,36 @@ def score_car_bev(samples, gt_by_id, grid, iou_thr=0.5):
     return average_precision_r40(scored, num_gt), num_gt
 
 
+BIN = Path(sys.executable).parent
+
+
 def make_data(kind: str, out: Path, frames: int) -> Path:
     if kind == "synth":
-        subprocess.run([str(ROOT / ".venv/bin/ssdg"), "synth", str(out / "synth"), "--scenes", "1",
-                        "--heldout-scenes", "0", "--frames", str(frames), "--size", "640x360", "--overwrite"],
-                       check=True)
-        raise SystemExit(f"synth written to {out / 'synth'}: import it with ssdg import and pass --shards")
+        world, labeled, masked = out / "synth", out / "labeled", out / "masked"
+        if not (masked / "_manifest.json").is_file():
+            for cmd in (["ssdg", "synth", world, "--scenes", "1", "--heldout-scenes", "0", "--frames", frames,
+                         "--size", "640x360", "--overwrite"],
+                        ["ssdg", "import", world, labeled, "--split", "train", "--overwrite", "--quiet"],
+                        ["ssdg", "segment", labeled, masked, "--segmenter", "hull", "--overwrite", "--quiet"]):
+                subprocess.run([str(BIN / cmd[0]), *map(str, cmd[1:])], check=True)
+        return masked
     from tests.det.fixtures import synthetic_shards
     return synthetic_shards(out / "fixture_shards", n_images=frames, size=(640, 360), n_objects=4, seed=1,
                             categories=("car", "car", "van", "truck"))
+
+
+def sgv3d_eval(checkpoint: Path, shards: list[Path], out: Path) -> dict:
+    """Car BEV / 3D AP|R40 moderate (loose thresholds) from ``sgv3d predict`` + ``sgv3d eval``."""
+    if len(shards) != 1:
+        return {}
+    pred, result = out / "pred", out / "eval.json"
+    subprocess.run([str(BIN / "sgv3d"), "predict", str(checkpoint), str(shards[0]), str(pred), "--overwrite",
+                    "--quiet"], check=True)
+    subprocess.run([str(BIN / "sgv3d"), "eval", "--gt", str(shards[0]), "--pred", str(pred), "--out", str(result)],
+                   check=True, stdout=subprocess.DEVNULL)
+    scores = json.loads(result.read_text())
+    return {f"sgv3d_eval_car_{m.lower()}_moderate": round(float(scores[m]["Car"]["loose"]["moderate"]), 2)
+            for m in ("APBEV", "AP3D") if m in scores}
 
 
 def main() -> None:
@@ -107,6 +132,10 @@ def main() -> None:
     ap.add_argument("--frames", type=int, default=16)
     ap.add_argument("--epochs", type=int, default=60)
     ap.add_argument("--no-bsm", action="store_true")
+    ap.add_argument("--seg-loss", choices=["cross_entropy", "focal"], help="default: the preset's")
+    ap.add_argument("--seg-weight", type=float, help="segmentation loss weight (default: the preset's)")
+    ap.add_argument("--seg-scales", type=int, choices=[1, 2], help="default: the preset's")
+    ap.add_argument("--no-pose-aug", action="store_true", help="switch the camera-pose/brightness augmentation off")
     ap.add_argument("--score-threshold", type=float, default=0.1)
     ap.add_argument("--checkpoint", help="score this checkpoint on --shards instead of training")
     args = ap.parse_args()
@@ -114,11 +143,16 @@ def main() -> None:
     out.mkdir(parents=True, exist_ok=True)
     shards = [Path(s) for s in args.shards] if args.shards else [make_data(args.data, out, args.frames)]
     cfg = tiny()
-    cfg = replace(cfg, train=replace(cfg.train, epochs=args.epochs), bsm=replace(cfg.bsm, enabled=not args.no_bsm))
+    bsm = {k: v for k, v in dict(seg_loss=args.seg_loss, seg_loss_weight=args.seg_weight,
+                                 seg_scales=args.seg_scales).items() if v is not None}
+    cfg = replace(cfg, train=replace(cfg.train, epochs=args.epochs), bsm=replace(cfg.bsm, enabled=not args.no_bsm, **bsm))
+    if args.no_pose_aug:
+        cfg = replace(cfg, augment=replace(cfg.augment, pose=replace(cfg.augment.pose, p=0.0, brightness_p=0.0)))
     t0 = time.perf_counter()
     result = None if args.checkpoint else train(shards, out / "run", cfg, overwrite=True, progress=True)
     train_s = time.perf_counter() - t0
-    model = Detector.from_checkpoint(args.checkpoint or out / "run" / "checkpoints" / "last.pt")
+    checkpoint = args.checkpoint or last_checkpoint(out / "run")
+    model = Detector.from_checkpoint(checkpoint)
     reader = ShardReader(shards)
     gt = {}
     for n in range(len(reader)):
@@ -133,6 +167,9 @@ def main() -> None:
     predict_s = time.perf_counter() - t1
     ap_bev, num_gt = score_car_bev(samples, gt, cfg.bev)
     summary = {"car_bev_ap_r40_iou0.5": round(ap_bev, 2), "num_gt": num_gt, "images": len(samples),
+               **sgv3d_eval(checkpoint, shards, out),
+               "bsm_config": {k: getattr(cfg.bsm, k) for k in ("seg_loss", "seg_loss_weight", "seg_scales")},
+               "pose_aug": not args.no_pose_aug,
                "epochs": args.epochs, "steps": result and result.step, "train_seconds": round(train_s, 1),
                "train_images_per_second": result and round(result.images_per_second, 2),
                "predict_seconds_per_image": round(predict_s / max(1, len(samples)), 3), "bsm": not args.no_bsm,

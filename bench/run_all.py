@@ -10,7 +10,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-SKIP = {"run_all.py", "heterologous.py"}
+SKIP = {"run_all.py", "heterologous.py", "gpu_check.py"}  # gpu_check: its own command on a GPU machine
 
 
 def main() -> int:
