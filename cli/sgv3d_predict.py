@@ -53,7 +53,7 @@ def _write_viz(out: Path, sample, model) -> None:
     p = sample.prediction
     img = draw(sample.image, p.boxes, sample.K, sample.cam_from_ground, labels=p.categories, scores=p.scores)
     cv2.imwrite(str(out / f"{sample.sample_id}.png"), cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
-    bev = draw_bev(model.config.bev, [(p.boxes, (0, 255, 0))])
+    bev = draw_bev(model.bev, [(p.boxes, (0, 255, 0))])
     cv2.imwrite(str(out / f"{sample.sample_id}_bev.png"), cv2.cvtColor(bev, cv2.COLOR_RGB2BGR))
 
 

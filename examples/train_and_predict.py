@@ -61,7 +61,7 @@ print(f"{len(prediction.boxes)} boxes:", list(zip(prediction.categories, np.roun
 picture = draw(row.image, row.boxes, row.K, row.cam_from_ground, colour=(255, 255, 0), thickness=1)
 picture = draw(picture, prediction.boxes, row.K, row.cam_from_ground, labels=prediction.categories,
                scores=prediction.scores)
-bev = draw_bev(model.config.bev, [(row.boxes, (255, 255, 0)), (prediction.boxes, (0, 255, 0))])
+bev = draw_bev(model.bev, [(row.boxes, (255, 255, 0)), (prediction.boxes, (0, 255, 0))])
 cv2.imwrite(str(OUT / "prediction.png"), cv2.cvtColor(picture, cv2.COLOR_RGB2BGR))
 cv2.imwrite(str(OUT / "prediction_bev.png"), cv2.cvtColor(bev, cv2.COLOR_RGB2BGR))
 print("ground truth yellow, predictions green:", OUT / "prediction.png", OUT / "prediction_bev.png")

@@ -46,8 +46,7 @@ def _check_shape(value, name: str, shape: tuple) -> np.ndarray:
 
 
 def _inputs(model, images, Ks, Ts) -> dict:
-    cfg = model.config
-    dst = (cfg.image.height, cfg.image.width)
+    dst = model.input_hw
     device = next(model.parameters()).device
     warped, mats = [], []
     for img, K, T in zip(images, Ks, Ts):
@@ -69,7 +68,7 @@ def predict_batch(model, images, Ks, Ts, score_threshold: float | None = None) -
         dets = model.decode(model(**_inputs(model, images, Ks, Ts)), score_threshold)
     finally:
         model.train(was_training)
-    classes = model.config.head.classes
+    classes = model.classes
     return [Prediction(d.boxes.double().cpu().numpy(), d.scores.double().cpu().numpy(),
                        [classes[int(i)] for i in d.labels]) for d in dets]
 

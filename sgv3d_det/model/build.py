@@ -9,6 +9,7 @@ from sgv3d_det.model.bsm import BSM
 from sgv3d_det.model.detector import Detector
 from sgv3d_det.model.fpn import FPN
 from sgv3d_det.model.head import CenterHead
+from sgv3d_det.model.seg_loss import SegLoss
 from sgv3d_det.model.height_net import HeightNet
 from sgv3d_det.model.lift import HeightLift
 from sgv3d_det.model.voxel_pool import VoxelPool
@@ -42,5 +43,13 @@ def build_detector(*, config: DetectorConfig, load_weights: bool = True) -> Dete
         voxel_pool=VoxelPool(config.bev),
         bev_encoder=BevEncoder(ctx, config.bev_channels),
         head=CenterHead(config.bev_channels, config.head, config.bev),
-        config=config,
+        input_hw=(config.image.height, config.image.width),
+        seg_loss=seg_loss_of(config) if config.bsm.enabled else None,
     )
+
+
+def seg_loss_of(config: DetectorConfig) -> SegLoss:
+    """The segmentation loss term of ``config.bsm``."""
+    b = config.bsm
+    return SegLoss(num_classes=b.num_classes, kind=b.seg_loss, weight=b.seg_loss_weight, alpha=b.focal_alpha,
+                   gamma=b.focal_gamma)

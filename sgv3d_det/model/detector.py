@@ -19,13 +19,12 @@ import numpy as np
 import torch
 from torch import nn
 
-from sgv3d_det.config import DetectorConfig
-from sgv3d_det.data.targets import seg_labels_at_stride
+from sgv3d_det.config import BevGrid
 from sgv3d_det.model.bsm import BSM
 from sgv3d_det.model.head import CenterHead, Detections
 from sgv3d_det.model.height_net import HeightNet, camera_params
 from sgv3d_det.model.lift import HeightLift
-from sgv3d_det.model.seg_loss import segmentation_loss
+from sgv3d_det.model.seg_loss import SegLoss
 from sgv3d_det.model.voxel_pool import VoxelPool
 
 
@@ -42,15 +41,20 @@ class DetectorOutput:
 
 
 class Detector(nn.Module):
-    """Takes its parts; :func:`~sgv3d_det.model.build.build_detector` supplies a preset's."""
+    """Takes its parts and the few values no part holds: ``input_hw`` (H, W) of the network
+    input and the segmentation loss (None without a BSM);
+    :func:`~sgv3d_det.model.build.build_detector` supplies a preset's."""
 
     def __init__(self, backbone: nn.Module, fpn: nn.Module, height_net: HeightNet, bsm: BSM | None,
-                 lift: HeightLift, voxel_pool: VoxelPool, bev_encoder: nn.Module, head: CenterHead,
-                 config: DetectorConfig):
+                 lift: HeightLift, voxel_pool: VoxelPool, bev_encoder: nn.Module, head: CenterHead, *,
+                 input_hw: tuple[int, int], seg_loss: SegLoss | None = None):
         super().__init__()
+        if (bsm is None) != (seg_loss is None):
+            raise ValueError("a BSM needs its segmentation loss and a detector without one has none")
         self.backbone, self.fpn, self.height_net, self.bsm = backbone, fpn, height_net, bsm
         self.lift, self.voxel_pool, self.bev_encoder, self.head = lift, voxel_pool, bev_encoder, head
-        self.config = config
+        self.input_hw = tuple(input_hw)
+        self.seg_loss = seg_loss
         self.register_buffer("pixel_mean", torch.tensor(backbone.mean).reshape(1, 3, 1, 1), persistent=False)
         self.register_buffer("pixel_std", torch.tensor(backbone.std).reshape(1, 3, 1, 1), persistent=False)
 
@@ -98,25 +102,33 @@ class Detector(nn.Module):
     def loss(self, out: DetectorOutput, batch: dict) -> dict[str, torch.Tensor]:
         """Losses (each a scalar) and their sum under ``"total"``.
 
-        The segmentation labels are computed here, once per batch, from the input-resolution
-        ``batch["semantic"]`` (after any on-device pose augmentation) by the any-pixel rule of
-        :func:`~sgv3d_det.data.targets.seg_labels_at_stride`; rows without a mask contribute
-        zero. A batch with masks counts as a supervised step of the BSM.
+        The segmentation labels are computed once per batch (:class:`SegLoss`) from the
+        input-resolution ``batch["semantic"]``, after the on-device pose augmentation (which
+        must warp full-resolution pixels, so the labels cannot come from the dataset), by the
+        any-pixel rule of :func:`~sgv3d_det.data.targets.seg_labels_at_stride`; rows without
+        a mask contribute zero. A batch with masks counts as a supervised step of the BSM.
         """
         losses = self.head.loss(out.head, batch["heatmap"], batch["index"], batch["mask"], batch["regression"])
         if out.seg_logits is not None:
-            bsm = self.config.bsm
-            labels = seg_labels_at_stride(batch["semantic"], self.lift.stride, bsm.num_classes)
             logits = [out.seg_logits] + ([out.coarse_logits] if out.coarse_logits is not None else [])
-            seg = segmentation_loss(logits, labels, bsm.seg_loss, bsm.focal_alpha, bsm.focal_gamma)
-            losses["segmentation"] = seg * bsm.seg_loss_weight
+            losses["segmentation"] = self.seg_loss(logits, batch["semantic"], self.lift.stride)
             if self.training and bool(batch["has_mask"].any()):
                 self.bsm.count_supervised_step()
         losses["total"] = sum(losses.values())
         return losses
 
+    @property
+    def classes(self) -> tuple[str, ...]:
+        """Head classes (decoded labels index into these)."""
+        return self.head.config.classes
+
+    @property
+    def bev(self) -> BevGrid:
+        """The BEV grid of the head and the pooling."""
+        return self.head.grid
+
     def decode(self, out: DetectorOutput, score_threshold: float | None = None) -> list[Detections]:
-        """Per image: boxes (N, 7) in G, scores, labels (indices into ``config.head.classes``)."""
+        """Per image: boxes (N, 7) in G, scores, labels (indices into :attr:`classes`)."""
         return self.head.decode(out.head, score_threshold)
 
     @classmethod

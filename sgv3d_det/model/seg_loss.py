@@ -16,8 +16,12 @@ the same logits (as the official does).
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import torch
 import torch.nn.functional as F
+
+from sgv3d_det.data.targets import seg_labels_at_stride
 
 
 def _per_sample_mean(loss: torch.Tensor, known: torch.Tensor) -> torch.Tensor:
@@ -54,3 +58,20 @@ def segmentation_loss(logits: list[torch.Tensor], labels: torch.Tensor, kind: st
     else:
         raise ValueError(f"unknown segmentation loss {kind!r}")
     return torch.stack(per_scale).mean(dim=0).mean()
+
+
+@dataclass(frozen=True)
+class SegLoss:
+    """The segmentation loss term of the detector: labels from input-resolution semantic maps,
+    ``kind`` loss over the given scales, times ``weight`` (see :class:`~sgv3d_det.config.BsmConfig`)."""
+
+    num_classes: int
+    kind: str = "cross_entropy"
+    weight: float = 1.0
+    alpha: float = 0.25
+    gamma: float = 2.0
+
+    def __call__(self, logits: list[torch.Tensor], semantic: torch.Tensor, stride: int) -> torch.Tensor:
+        """logits: (B, C_s, h, w) per scale; semantic (B, H, W) int64 (-1 unknown) -> scalar."""
+        labels = seg_labels_at_stride(semantic, stride, self.num_classes)  # (B, h, w), computed once
+        return segmentation_loss(logits, labels, self.kind, self.alpha, self.gamma) * self.weight

@@ -28,11 +28,12 @@ def last_checkpoint(run) -> Path:
     return Path(run) / "checkpoints" / "last.pt"
 
 
-def save_checkpoint(path, model, optimizer, scheduler, step: int, epoch: int) -> None:
-    """Atomically write a checkpoint of ``model`` (unwrapped) and its training state."""
+def save_checkpoint(path, config, model, optimizer, scheduler, step: int, epoch: int) -> None:
+    """Atomically write a checkpoint of ``model`` (unwrapped, built from ``config``) and its
+    training state."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    state = {"format": CHECKPOINT_FORMAT, "version": __version__, "config": config_to_dict(model.config),
+    state = {"format": CHECKPOINT_FORMAT, "version": __version__, "config": config_to_dict(config),
              "model": model.state_dict(), "optimizer": optimizer.state_dict(),
              "scheduler": scheduler.state_dict(), "step": step, "epoch": epoch}
     tmp = path.with_name(path.name + ".tmp")

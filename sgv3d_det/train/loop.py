@@ -193,7 +193,7 @@ def _train_step(s: _Session, batch: dict) -> tuple[dict[str, float], float]:
 def _end_epoch(s: _Session, out: Path, epoch: int, metrics, last_loss: float) -> None:
     """Main process: checkpoint, epoch record, loss curve; then every process waits."""
     if s.info.is_main:
-        save_checkpoint(last_checkpoint(out), s.model, s.optimizer, s.scheduler, s.step, epoch + 1)
+        save_checkpoint(last_checkpoint(out), s.config, s.model, s.optimizer, s.scheduler, s.step, epoch + 1)
         metrics.write(json.dumps({"type": "epoch", "epoch": epoch + 1, "step": s.step, "loss": last_loss}) + "\n")
         metrics.flush()
         write_loss_png(out / "metrics.jsonl", out / "loss.png")

@@ -4,7 +4,8 @@ import importlib
 
 import pytest
 
-MODULES = ["sgv3d_det.presets", "sgv3d_det.data.augment", "sgv3d_det.data.targets"]
+MODULES = ["sgv3d_det.presets", "sgv3d_det.data.augment", "sgv3d_det.data.targets", "sgv3d_det.config",
+           "sgv3d_det.model.bsm"]
 
 
 @pytest.mark.parametrize("name", MODULES)

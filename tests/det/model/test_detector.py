@@ -50,7 +50,7 @@ def test_predict_notebook_api_checks_shapes():
     K, T = camera(size=(160, 96), focal=130.0)
     pred = model.predict(img, K, T, score_threshold=0.0)
     assert pred.boxes.shape[1] == 7 and len(pred.categories) == len(pred.scores)
-    assert all(c in model.config.head.classes for c in pred.categories)
+    assert all(c in model.classes for c in pred.categories)
     with pytest.raises(ValueError, match=r"K must have shape \(3, 3\)"):
         model.predict(img, K.reshape(-1), T)
 

@@ -17,7 +17,7 @@ def checkpoint(tmp_path_factory):
 
 def test_loads_for_prediction(checkpoint):
     model = Detector.from_checkpoint(checkpoint, device="cpu")
-    assert not model.training and model.config.image.width == 96
+    assert not model.training and model.input_hw == (64, 96)
 
 
 def test_other_preset_is_refused(checkpoint):
