@@ -22,10 +22,10 @@ from sgv3d_det.config import DetectorConfig, config_from_dict
 from sgv3d_det.data.dataset import ShardDataset, collate
 from sgv3d_det.data.pose_augment import apply_pose_augment
 from sgv3d_det.model.build import build_detector
-from sgv3d_det.model.pretrained import MissingWeightsError, check_backbone_weights  # noqa: F401 (re-exported)
+from sgv3d_det.model.pretrained import check_backbone_weights
 from sgv3d_det.train.checkpoint import last_checkpoint, load_model_state, read_checkpoint, save_checkpoint
 from sgv3d_det.train.curves import write_loss_png
-from sgv3d_det.train.ddp import (barrier, cleanup_distributed, device_for, mean_over_processes,
+from sgv3d_det.train.ddp import (DistInfo, barrier, cleanup_distributed, device_for, mean_over_processes,
                                  setup_distributed)
 
 
@@ -110,7 +110,8 @@ def train(shards, out, config: DetectorConfig, *, resume: bool = False, overwrit
     JSON object per step and per epoch) and ``out/loss.png``. With ``resume`` the run's
     stored config is used (only ``train.epochs`` is taken from ``config``).
     ``stop_after_epochs`` ends this invocation early (the run can be resumed). A backbone
-    that expects pretrained weights and has none raises :class:`MissingWeightsError`.
+    that expects pretrained weights and has none raises
+    :class:`~sgv3d_det.model.pretrained.MissingWeightsError` before anything is written.
     """
     out = Path(out)
     if not resume:
@@ -124,7 +125,7 @@ def train(shards, out, config: DetectorConfig, *, resume: bool = False, overwrit
             state = read_checkpoint(last_checkpoint(out))
             stored = config_from_dict(state["config"])
             config = replace(stored, train=replace(stored.train, epochs=config.train.epochs))
-        session = _build(shards, config, state, info, device)
+        session = _build(shards, config, state, info, device, source=last_checkpoint(out))
         return _run(session, out, progress, stop_after_epochs)
     finally:
         cleanup_distributed()
@@ -136,7 +137,7 @@ class _Session:
     :func:`_train_step`, saved by :func:`_end_epoch`."""
 
     config: DetectorConfig
-    info: object
+    info: DistInfo
     device: torch.device
     model: torch.nn.Module
     net: torch.nn.Module
@@ -149,8 +150,9 @@ class _Session:
     use_amp: bool
 
 
-def _build(shards, config: DetectorConfig, state: dict | None, info, device) -> _Session:
-    """Model (from the checkpoint ``state`` when resuming), data, optimiser and schedule."""
+def _build(shards, config: DetectorConfig, state: dict | None, info: DistInfo, device, source=None) -> _Session:
+    """Model (from the checkpoint ``state``, read from ``source``, when resuming), data,
+    optimiser and schedule."""
     tc = config.train
     dev = device_for(info, device)
     torch.manual_seed(tc.seed)
@@ -162,7 +164,7 @@ def _build(shards, config: DetectorConfig, state: dict | None, info, device) -> 
     scheduler = torch.optim.lr_scheduler.LambdaLR(optimizer, lr_lambda(total, tc.warmup_fraction))
     step, start_epoch = 0, 0
     if state is not None:
-        load_model_state(model, state, "the run's last checkpoint")
+        load_model_state(model, state, source)
         optimizer.load_state_dict(state["optimizer"])
         scheduler.load_state_dict(state["scheduler"])
         step, start_epoch = state["step"], state["epoch"]
