@@ -131,6 +131,7 @@ def main() -> None:
     ap.add_argument("--data", choices=["fixtures", "synth"], default="fixtures")
     ap.add_argument("--frames", type=int, default=16)
     ap.add_argument("--epochs", type=int, default=60)
+    ap.add_argument("--seed", type=int, default=0, help="training seed (initialisation, data order, augmentation)")
     ap.add_argument("--no-bsm", action="store_true")
     ap.add_argument("--seg-loss", choices=["cross_entropy", "focal"], help="default: the preset's")
     ap.add_argument("--seg-weight", type=float, help="segmentation loss weight (default: the preset's)")
@@ -145,7 +146,7 @@ def main() -> None:
     cfg = tiny()
     bsm = {k: v for k, v in dict(seg_loss=args.seg_loss, seg_loss_weight=args.seg_weight,
                                  seg_scales=args.seg_scales).items() if v is not None}
-    cfg = replace(cfg, train=replace(cfg.train, epochs=args.epochs), bsm=replace(cfg.bsm, enabled=not args.no_bsm, **bsm))
+    cfg = replace(cfg, train=replace(cfg.train, epochs=args.epochs, seed=args.seed), bsm=replace(cfg.bsm, enabled=not args.no_bsm, **bsm))
     if args.no_pose_aug:
         cfg = replace(cfg, augment=replace(cfg.augment, pose=replace(cfg.augment.pose, p=0.0, brightness_p=0.0)))
     t0 = time.perf_counter()

@@ -17,6 +17,11 @@ from sgv3d_det.train.checkpoint import CheckpointError, last_checkpoint, read_ch
 from sgv3d_det.train.loop import RunExistsError, train
 
 
+#: ``--seg-loss`` choices: our cross-entropy, or the official focal loss with its weight and two scales.
+SEG_LOSSES = {"cross_entropy": dict(seg_loss="cross_entropy", seg_loss_weight=1.0, seg_scales=1),
+              "focal": dict(seg_loss="focal", seg_loss_weight=500.0, seg_scales=2)}
+
+
 def build_config(preset: str, epochs, seed, batch_size, lr, no_bsm: bool, fg_threshold=None, *,
                  backbone_weights=None, scratch: bool = False, seg_loss=None, pose_aug: bool = True):
     """The preset's config with the command-line overrides applied (``backbone_weights``
@@ -27,7 +32,7 @@ def build_config(preset: str, epochs, seed, batch_size, lr, no_bsm: bool, fg_thr
     if fg_threshold is not None:
         cfg = replace(cfg, bsm=replace(cfg.bsm, fg_threshold=fg_threshold))
     if seg_loss is not None:
-        cfg = replace(cfg, bsm=replace(cfg.bsm, seg_loss=seg_loss))
+        cfg = replace(cfg, bsm=replace(cfg.bsm, **SEG_LOSSES[seg_loss]))
     if not pose_aug:
         cfg = replace(cfg, augment=replace(cfg.augment, pose=replace(cfg.augment.pose, p=0.0, brightness_p=0.0)))
     if backbone_weights is not None:
@@ -53,8 +58,9 @@ def build_config(preset: str, epochs, seed, batch_size, lr, no_bsm: bool, fg_thr
 @click.option("--backbone-weights", type=click.Path(exists=True, dir_okay=False),
               help="torchvision ImageNet ResNet .pth (e.g. resnet50-0676ba61.pth); required by r50 / r101.")
 @click.option("--from-scratch", is_flag=True, help="Train a preset that expects pretrained weights without them.")
-@click.option("--seg-loss", type=click.Choice(["cross_entropy", "focal"]),
-              help="BSM segmentation loss [default: the preset's].")
+@click.option("--seg-loss", type=click.Choice(sorted(SEG_LOSSES)),
+              help="BSM segmentation loss: cross_entropy (x 1, one scale) or focal (the official: "
+                   "alpha 0.25, gamma 2, x 500, two scales) [default: the preset's, cross_entropy].")
 @click.option("--no-pose-aug", is_flag=True, help="No camera-pose / brightness augmentation.")
 @click.option("--device", help="torch device (default: CUDA when available, else CPU).")
 @overwrite_option

@@ -72,11 +72,21 @@ def load_model_state(model, state: dict, path) -> None:
     load_strict(model, state["model"], f"{path} does not match its stored config", CheckpointError)
 
 
+def stored_config(state: dict, path):
+    """The :class:`~sgv3d_det.config.DetectorConfig` of a checkpoint; CheckpointError when it
+    does not fit this version's config (e.g. a checkpoint from before a field was renamed)."""
+    try:
+        return config_from_dict(state["config"])
+    except (TypeError, KeyError, ValueError) as exc:
+        raise CheckpointError(f"{path}: its stored config does not fit this version of sgv3d_det ({exc}); "
+                              "retrain with this version") from None
+
+
 def load_detector(path, device=None, preset: str | None = None):
     """A :class:`~sgv3d_det.model.detector.Detector` in eval mode from a checkpoint."""
     from sgv3d_det.model.build import build_detector
     state = read_checkpoint(path, preset)
-    model = build_detector(config=config_from_dict(state["config"]), load_weights=False)
+    model = build_detector(config=stored_config(state, path), load_weights=False)
     load_model_state(model, state, path)
     if device is None:
         device = "cuda" if torch.cuda.is_available() else "cpu"

@@ -18,12 +18,13 @@ from pathlib import Path
 
 import torch
 
-from sgv3d_det.config import DetectorConfig, config_from_dict
+from sgv3d_det.config import DetectorConfig
 from sgv3d_det.data.dataset import ShardDataset, collate
 from sgv3d_det.data.pose_augment import apply_pose_augment
 from sgv3d_det.model.build import build_detector
 from sgv3d_det.model.pretrained import check_backbone_weights
-from sgv3d_det.train.checkpoint import last_checkpoint, load_model_state, read_checkpoint, save_checkpoint
+from sgv3d_det.train.checkpoint import (last_checkpoint, load_model_state, read_checkpoint, save_checkpoint,
+                                       stored_config)
 from sgv3d_det.train.curves import write_loss_png
 from sgv3d_det.train.ddp import (DistInfo, barrier, cleanup_distributed, device_for, mean_over_processes,
                                  setup_distributed)
@@ -123,7 +124,7 @@ def train(shards, out, config: DetectorConfig, *, resume: bool = False, overwrit
         state = None
         if resume:
             state = read_checkpoint(last_checkpoint(out))
-            stored = config_from_dict(state["config"])
+            stored = stored_config(state, last_checkpoint(out))
             config = replace(stored, train=replace(stored.train, epochs=config.train.epochs))
         session = _build(shards, config, state, info, device, source=last_checkpoint(out))
         return _run(session, out, progress, stop_after_epochs)

@@ -96,6 +96,7 @@ def test_weights_of_another_depth_exit_2_naming_the_file(tmp_path):
 
 
 def test_from_scratch_and_ablation_options_reach_the_config():
-    cfg = build_config("r50", None, None, None, None, False, scratch=True, seg_loss="cross_entropy", pose_aug=False)
-    assert not cfg.backbone.expects_pretrained and cfg.bsm.seg_loss == "cross_entropy"
+    cfg = build_config("r50", None, None, None, None, False, scratch=True, seg_loss="focal", pose_aug=False)
+    assert not cfg.backbone.expects_pretrained
+    assert (cfg.bsm.seg_loss, cfg.bsm.seg_loss_weight, cfg.bsm.seg_scales) == ("focal", 500.0, 2)
     assert cfg.augment.pose.p == 0 and cfg.augment.pose.brightness_p == 0

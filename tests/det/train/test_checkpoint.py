@@ -42,3 +42,11 @@ def test_other_version_warns_and_foreign_file_fails(checkpoint, tmp_path):
     torch.save({"weights": 1}, tmp_path / "foreign.pt")
     with pytest.raises(CheckpointError, match="not an sgv3d_det checkpoint"):
         load_detector(tmp_path / "foreign.pt")
+
+
+def test_a_checkpoint_from_an_earlier_config_is_refused_with_the_reason(checkpoint, tmp_path):
+    state = torch.load(checkpoint, weights_only=False)
+    state["config"]["head"]["nms_distance_m"] = 1.0  # a field of the earlier config
+    torch.save(state, tmp_path / "old.pt")
+    with pytest.raises(CheckpointError, match="stored config does not fit this version.*nms_distance_m"):
+        load_detector(tmp_path / "old.pt")
