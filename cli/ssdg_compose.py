@@ -32,6 +32,7 @@ def command(rectified, backgrounds, out, t_iou, sources_per_image, images_per_ba
 
     Instances are accepted when their 2D IoU with every placed box is below --t-iou
     and their BEV footprint overlaps no placed object; they are pasted far to near.
+    Rectified rows without objects are left out (counted in the summary).
     Deterministic from --seed and each image's index.
     """
     options, json_mode = job_options_from(kwargs)
@@ -39,7 +40,10 @@ def command(rectified, backgrounds, out, t_iou, sources_per_image, images_per_ba
                            images_per_background=images_per_background, feather_px=feather_px,
                            harmonise=harmonise, image_format=image_format)
     try:
-        result = compose_shards(rectified, backgrounds, out, config, options)
+        result, plan = compose_shards(rectified, backgrounds, out, config, options)
     except ValueError as err:
         raise click.UsageError(str(err)) from None
-    report(result.summary, result.exit_code, json_mode)
+    summary = dict(result.summary, sources_without_objects=plan.sources_without_objects)
+    if plan.sources_without_objects:
+        summary["extra"] = f"{plan.sources_without_objects} sources without objects left out"
+    report(summary, result.exit_code, json_mode)

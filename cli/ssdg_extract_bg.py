@@ -26,7 +26,8 @@ def command(shards, out, max_frames, mask_objects, dilate_px, **kwargs):
 
     Each background is the per-pixel temporal median of up to --max-frames frames;
     with --mask-objects, pixels inside objects (projected 3D boxes, instance masks)
-    are left out of their pixel's median. Previews go to OUT/previews/<camera>.png.
+    are left out of their pixel's median. Previews go to OUT/_previews/<camera>.png (a folder that
+    shard readers skip).
     """
     options, json_mode = job_options_from(kwargs)
     config = BackgroundConfig(max_frames=max_frames, mask_objects=mask_objects, dilate_px=dilate_px)

@@ -2,7 +2,7 @@
 
 Work item = one camera. Its frames (sorted by sample id) are sampled evenly, decoded
 once into a :class:`~sgv3d_data.pipeline.background.FrameStack` and reduced by the
-(masked) temporal median. A PNG of each background goes to ``OUT/previews/<camera>.png``.
+(masked) temporal median. A PNG of each background goes to ``OUT/_previews/<camera>.png``.
 """
 from __future__ import annotations
 
@@ -23,7 +23,8 @@ from sgv3d_data.sample import Objects, Sample
 from sgv3d_data.shards.reader import ShardSet
 
 COMMAND = "ssdg extract-bg"
-PREVIEW_DIR = "previews"
+#: Preview PNGs live here inside OUT: shard readers (pyarrow, DuckDB, HF datasets) skip "_" folders.
+PREVIEW_DIR = "_previews"
 
 
 def object_pixels(sample: Sample, dilate_px: int) -> np.ndarray:
@@ -89,7 +90,7 @@ def camera_background(frames: list[RowLocation], config: BackgroundConfig) -> tu
 def extract_backgrounds(shards, out, config: BackgroundConfig, options: JobOptions) -> JobResult:
     """Write one background row per camera of ``shards`` to the shard set ``out``.
 
-    Also writes ``out/previews/<camera>.png``. Returns the job's result.
+    Also writes ``out/_previews/<camera>.png``. Returns the job's result.
     """
     by_camera: dict[str, list[RowLocation]] = defaultdict(list)
     for loc in row_index(ShardSet(shards)):

@@ -3,7 +3,8 @@
 Work items, in order: one per unusable rectified source (no instance mask, or a size
 other than its camera's background: each is rejected with the reason), one per
 background camera without sources (rejected), then ``images_per_background`` images per
-camera with sources. Image j of a camera draws its sources and shuffles its candidates
+camera with sources. Sources without objects (a frame where the teacher found nothing)
+would fill source slots with nothing: they are left out of the pools and counted. Image j of a camera draws its sources and shuffles its candidates
 with the item's generator, so it depends only on ``--seed`` and its index.
 """
 from __future__ import annotations
@@ -36,10 +37,26 @@ class ComposeItem:
     problem: str = ""
 
 
-def plan_items(sources: list[RowLocation], backgrounds: dict[str, Sample], config: ComposeConfig):
+@dataclass(frozen=True)
+class ComposePlan:
+    """What ``ssdg compose`` makes.
+
+    Attributes:
+        items: the work items, in order (see the module docstring).
+        pools: the usable sources of each camera.
+        sources_without_objects: rectified rows left out because they hold no object.
+    """
+
+    items: list[ComposeItem]
+    pools: dict[str, list[RowLocation]]
+    sources_without_objects: int
+
+
+def plan_items(sources: list[RowLocation], backgrounds: dict[str, Sample], config: ComposeConfig) -> ComposePlan:
     """The work items and the usable sources per camera (see the module docstring)."""
     items: list[ComposeItem] = []
     pools: dict[str, list[RowLocation]] = defaultdict(list)
+    without_objects = 0
     for loc in sources:
         bg = backgrounds.get(loc.camera_id)
         if bg is None:
@@ -52,16 +69,18 @@ def plan_items(sources: list[RowLocation], backgrounds: dict[str, Sample], confi
             items.append(ComposeItem(loc.camera_id, where=loc.sample_id,
                                      problem=f"source is {loc.width}x{loc.height} but the background of camera "
                                              f"{loc.camera_id!r} is {bg.width}x{bg.height}"))
+        elif loc.num_objects == 0:
+            without_objects += 1
         else:
             pools[loc.camera_id].append(loc)
     for cam in sorted(backgrounds):
         if not pools[cam]:
             items.append(ComposeItem(cam, where=backgrounds[cam].sample_id,
-                                     problem=f"no usable rectified sources for camera {cam!r}"))
+                                     problem=f"no usable rectified sources with objects for camera {cam!r}"))
             continue
         n = config.images_per_background or -(-len(pools[cam]) // config.sources_per_image)
         items += [ComposeItem(cam, index=j) for j in range(n)]
-    return items, dict(pools)
+    return ComposePlan(items, dict(pools), without_objects)
 
 
 def layer_of(sample: Sample) -> SourceLayer:
@@ -116,10 +135,12 @@ def compose_image(background: Sample, sources: list[Sample], config: ComposeConf
     )
 
 
-def compose_shards(rectified, backgrounds_path, out, config: ComposeConfig, options: JobOptions) -> JobResult:
+def compose_shards(rectified, backgrounds_path, out, config: ComposeConfig,
+                   options: JobOptions) -> tuple[JobResult, ComposePlan]:
     """Compose images from the rectified shard set onto each background; write ``out``."""
     backgrounds = load_backgrounds(backgrounds_path)
-    items, pools = plan_items(row_index(ShardSet(rectified)), backgrounds, config)
+    plan = plan_items(row_index(ShardSet(rectified)), backgrounds, config)
+    pools = plan.pools
     decoded: dict[str, np.ndarray] = {}  # per worker process: each background is decoded once
 
     def process(item: ComposeItem, ctx) -> list[Sample]:
@@ -137,5 +158,6 @@ def compose_shards(rectified, backgrounds_path, out, config: ComposeConfig, opti
                  "sources_per_image": config.sources_per_image,
                  "images_per_background": config.images_per_background, "feather_px": config.feather_px,
                  "harmonise": config.harmonise, "image_format": config.image_format}
-    return run_shard_job(out, items, process, options=options, command=COMMAND, arguments=arguments,
-                         describe=lambda it: it.where or f"{it.camera_id} image {it.index}")
+    result = run_shard_job(out, plan.items, process, options=options, command=COMMAND, arguments=arguments,
+                           describe=lambda it: it.where or f"{it.camera_id} image {it.index}")
+    return result, plan

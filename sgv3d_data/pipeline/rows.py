@@ -30,6 +30,7 @@ class RowLocation:
         width, height: image size in pixels.
         camera_height: metres.
         has_instance_mask: whether the row stores an instance mask.
+        num_objects: number of objects (labels) of the row.
     """
 
     file: str
@@ -42,6 +43,7 @@ class RowLocation:
     height: int
     camera_height: float
     has_instance_mask: bool
+    num_objects: int
 
 
 _INDEX_COLUMNS = ["sample_id", "camera_id", "kind", "width", "height", "camera_height"]
@@ -53,12 +55,13 @@ def row_index(shards: ShardSet) -> list[RowLocation]:
     for path in shards.files:
         pf = pq.ParquetFile(path)
         for g in range(pf.num_row_groups):
-            table = pf.read_row_group(g, columns=_INDEX_COLUMNS + ["instance_mask"])
+            table = pf.read_row_group(g, columns=_INDEX_COLUMNS + ["instance_mask", "objects"])
             has_mask = pc.invert(pc.is_null(table.column("instance_mask"))).to_pylist()
+            num_objects = pc.fill_null(pc.list_value_length(table.column("objects")), 0).to_pylist()
             cols = [table.column(c).to_pylist() for c in _INDEX_COLUMNS]
-            for r, values in enumerate(zip(*cols, has_mask)):
-                sid, cam, kind, w, h, ch, m = values
-                out.append(RowLocation(str(path), g, r, sid, cam, kind, int(w), int(h), float(ch), bool(m)))
+            for r, values in enumerate(zip(*cols, has_mask, num_objects)):
+                sid, cam, kind, w, h, ch, m, n = values
+                out.append(RowLocation(str(path), g, r, sid, cam, kind, int(w), int(h), float(ch), bool(m), int(n)))
     return out
 
 

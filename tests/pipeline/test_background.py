@@ -86,7 +86,7 @@ def test_extract_bg_command_masked_median_removes_a_stopped_truck(tmp_path):
         assert row.kind == "background" and row.camera_id == "cam0" and len(row.objects) == 0
         assert np.allclose(row.cam_from_ground, CAM.cam_from_ground)
         assert row.provenance["frames"] == [f"f{t:03d}" for t in range(10)]
-        assert (out / "previews" / "cam0.png").exists()
+        assert (out / "_previews" / "cam0.png").exists()
         results[flag] = decode_rgb(row.image)
     truck = render(CAM, [[19.0, -2.5, 1.5, 7.0, 2.4, 3.0, -0.1]], [(30, 40, 220)])[1] > 0
     burnt_plain = (np.abs(results["--no-mask-objects"].astype(int) - empty).max(-1) > 10)[truck].mean()

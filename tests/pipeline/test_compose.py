@@ -197,3 +197,19 @@ def test_compose_rejects_bad_inputs_and_finishes_the_rest(tmp_path):
     composed = list(ShardSet(out))
     assert len(composed) == 2
     assert not any(o.startswith(("nomask", "wrongsize")) for s in composed for o in s.objects.origin)
+
+
+def test_compose_plans_only_sources_with_objects(tmp_path):
+    rows = rectified_rows()
+    empty = [toy_sample(f"empty{i}", CAM, [], [], kind="rectified", with_instance_mask=True) for i in range(5)]
+    rect = write_shard_set(tmp_path / "rect", rows + empty)
+    bg = write_shard_set(tmp_path / "bg", [toy_sample("background@cam0", CAM, [], [], kind="background")])
+    out = tmp_path / "out"
+    res = CliRunner().invoke(ssdg, ["compose", str(rect), str(bg), str(out), "--quiet", "--json"])
+    assert res.exit_code == 0, res.output
+    summary = json.loads(res.output)
+    assert summary["sources_without_objects"] == 5
+    assert summary["rows"] == -(-len(rows) // 3)  # one image per N_s sources *with objects*
+    for row in ShardSet(out):
+        assert not any(s.startswith("empty") for s in row.provenance["sources"])
+        assert len(row.objects) > 0

@@ -26,14 +26,18 @@ def test_empty_rows_through_the_chain(tmp_path):
         ["extract-bg", tmp_path / "pseudo", tmp_path / "bg"],
         ["segment", tmp_path / "pseudo", tmp_path / "masked", "--segmenter", "bgdiff", "--backgrounds", tmp_path / "bg"],
         ["rectify", tmp_path / "masked", tmp_path / "bg", tmp_path / "rect", "--include-own-camera"],
-        ["compose", tmp_path / "rect", tmp_path / "bg", tmp_path / "composed", "--images-per-background", "2"],
     ]
     for args in steps:
         res = runner.invoke(ssdg, [str(a) for a in args] + ["--quiet", "--json"])
         assert res.exit_code == 0, (args[0], res.output)
         assert json.loads(res.output)["rejected"] == 0
-    composed = list(ShardSet(tmp_path / "composed"))
-    assert len(composed) == 2 and all(len(s.objects) == 0 for s in composed)
-    assert not decode_instance_mask(composed[0].instance_mask).any()
+    # Compose plans only sources with objects: none here, so the camera has nothing to compose from.
+    res = runner.invoke(ssdg, ["compose", str(tmp_path / "rect"), str(tmp_path / "bg"), str(tmp_path / "composed"),
+                               "--images-per-background", "2", "--quiet", "--json"])
+    assert res.exit_code == 1, res.output
+    summary = json.loads(res.output)
+    assert summary["sources_without_objects"] == 3 and summary["rows"] == 0 and summary["rejected"] == 1
+    (reject,) = map(json.loads, (tmp_path / "composed" / "_rejected.jsonl").read_text().splitlines())
+    assert "no usable rectified sources" in reject["reason"]
     assert all(np.array_equal(decode_instance_mask(s.instance_mask), np.zeros((CAM.height, CAM.width)))
                for s in ShardSet(tmp_path / "masked"))
