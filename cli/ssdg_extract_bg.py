@@ -19,18 +19,27 @@ from sgv3d_data.pipeline.background_step import extract_backgrounds
               help="Leave pixels inside labelled or pseudo-labelled objects out of the median.")
 @click.option("--dilate-px", type=click.IntRange(min=0), default=3, show_default=True,
               help="Grow object masks by this many pixels.")
+@click.option("--mask-score", type=click.FloatRange(0.0, 1.0), default=0.0, show_default=True,
+              help="Mask only objects scoring at least this (e.g. a teacher's detections below T_conf too, "
+                   "from `sgv3d predict --format shards`).")
+@click.option("--fill/--no-fill", default=True, show_default=True,
+              help="Fill never-free pixels and shadows next to objects from the surrounding road.")
+@click.option("--shadow-band", type=click.FloatRange(0.0, 0.5, max_open=True), default=0.03, show_default=True,
+              help="Width of the shadow band around objects, as a fraction of the image width.")
 @job_options
 @fail_on_existing_output
-def command(shards, out, max_frames, mask_objects, dilate_px, **kwargs):
+def command(shards, out, max_frames, mask_objects, dilate_px, mask_score, fill, shadow_band, **kwargs):
     """Extract the empty background of each camera in SHARDS into the shard set OUT.
 
     Each background is the per-pixel temporal median of up to --max-frames frames;
     with --mask-objects, pixels inside objects (projected 3D boxes, instance masks)
-    are left out of their pixel's median. Previews go to OUT/_previews/<camera>.png (a folder that
+    are left out of their pixel's median, and with --fill, pixels never free and
+    shadows next to objects are filled from the surrounding road. Previews go to OUT/_previews/<camera>.png (a folder that
     shard readers skip).
     """
     options, json_mode = job_options_from(kwargs)
-    config = BackgroundConfig(max_frames=max_frames, mask_objects=mask_objects, dilate_px=dilate_px)
+    config = BackgroundConfig(max_frames=max_frames, mask_objects=mask_objects, dilate_px=dilate_px,
+                              mask_score=mask_score, fill=fill, shadow_band=shadow_band)
     try:
         result = extract_backgrounds(shards, out, config, options)
     except ValueError as err:

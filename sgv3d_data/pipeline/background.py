@@ -11,7 +11,10 @@ this is the usual median; for even n it is the smaller middle value, so the resu
 always one of the observed values.
 
 Masked median: pixels inside an object in a frame are left out of that pixel's median;
-a pixel never free falls back to the plain median of all its values.
+a pixel never free falls back to the plain median of all its values. With a *shadow
+band* (the pixels within some distance of a frame's objects, where their shadows fall)
+a second, looser median leaves the band out too; :mod:`sgv3d_data.pipeline.background_fill`
+combines the two and fills what neither can see from the surrounding road.
 """
 from __future__ import annotations
 
@@ -34,12 +37,20 @@ class BackgroundConfig:
         max_frames: at most this many frames per camera, sampled evenly over its sequence.
         mask_objects: leave pixels inside labelled / pseudo-labelled objects out of the median.
         dilate_px: grow each object's mask by this many pixels before masking.
+        mask_score: mask only objects with at least this score (0 = every object).
+        fill: fill never-free pixels and shadows in the band next to objects from the
+            surrounding road (needs ``mask_objects``; see ``background_fill``).
+        shadow_band: width of the shadow band around each frame's object mask, as a
+            fraction of the image width (0.03: 19 px at 640 wide).
         band_bytes: working-set budget of one band of the median (bytes).
     """
 
     max_frames: int = 200
     mask_objects: bool = True
     dilate_px: int = 3
+    mask_score: float = 0.0
+    fill: bool = True
+    shadow_band: float = 0.03
     band_bytes: int = DEFAULT_BAND_BYTES
 
     def __post_init__(self):
@@ -47,6 +58,18 @@ class BackgroundConfig:
             raise ValueError(f"max_frames must be >= 1, got {self.max_frames}")
         if self.dilate_px < 0:
             raise ValueError(f"dilate_px must be >= 0, got {self.dilate_px}")
+        if not 0.0 <= self.mask_score <= 1.0:
+            raise ValueError(f"mask_score must be in [0, 1], got {self.mask_score}")
+        if not 0.0 <= self.shadow_band < 0.5:
+            raise ValueError(f"shadow_band must be in [0, 0.5), got {self.shadow_band}")
+
+    def shadow_band_px(self, width: int) -> int:
+        """The shadow band's width in pixels for images ``width`` pixels wide.
+
+        >>> BackgroundConfig().shadow_band_px(640)
+        19
+        """
+        return int(self.shadow_band * width)
 
 
 def evenly_sampled(count: int, max_count: int) -> np.ndarray:
@@ -60,11 +83,16 @@ def evenly_sampled(count: int, max_count: int) -> np.ndarray:
     return np.unique(np.round(np.linspace(0, count - 1, max_count)).astype(int))
 
 
-class FrameStack:
-    """Frames (T, H, W, 3) uint8 and object masks (T, H, W) bool in temporary files on disk.
+#: Codes of the stored masks: a pixel is free, in the shadow band of an object, or inside one.
+FREE, SHADOW_BAND, OBJECT = 0, 1, 2
 
-    ``with FrameStack(T, H, W, with_masks=True) as stack: stack.put(t, frame, mask)``;
-    :meth:`band` reads rows ``r0:r1`` of every frame back. Plain file I/O (``os.pwrite`` /
+
+class FrameStack:
+    """Frames (T, H, W, 3) uint8 and mask codes (T, H, W) uint8 in temporary files on disk.
+
+    ``with FrameStack(T, H, W, with_masks=True) as stack: stack.put(t, frame, mask, shadow)``;
+    :meth:`band` reads rows ``r0:r1`` of every frame back. Each pixel's code is
+    ``OBJECT`` inside the object mask, else ``SHADOW_BAND`` inside the shadow band, else ``FREE``. Plain file I/O (``os.pwrite`` /
     ``os.preadv``) rather than a memory map, so the data never counts toward the
     process's resident memory; only the band being reduced does. The files are removed
     on exit.
@@ -75,21 +103,27 @@ class FrameStack:
         root = Path(self._dir.name)
         self.shape = (frames, height, width)
         self.with_masks = with_masks
+        self.with_shadow_bands = False  # set by the first put() with a shadow band
         self._frames = os.open(root / "frames.u8", os.O_RDWR | os.O_CREAT, 0o600)
         self._masks = os.open(root / "masks.u8", os.O_RDWR | os.O_CREAT, 0o600) if with_masks else None
 
-    def put(self, t: int, frame: np.ndarray, mask: np.ndarray | None = None) -> None:
-        """Store frame ``t`` (H, W, 3) uint8 and, with masks, its object mask (H, W) bool."""
+    def put(self, t: int, frame: np.ndarray, mask: np.ndarray | None = None, shadow: np.ndarray | None = None) -> None:
+        """Store frame ``t`` (H, W, 3) uint8 and, with masks, its object mask and shadow band (H, W) bool."""
         _, h, w = self.shape
         if frame.shape != (h, w, 3) or frame.dtype != np.uint8:
             raise ValueError(f"frame {t} is {frame.shape} {frame.dtype}, expected {(h, w, 3)} uint8")
         os.pwrite(self._frames, np.ascontiguousarray(frame).data, t * h * w * 3)
         if self._masks is not None:
-            m = np.zeros((h, w), np.uint8) if mask is None else np.ascontiguousarray(mask, dtype=np.uint8)
-            os.pwrite(self._masks, m.data, t * h * w)
+            code = np.zeros((h, w), np.uint8)
+            if shadow is not None:
+                code[shadow] = SHADOW_BAND
+                self.with_shadow_bands = True
+            if mask is not None:
+                code[mask] = OBJECT
+            os.pwrite(self._masks, code.data, t * h * w)
 
     def band(self, r0: int, r1: int) -> tuple[np.ndarray, np.ndarray | None]:
-        """Rows ``r0:r1`` of every frame: ``(frames (T, b, W, 3) uint8, masks (T, b, W) bool or None)``."""
+        """Rows ``r0:r1`` of every frame: ``(frames (T, b, W, 3) uint8, mask codes (T, b, W) uint8 or None)``."""
         t, h, w = self.shape
         frames = np.empty((t, r1 - r0, w, 3), np.uint8)
         masks = np.empty((t, r1 - r0, w), np.uint8) if self._masks is not None else None
@@ -97,7 +131,7 @@ class FrameStack:
             os.preadv(self._frames, [frames[i].data], (i * h + r0) * w * 3)
             if masks is not None:
                 os.preadv(self._masks, [masks[i].data], (i * h + r0) * w)
-        return frames, None if masks is None else masks.view(bool)
+        return frames, masks
 
     def __enter__(self) -> "FrameStack":
         return self
@@ -150,12 +184,16 @@ class BackgroundEstimate:
     """A background and how it was obtained.
 
     Attributes:
-        image: (H, W, 3) uint8 RGB.
+        image: (H, W, 3) uint8 RGB, the (masked) median.
         free_frames: (H, W) number of frames in which each pixel was free of objects (T without masks).
+        loose_image: (H, W, 3) uint8 median leaving shadow bands out too (None without masks).
+        loose_free_frames: (H, W) frames in which each pixel was free of objects and their bands.
     """
 
     image: np.ndarray
     free_frames: np.ndarray
+    loose_image: np.ndarray | None = None
+    loose_free_frames: np.ndarray | None = None
 
     @property
     def never_free_fraction(self) -> float:
@@ -167,17 +205,25 @@ def temporal_median(stack: FrameStack, *, use_masks: bool = True, band_bytes: in
     """Per-pixel lower median over time of ``stack``, masked where the stack has masks and ``use_masks``.
 
     Works on bands of image rows: each band (T, b, W, 3) is read from disk and reduced
-    by :func:`lower_median_uint8`.
+    by :func:`lower_median_uint8`; masked, twice: leaving out ``OBJECT`` pixels, and
+    leaving out ``OBJECT`` and ``SHADOW_BAND`` pixels (the loose median, when the stack
+    has shadow bands).
     """
     t, h, w = stack.shape
     masked = use_masks and stack.with_masks
+    with_loose = masked and stack.with_shadow_bands
     out = np.empty((h, w, 3), np.uint8)
     free_frames = np.full((h, w), t, np.int64)
+    loose = np.empty((h, w, 3), np.uint8) if with_loose else None
+    loose_free = np.full((h, w), t, np.int64) if with_loose else None
     rows = _band_rows(t, w, band_bytes)
     for r0 in range(0, h, rows):
         r1 = min(h, r0 + rows)
-        band, masks = stack.band(r0, r1)  # (T, b, W, 3), (T, b, W)
-        free = ~masks[..., None] if masked else None  # (T, b, W, 1)
+        band, codes = stack.band(r0, r1)  # (T, b, W, 3), (T, b, W)
+        free = (codes < OBJECT)[..., None] if masked else None  # (T, b, W, 1)
         out[r0:r1], n = lower_median_uint8(band, free)
         free_frames[r0:r1] = n[..., 0]
-    return BackgroundEstimate(out, free_frames)
+        if with_loose:
+            loose[r0:r1], n = lower_median_uint8(band, (codes == FREE)[..., None])
+            loose_free[r0:r1] = n[..., 0]
+    return BackgroundEstimate(out, free_frames, loose, loose_free)

@@ -1,8 +1,10 @@
 """``ssdg extract-bg``: one ``kind=background`` row per camera from a shard set of frames.
 
 Work item = one camera. Its frames (sorted by sample id) are sampled evenly, decoded
-once into a :class:`~sgv3d_data.pipeline.background.FrameStack` and reduced by the
-(masked) temporal median. A PNG of each background goes to ``OUT/_previews/<camera>.png``.
+once into a :class:`~sgv3d_data.pipeline.background.FrameStack` with each frame's
+object mask and shadow band, reduced by the (masked) temporal median, and its ghosts
+(never-free pixels, shadows of standing objects) filled by
+:func:`~sgv3d_data.pipeline.background_fill.fill_ghosts`. A PNG of each background goes to ``OUT/_previews/<camera>.png``.
 """
 from __future__ import annotations
 
@@ -16,6 +18,7 @@ from sgv3d_data.atomic import write_bytes_atomic
 from sgv3d_data.imageio import encode_rgb
 from sgv3d_data.jobs import JobOptions, JobResult, Rejected, run_shard_job
 from sgv3d_data.pipeline.background import BackgroundConfig, FrameStack, evenly_sampled, temporal_median
+from sgv3d_data.pipeline.background_fill import fill_ghosts
 from sgv3d_data.pipeline.common import decoded_image, decoded_instance_mask, decoded_valid_mask, safe_file_stem
 from sgv3d_data.pipeline.masks import hull_masks
 from sgv3d_data.pipeline.rows import RowLocation, read_row, row_index
@@ -27,17 +30,20 @@ COMMAND = "ssdg extract-bg"
 PREVIEW_DIR = "_previews"
 
 
-def object_pixels(sample: Sample, dilate_px: int) -> np.ndarray:
+def object_pixels(sample: Sample, dilate_px: int, min_score: float = 0.0) -> np.ndarray:
     """(H, W) bool pixels of ``sample`` not to use for its background.
 
-    The union of its objects' projected-cuboid hulls, its instance mask (when stored)
-    and its invalid (rectified-border) pixels, grown by ``dilate_px``.
+    The union of the projected-cuboid hulls of its objects scoring at least ``min_score``,
+    their pixels in its instance mask (when stored) and its invalid (rectified-border)
+    pixels, grown by ``dilate_px``.
     """
     h, w = sample.height, sample.width
-    mask = hull_masks(sample.camera, sample.objects.boxes).any(axis=0) if len(sample.objects) else np.zeros((h, w), bool)
+    chosen = np.flatnonzero(np.asarray(sample.objects.score) >= min_score)
+    boxes = np.asarray(sample.objects.boxes).reshape(-1, 7)[chosen]
+    mask = hull_masks(sample.camera, boxes).any(axis=0) if len(boxes) else np.zeros((h, w), bool)
     instance = decoded_instance_mask(sample)
     if instance is not None:
-        mask |= instance > 0
+        mask |= np.isin(instance, chosen + 1)
     mask |= ~decoded_valid_mask(sample)
     if dilate_px > 0 and mask.any():
         kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * dilate_px + 1, 2 * dilate_px + 1))
@@ -45,8 +51,20 @@ def object_pixels(sample: Sample, dilate_px: int) -> np.ndarray:
     return mask
 
 
+def shadow_band(mask: np.ndarray, width_px: int) -> np.ndarray:
+    """(H, W) bool pixels within ``width_px`` (Euclidean) of ``mask`` (H, W) bool, outside it."""
+    if width_px <= 0 or not mask.any():
+        return np.zeros_like(mask)
+    dist = cv2.distanceTransform((~mask).astype(np.uint8), cv2.DIST_L2, 5)  # distance to the nearest mask pixel
+    return (dist <= width_px) & ~mask
+
+
 def camera_background(frames: list[RowLocation], config: BackgroundConfig) -> tuple[Sample, float]:
-    """The background row of one camera's frames and the share of pixels never free of objects."""
+    """The background row of one camera's frames and the share of pixels never free of objects.
+
+    With ``config.fill`` (and masks), never-free pixels and shadows next to objects are
+    filled from the surrounding road; the filled share goes to the provenance.
+    """
     chosen = [frames[i] for i in evenly_sampled(len(frames), config.max_frames)]
     first = read_row(chosen[0])
     h, w = first.height, first.width
@@ -54,21 +72,25 @@ def camera_background(frames: list[RowLocation], config: BackgroundConfig) -> tu
         if (loc.width, loc.height) != (w, h):
             raise Rejected(loc.sample_id, f"frame is {loc.width}x{loc.height} but camera {first.camera_id!r} "
                            f"frame {first.sample_id!r} is {w}x{h}")
+    fill = config.mask_objects and config.fill
+    band_px = config.shadow_band_px(w) if fill else 0
     with FrameStack(len(chosen), h, w, with_masks=config.mask_objects) as stack:
         for t, loc in enumerate(chosen):
             sample = read_row(loc)
             try:
                 image = decoded_image(sample)
-                mask = object_pixels(sample, config.dilate_px) if config.mask_objects else None
+                mask = object_pixels(sample, config.dilate_px, config.mask_score) if config.mask_objects else None
             except ValueError as err:
                 raise Rejected(loc.sample_id, str(err)) from None
-            stack.put(t, image, mask)
+            stack.put(t, image, mask, shadow_band(mask, band_px) if band_px else None)
         estimate = temporal_median(stack, use_masks=config.mask_objects, band_bytes=config.band_bytes)
+    filled = fill_ghosts(estimate) if fill else None
+    background = estimate.image if filled is None else filled.image
     row = Sample(
         sample_id=f"background@{first.camera_id}",
         camera_id=first.camera_id,
         kind="background",
-        image=encode_rgb(estimate.image, "png"),
+        image=encode_rgb(background, "png"),
         image_format="png",
         width=w,
         height=h,
@@ -81,7 +103,12 @@ def camera_background(frames: list[RowLocation], config: BackgroundConfig) -> tu
             "max_frames": config.max_frames,
             "mask_objects": config.mask_objects,
             "dilate_px": config.dilate_px,
+            "mask_score": config.mask_score,
+            "fill": fill,
+            "shadow_band_px": band_px,
             "never_free_fraction": estimate.never_free_fraction,
+            "filled_fraction": 0.0 if filled is None else filled.filled_fraction,
+            "loose_median_fraction": 0.0 if filled is None else float(filled.from_loose.mean()),
         },
     )
     return row, estimate.never_free_fraction
@@ -107,6 +134,7 @@ def extract_backgrounds(shards, out, config: BackgroundConfig, options: JobOptio
         return [row]
 
     arguments = {"shards": str(shards), "max_frames": config.max_frames, "mask_objects": config.mask_objects,
-                 "dilate_px": config.dilate_px}
+                 "dilate_px": config.dilate_px, "mask_score": config.mask_score, "fill": config.fill,
+                 "shadow_band": config.shadow_band}
     return run_shard_job(out, cameras, process, options=options, command=COMMAND, arguments=arguments,
                          describe=lambda cam: f"camera {cam}")

@@ -10,6 +10,7 @@ from click.testing import CliRunner
 from sgv3d_cli.ssdg import ssdg
 from sgv3d_data.imageio import decode_rgb
 from sgv3d_data.pipeline.background import BackgroundConfig, FrameStack, evenly_sampled, temporal_median
+from sgv3d_data.pipeline.background_step import object_pixels, shadow_band
 from sgv3d_data.shards.reader import ShardSet
 from tests.shard_fixtures import write_shard_set
 
@@ -111,3 +112,25 @@ def test_extract_bg_rejects_a_camera_with_frames_of_two_sizes(tmp_path):
 def test_background_config_validates():
     with pytest.raises(ValueError, match="max_frames"):
         BackgroundConfig(max_frames=0)
+
+
+def test_object_pixels_masks_only_objects_scoring_at_least_mask_score():
+    boxes = [[19.0, -2.5, 0.75, 4.2, 1.8, 1.5, 0.0], [30.0, 3.0, 0.75, 4.2, 1.8, 1.5, 0.0]]
+    sample = toy_sample("s", CAM, boxes, [(200, 30, 30), (30, 200, 30)], with_instance_mask=True)
+    objects = sample.objects.select([0, 1])
+    objects.score = np.array([0.9, 0.3])
+    sample = sample.with_changes(objects=objects)
+    hulls = [render(CAM, [b], [(1, 1, 1)])[1] > 0 for b in boxes]
+    everything = object_pixels(sample, 0)
+    confident = object_pixels(sample, 0, min_score=0.5)
+    assert everything[hulls[0]].all() and everything[hulls[1]].all()
+    assert confident[hulls[0]].all() and not confident[hulls[1] & ~hulls[0]].any()
+
+
+def test_shadow_band_is_the_ring_around_the_mask():
+    mask = np.zeros((40, 50), bool)
+    mask[10:20, 10:20] = True
+    band = shadow_band(mask, 5)
+    assert not (band & mask).any()
+    assert band[15, 24] and band[15, 5] and not band[15, 26] and not band[30, 15]
+    assert not shadow_band(mask, 0).any()

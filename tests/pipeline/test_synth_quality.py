@@ -11,8 +11,9 @@ import pytest
 
 from sgv3d_data.geometry.boxes import bev_footprints, box_corners
 from sgv3d_data.imageio import decode_rgb, decode_valid_mask
-from sgv3d_data.pipeline.background import FrameStack, temporal_median
-from sgv3d_data.pipeline.background_step import object_pixels
+from sgv3d_data.pipeline.background import BackgroundConfig, FrameStack, temporal_median
+from sgv3d_data.pipeline.background_fill import fill_ghosts
+from sgv3d_data.pipeline.background_step import object_pixels, shadow_band
 from sgv3d_data.pipeline.compose import ComposeConfig, SourceLayer, compose_layers
 from sgv3d_data.pipeline.masks import hull_masks, object_depths
 from sgv3d_data.pipeline.overlap import box_iou, footprints_overlap
@@ -138,3 +139,31 @@ def test_compose_invariants_on_synth(traffic):
         assert (box_iou(placed_boxes[k], np.delete(placed_boxes, k, 0)) < config.t_iou).all()
     untouched = comp.instance == 0
     assert np.array_equal(comp.image[untouched], background[untouched])
+
+
+def test_filled_background_removes_a_vehicle_that_never_moves_and_its_shadow():
+    # The parked car stands through every frame: the masked median keeps it (never free), the fill removes it.
+    scene = make_scene(1, domain="source", seed=2, width=W, height=H, frames=FRAMES,
+                       traffic=TrafficConfig(stopped_vehicle_fraction=1.0))
+    renderer = SceneRenderer(scene)
+    frames = [renderer.render(t) for t in range(FRAMES)]
+    truth = renderer.background.image(scene.look).astype(int)
+    car = np.zeros((H, W), bool)
+    for f in frames:
+        car |= np.isin(f.instance, [k + 1 for k, o in enumerate(f.objects) if o.track_id == scene.traffic.parked])
+    band_px = BackgroundConfig().shadow_band_px(W)
+    with FrameStack(len(frames), H, W, with_masks=True) as stack:
+        for t, f in enumerate(frames):
+            mask = object_pixels(frame_sample(f, f"f{t}", "scene1"), 3)
+            stack.put(t, f.image, mask, shadow_band(mask, band_px))
+        estimate = temporal_median(stack)
+    filled = fill_ghosts(estimate)
+    # Measured: car pixels more than 60 levels off 96 % -> 6 %, their PSNR 8.1 -> 19.3 dB (the car
+    # stands over kerb, pavement and grass, which inpainting blends), the whole image 23.7 -> 31.6 dB.
+    ghost = {name: (np.abs(image.astype(int) - truth).max(-1) > 60)[car].mean() for name, image in
+             (("median", estimate.image), ("filled", filled.image))}
+    assert ghost["median"] > 0.9 and ghost["filled"] < 0.1
+    truth = truth.astype(np.uint8)
+    assert psnr(filled.image, truth, car) > psnr(estimate.image, truth, car) + 8
+    assert psnr(filled.image, truth) > psnr(estimate.image, truth) + 5
+    assert filled.filled[car].mean() > 0.9 and filled.filled_fraction < 0.1
