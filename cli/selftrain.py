@@ -5,7 +5,7 @@
     backgrounds/labeled        ssdg extract-bg L      (masked by the labels)
     labeled-masked             ssdg segment L --backgrounds backgrounds/labeled
     round-0/teacher            sgv3d train labeled-masked            (the first teacher)
-    round-k/predictions        sgv3d predict teacher U --format kitti
+    round-k/predictions        sgv3d predict teacher U --format kitti --fine-classes
     round-k/pseudo             ssdg pseudo-label U predictions --t-conf
     backgrounds/unlabeled      ssdg extract-bg pseudo (masked by pseudo boxes; round 1 only)
     round-k/pseudo-masked      ssdg segment pseudo --backgrounds backgrounds/unlabeled
@@ -87,6 +87,12 @@ def train_arguments(sources, out: Path, config: SelfTrainConfig, epochs: int | N
     return args
 
 
+def predict_arguments(checkpoint: Path, unlabeled: Path, out: Path, config: SelfTrainConfig) -> list:
+    """``sgv3d predict`` of the teacher on the new camera: KITTI files with fine classes (van, truck,
+    bus stay what they are in the pseudo-labels, the composed images and their BSM classes)."""
+    return ["predict", checkpoint, unlabeled, out, "--format", "kitti", "--fine-classes", "--quiet"]
+
+
 def student_sources(labeled_masked: Path, composed: Path, pseudo_masked: Path, config: SelfTrainConfig) -> list:
     """The shard sets a student trains on: labelled + composed (+ pseudo-labelled frames)."""
     return [labeled_masked, composed, *([pseudo_masked] if config.pseudo_frames else [])]
@@ -139,8 +145,8 @@ def self_train(labeled: Path, unlabeled: Path, val: Path, out: Path, config: Sel
         rd = out / f"round-{k}"
         rd.mkdir(exist_ok=True)
         pred, pseudo, pseudo_masked = rd / "predictions", rd / "pseudo", rd / "pseudo-masked"
-        run_step(sgv3d, ["predict", checkpoint_of(teacher), unlabeled, pred, "--format", "kitti", "--quiet"],
-                 pred, log, quiet, OVERWRITE)
+        run_step(sgv3d, predict_arguments(checkpoint_of(teacher), unlabeled, pred, config), pred, log, quiet,
+                 OVERWRITE)
         run_step(ssdg, ["pseudo-label", unlabeled, pred, pseudo, "--t-conf", config.t_conf, "--quiet"],
                  pseudo, log, quiet)
         run_step(ssdg, ["extract-bg", pseudo, bg_new, "--quiet"], bg_new, log, quiet)
