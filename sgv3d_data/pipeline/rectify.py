@@ -1,4 +1,4 @@
-"""Rectification into another camera (paper Eq. 10-11).
+"""Rectification into another camera (paper Eq. 10-11, and the ray transfer).
 
 Both cameras are taken to share their centre's ground foot and ground x axis (a
 roadside camera replaced by one at the same place, with another height, rotation
@@ -7,11 +7,30 @@ homography::
 
     dst_pix_from_src_pix = K_dst R_dst R_src^T K_src^-1        (R = rotation of cam_from_ground)
 
-and a point seen at source ground coordinates (x, y, z) is, relative to the camera
-centre, where the target sees (x, y, z + H_dst - H_src) (Eq. 11).
+Where the objects go (``height_mode``):
 
-Worked example: identical cameras give the identity homography; a target 0.2 m higher
-shifts every object up by 0.2 m.
+* ``shift`` (Eq. 11): a point seen at source ground coordinates (x, y, z) is, relative
+  to the camera centre, where the target sees (x, y, z + H_dst - H_src): the object
+  keeps its place relative to the camera and floats (or sinks) by the height difference.
+* ``ray`` (beyond the paper): each object slides along the viewing ray of its bottom
+  centre until it stands on the target's ground as it stood on the source's. With the
+  bottom at height z_b (= z - h / 2, 0 on the road) the ray from the target centre
+  (0, 0, H_dst) along the source's direction (x, y, z_b - H_src) meets the height z_b at
+  ``t = (H_dst - z_b) / (H_src - z_b)``: the box becomes (t x, t y, z, l, w, h, yaw), and
+  its pixels, t times farther, are the rotation-warped ones shrunk by 1 / t about the
+  bottom centre's pixel (the per-object homography ``S_t dst_pix_from_src_pix``). The
+  label is exact; the pixels are exact for points at the bottom centre's depth
+  (perspective across the object's depth is not redone).
+
+                 source camera (H_src)         target camera (H_dst = 1.2 H_src)
+                 *                             *
+                  \\  ray                        \\  same direction
+                   \\                             \\
+    road ----------[box]--------       road ----------------[box]----  (t = 1.2: 1.2x as far)
+
+Worked example: identical cameras give the identity homography and t = 1; a target
+0.2 m higher shifts every object up by 0.2 m (shift), or, for a road user at 30 m
+from a 6 m camera, moves it to 31 m and shrinks it by 1 / 1.0333 (ray).
 
 Pixel frame as in ``docs/conventions.md`` (pixel centres at integers), which is also
 OpenCV's ``warpPerspective`` convention, so the homography is used as is.
@@ -29,25 +48,40 @@ from sgv3d_data.pipeline.masks import boxes_from_instance
 from sgv3d_data.sample import Objects
 
 
+HEIGHT_MODES = ("shift", "ray")
+CONTENTS = ("instances", "full")
+
+
 @dataclass(frozen=True)
 class RectifyConfig:
     """How ``ssdg rectify`` maps sources into background cameras.
 
     Attributes:
-        max_height_diff: skip a source whose camera height differs from the target's by more (m).
+        height_mode: "shift" (Eq. 11, gated by ``max_height_diff``) or "ray" (objects slide
+            along their viewing rays onto the target's ground; every source usable).
+        max_height_diff: in shift mode, skip a source whose camera height differs from the
+            target's by more (m).
         include_own_camera: also rectify a source into its own camera's background.
         image_format: encoding of the warped images ("png" or "jpeg").
+        content: "instances" stores only the objects' pixels (what compose pastes; the rest is
+            0 and invalid), "full" the whole warped image.
     """
 
+    height_mode: str = "shift"
     max_height_diff: float = 0.3
     include_own_camera: bool = False
     image_format: str = "png"
+    content: str = "instances"
 
     def __post_init__(self):
+        if self.height_mode not in HEIGHT_MODES:
+            raise ValueError(f"height_mode must be shift or ray, got {self.height_mode!r}")
         if not self.max_height_diff >= 0:
             raise ValueError(f"max_height_diff must be >= 0, got {self.max_height_diff}")
         if self.image_format not in ("png", "jpeg"):
             raise ValueError(f"image_format must be png or jpeg, got {self.image_format!r}")
+        if self.content not in CONTENTS:
+            raise ValueError(f"content must be instances or full, got {self.content!r}")
 
 
 def dst_pix_from_src_pix(src: Camera, dst: Camera) -> np.ndarray:
@@ -61,6 +95,59 @@ def shift_boxes_to_camera(boxes, src: Camera, dst: Camera) -> np.ndarray:
     out = np.array(boxes, dtype=np.float64).reshape(-1, 7)
     out[:, 2] += dst.height_m - src.height_m
     return out
+
+
+def ray_boxes_to_camera(boxes, src: Camera, dst: Camera) -> tuple[np.ndarray, np.ndarray]:
+    """(N, 7) boxes slid along their bottom centre's viewing ray onto the target's ground.
+
+    Returns ``(boxes (N, 7) in the target's ground frame, t (N,))`` with
+    ``t = (H_dst - z_b) / (H_src - z_b)``, z_b = z - h / 2: x and y scale by t, z, size and
+    yaw stay. t is NaN for a box whose bottom is not below both cameras.
+
+    >>> from sgv3d_data.geometry.ground import cam_from_ground_from_plane
+    >>> K = np.array([[500.0, 0, 320], [0, 500, 180], [0, 0, 1]])
+    >>> lo = Camera(K, cam_from_ground_from_plane([0, -0.98, -0.2, 6.0]), 640, 360)
+    >>> hi = Camera(K, cam_from_ground_from_plane([0, -0.98, -0.2, 7.2]), 640, 360)
+    >>> boxes, t = ray_boxes_to_camera([[30.0, -2.0, 0.75, 4.2, 1.8, 1.5, 0.3]], lo, hi)
+    >>> t.round(4).tolist(), boxes.round(4).tolist()
+    ([1.2], [[36.0, -2.4, 0.75, 4.2, 1.8, 1.5, 0.3]])
+    """
+    out = np.array(boxes, dtype=np.float64).reshape(-1, 7)
+    bottom = out[:, 2] - out[:, 5] / 2
+    below = (bottom < src.height_m) & (bottom < dst.height_m)
+    t = np.where(below, (dst.height_m - bottom) / np.where(below, src.height_m - bottom, 1.0), np.nan)
+    out[:, :2] *= t[:, None]
+    return out, t
+
+
+def scaled_about(homography: np.ndarray, centre_uv, scale: float) -> np.ndarray:
+    """(3, 3) ``homography`` followed by scaling the image by ``scale`` about pixel ``centre_uv``."""
+    u, v = centre_uv
+    s = np.array([[scale, 0.0, (1 - scale) * u], [0.0, scale, (1 - scale) * v], [0.0, 0.0, 1.0]])
+    return s @ homography
+
+
+def transfer_objects(boxes, src: Camera, dst: Camera, height_mode: str) -> tuple[np.ndarray, np.ndarray]:
+    """Boxes (N, 7) in the target's ground frame and the (N, 3, 3) homography of each object's pixels.
+
+    ``shift``: Eq. 11 boxes, every object warped by :func:`dst_pix_from_src_pix`. ``ray``:
+    :func:`ray_boxes_to_camera`, each object's warp shrunk by 1 / t about its new bottom
+    centre's pixel. Objects that cannot be transferred get NaN boxes.
+    """
+    homography = dst_pix_from_src_pix(src, dst)
+    boxes = np.asarray(boxes, dtype=np.float64).reshape(-1, 7)
+    if height_mode == "shift":
+        return shift_boxes_to_camera(boxes, src, dst), np.repeat(homography[None], len(boxes), axis=0)
+    moved, t = ray_boxes_to_camera(boxes, src, dst)
+    bottoms = moved[:, :3] - np.c_[np.zeros((len(moved), 2)), moved[:, 5] / 2]
+    uv, depth = dst.project_ground(bottoms)
+    homographies = np.empty((len(moved), 3, 3))
+    for k in range(len(moved)):
+        ok = np.isfinite(t[k]) and depth[k] > NEAR_PLANE_M
+        homographies[k] = scaled_about(homography, uv[k], 1.0 / t[k]) if ok else np.nan
+        if not ok:
+            moved[k] = np.nan
+    return moved, homographies
 
 
 @dataclass(frozen=True)
@@ -88,31 +175,84 @@ def warp_image(image: np.ndarray, homography: np.ndarray, dst: Camera) -> np.nda
                                borderMode=cv2.BORDER_CONSTANT, borderValue=0)
 
 
-def rectify_arrays(image, valid, instance, objects: Objects, src: Camera, dst: Camera) -> Rectified:
+def _warp_window(array: np.ndarray, homography: np.ndarray, window, interpolation: int) -> np.ndarray:
+    """``array`` warped by ``homography`` into the target window ``(x0, y0, x1, y1)`` (exclusive ends)."""
+    x0, y0, x1, y1 = window
+    shift = np.array([[1.0, 0, -x0], [0, 1.0, -y0], [0, 0, 1.0]])
+    return cv2.warpPerspective(array, shift @ homography, (x1 - x0, y1 - y0), flags=interpolation,
+                               borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+
+
+def target_window(box2d, homography: np.ndarray, dst: Camera, margin: int = 2):
+    """Target pixels ``(x0, y0, x1, y1)`` (exclusive ends) covering source ``box2d`` after ``homography``.
+
+    None when the window is empty or a corner maps behind the target camera.
+    """
+    x0, y0, x1, y1 = np.asarray(box2d, dtype=np.float64)
+    corners = np.array([[x0, y0, 1], [x1, y0, 1], [x0, y1, 1], [x1, y1, 1]]) + [[-1, -1, 0], [1, -1, 0], [-1, 1, 0],
+                                                                                 [1, 1, 0]]
+    p = corners @ homography.T
+    if not (p[:, 2] > 0).all():
+        return (0, 0, dst.width, dst.height)
+    uv = p[:, :2] / p[:, 2:]
+    lo = np.clip(np.floor(uv.min(axis=0)) - margin, 0, [dst.width, dst.height]).astype(int)
+    hi = np.clip(np.ceil(uv.max(axis=0)) + margin + 1, 0, [dst.width, dst.height]).astype(int)
+    if (hi <= lo).any():
+        return None
+    return (int(lo[0]), int(lo[1]), int(hi[0]), int(hi[1]))
+
+
+def rectify_arrays(image, valid, instance, objects: Objects, src: Camera, dst: Camera,
+                   height_mode: str = "shift", content: str = "full") -> Rectified:
     """Rectify one source (image (H, W, 3) uint8, valid (H, W) bool, instance (H, W) uint16 or None).
 
-    Objects are shifted by Eq. 11 and dropped when a corner falls behind the target's
-    near plane or their projection misses the image; with an instance mask, also when
-    no pixel of theirs survives the warp. 2D boxes come from the warped mask when
-    there is one (else from the projection); truncation from the projection.
+    Objects move by ``height_mode`` (:func:`transfer_objects`) and are dropped when a
+    corner falls behind the target's near plane or their projection misses the image;
+    with an instance mask, also when no pixel of theirs survives the warp. 2D boxes come
+    from the warped mask when there is one (else from the projection); truncation from
+    the projection.
+
+    With an instance mask each object's pixels are warped by its own homography inside
+    its target window, far to near (nearer objects win where they overlap). ``content``
+    "full" also warps the whole image by the rotation homography underneath (the valid
+    mask then marks every real pixel); "instances" leaves everything else 0 and invalid.
+    Ray mode needs an instance mask (which pixels belong to which object).
     """
     homography = dst_pix_from_src_pix(src, dst)
-    warped = warp_image(image, homography, dst)
-    valid_w = warp_image(np.where(valid, 255, 0).astype(np.uint8), homography, dst) == 255
-    boxes = shift_boxes_to_camera(objects.boxes, src, dst)
-    proj = project_boxes(dst, boxes)
-    keep = proj.visible & (proj.depth >= NEAR_PLANE_M).all(axis=1)
-    new_instance = None
-    box2d = proj.box2d
-    if instance is not None:
-        inst_w = cv2.warpPerspective(instance, homography, (dst.width, dst.height), flags=cv2.INTER_NEAREST,
-                                     borderMode=cv2.BORDER_CONSTANT, borderValue=0)
-        mask_boxes, counts = boxes_from_instance(inst_w, len(objects))
+    boxes, homographies = transfer_objects(objects.boxes, src, dst, height_mode)
+    finite = np.isfinite(boxes).all(axis=1)
+    proj = project_boxes(dst, np.where(finite[:, None], boxes, 0.0))
+    keep = finite & proj.visible & (proj.depth >= NEAR_PLANE_M).all(axis=1)
+    valid_u8 = np.where(valid, 255, 0).astype(np.uint8)
+    if instance is None:
+        if height_mode != "shift":
+            raise ValueError("--height-mode ray needs instance masks; run `ssdg segment` before rectify")
+        warped = warp_image(image, homography, dst)
+        valid_w = warp_image(valid_u8, homography, dst) == 255
+        new_instance, box2d = None, proj.box2d
+    else:
+        full = content == "full"
+        warped = warp_image(image, homography, dst) if full else np.zeros((dst.height, dst.width, 3), np.uint8)
+        valid_w = (warp_image(valid_u8, homography, dst) == 255) if full else np.zeros((dst.height, dst.width), bool)
+        new_instance = np.zeros((dst.height, dst.width), np.uint16)
+        src_boxes, counts = boxes_from_instance(instance, len(objects))
+        depths = np.linalg.norm(dst.ground_to_cam(np.where(finite[:, None], boxes, 0.0)[:, :3]), axis=-1)
+        for k in sorted(np.flatnonzero(keep & (counts > 0)), key=lambda k: -depths[k]):  # far to near
+            window = target_window(src_boxes[k], homographies[k], dst)
+            if window is None:
+                continue
+            x0, y0, x1, y1 = window
+            mine = _warp_window(instance, homographies[k], window, cv2.INTER_NEAREST) == k + 1  # (h', w')
+            warped[y0:y1, x0:x1][mine] = _warp_window(image, homographies[k], window, cv2.INTER_LINEAR)[mine]
+            valid_w[y0:y1, x0:x1][mine] = (_warp_window(valid_u8, homographies[k], window, cv2.INTER_LINEAR)
+                                           == 255)[mine]
+            new_instance[y0:y1, x0:x1][mine] = k + 1
+        mask_boxes, counts = boxes_from_instance(new_instance, len(objects))
         keep &= counts > 0
         kept = np.flatnonzero(keep)
         remap = np.zeros(len(objects) + 1, np.uint16)
         remap[kept + 1] = np.arange(1, len(kept) + 1)
-        new_instance = remap[inst_w]
+        new_instance = remap[new_instance]
         box2d = mask_boxes
     kept = np.flatnonzero(keep)
     out = objects.select(kept)

@@ -1,8 +1,8 @@
 """``ssdg rectify``: every source row rectified into every background camera (Eq. 10-11).
 
-Work item = (source row, background camera). Pairs whose camera heights differ by more
-than ``max_height_diff`` are not made (their objects would float or sink) and are
-counted in :class:`RectifyPlan`.
+Work item = (source row, background camera). In ``shift`` mode, pairs whose camera
+heights differ by more than ``max_height_diff`` are not made (their objects would float
+or sink) and are counted in :class:`RectifyPlan`; ``ray`` mode makes every pair.
 """
 from __future__ import annotations
 
@@ -39,7 +39,8 @@ def plan_pairs(sources: list[RowLocation], backgrounds: dict[str, Sample], confi
         for cam in sorted(backgrounds):
             if cam == loc.camera_id and not config.include_own_camera:
                 continue
-            if abs(backgrounds[cam].camera_height - loc.camera_height) > config.max_height_diff:
+            if (config.height_mode == "shift"
+                    and abs(backgrounds[cam].camera_height - loc.camera_height) > config.max_height_diff):
                 skipped += 1
                 continue
             pairs.append((loc, cam))
@@ -72,11 +73,15 @@ def rectify_sample(source: Sample, background: Sample, config: RectifyConfig,
                    valid_masks: EncodedValidMasks | None = None) -> Sample:
     """The ``kind=rectified`` row of ``source`` seen by ``background``'s camera.
 
-    ``valid_masks`` caches the encoded valid masks of sources without one.
+    ``valid_masks`` caches the encoded valid masks of sources without one (whole warped
+    images only: with ``content="instances"`` the valid mask is the objects' pixels).
     """
     image = decoded_image(source)
-    rect = rectify_arrays(image, decoded_valid_mask(source), decoded_instance_mask(source), source.objects,
-                          source.camera, background.camera)
+    instance = decoded_instance_mask(source)
+    rect = rectify_arrays(image, decoded_valid_mask(source), instance, source.objects, source.camera,
+                          background.camera, config.height_mode, config.content)
+    whole = config.content == "full" or instance is None
+    cached = valid_masks is not None and source.valid_mask is None and whole
     origins = [f"{source.sample_id}#{int(i)}" for i in rect.kept]
     o = rect.objects
     objects = Objects(category=o.category, source_category=o.source_category, boxes=o.boxes, score=o.score,
@@ -94,14 +99,15 @@ def rectify_sample(source: Sample, background: Sample, config: RectifyConfig,
         cam_from_ground=background.cam_from_ground,
         objects=objects,
         instance_mask=None if rect.instance is None else encode_instance_mask(rect.instance),
-        valid_mask=(valid_masks.get(source, background, rect.valid)
-                    if valid_masks is not None and source.valid_mask is None else encode_valid_mask(rect.valid)),
+        valid_mask=valid_masks.get(source, background, rect.valid) if cached else encode_valid_mask(rect.valid),
         provenance={
             "command": COMMAND,
             "parents": [source.sample_id, background.sample_id],
             "source_camera": source.camera_id,
+            "height_mode": config.height_mode,
             "height_shift_m": background.camera_height - source.camera_height,
             "max_height_diff": config.max_height_diff,
+            "content": "full" if whole else "instances",
             "dropped_objects": len(source.objects) - len(objects),
         },
     )
@@ -127,8 +133,9 @@ def rectify_shards(shards, backgrounds_path, out, config: RectifyConfig, options
             raise Rejected(loc.sample_id, f"into camera {cam!r}: {err}") from None
 
     arguments = {"shards": [str(p) for p in shards], "backgrounds": str(backgrounds_path),
-                 "max_height_diff": config.max_height_diff, "include_own_camera": config.include_own_camera,
-                 "image_format": config.image_format}
+                 "height_mode": config.height_mode, "max_height_diff": config.max_height_diff,
+                 "include_own_camera": config.include_own_camera, "image_format": config.image_format,
+                 "content": config.content}
     result = run_shard_job(out, plan.pairs, process, options=options, command=COMMAND, arguments=arguments,
                            describe=lambda pair: f"{pair[0].sample_id} -> {pair[1]}")
     return result, plan

@@ -129,10 +129,11 @@ def test_rectify_command(tmp_path):
 def test_cached_valid_masks_equal_freshly_encoded_ones():
     background = toy_sample("background@other", OTHER, [], [], camera_id="other", kind="background")
     cache = EncodedValidMasks(capacity=1)
+    config = RectifyConfig(content="full")  # the valid mask of a whole warped image depends on the cameras only
     for i in range(3):
         source = toy_sample(f"s{i}", CAM, BOXES[:1 + i % 2], COLOURS[:1 + i % 2], with_instance_mask=True)
-        fresh = rectify_sample(source, background, RectifyConfig())
-        cached = rectify_sample(source, background, RectifyConfig(), cache)
+        fresh = rectify_sample(source, background, config)
+        cached = rectify_sample(source, background, config, cache)
         assert np.array_equal(decode_valid_mask(fresh.valid_mask), decode_valid_mask(cached.valid_mask))
     assert len(cache.entries) == 1
 
@@ -151,11 +152,15 @@ def test_rectify_command_takes_several_source_sets(tmp_path):
     assert res.exit_code == 0, res.output
     rows = {s.sample_id: s for s in ShardSet(out)}
     assert sorted(rows) == ["l0@new", "p0@new"]
-    # Into its own camera the pseudo frame is unchanged: same boxes, same pixels.
+    # Into its own camera the pseudo frame is unchanged: same boxes, same object pixels, nothing else stored.
     own = rows["p0@new"]
     assert np.allclose(own.objects.boxes, BOXES[:1]) and own.provenance["height_shift_m"] == 0.0
     src = next(iter(ShardSet(pseudo)))
-    assert np.array_equal(decode_rgb(own.image), decode_rgb(src.image))
+    objects = decode_instance_mask(src.instance_mask) > 0
+    assert np.array_equal(decode_instance_mask(own.instance_mask), decode_instance_mask(src.instance_mask))
+    assert np.array_equal(decode_valid_mask(own.valid_mask), objects)
+    assert np.array_equal(decode_rgb(own.image)[objects], decode_rgb(src.image)[objects])
+    assert not decode_rgb(own.image)[~objects].any()
     assert np.allclose(rows["l0@new"].objects.boxes[:, 2], BOXES[:, 2] + 0.1)
 
 
