@@ -2,10 +2,12 @@
 
 The baseline maps every target pixel back through the inverse homography and blends
 its four source neighbours with NumPy (vectorised over pixels, no OpenCV). The end-to-end
-figure is one row through :func:`rectify_sample` (decode, warp image / masks, labels,
-encode) plus writing it as a part file::
+figures are one row through :func:`rectify_sample` (decode, warp image / masks, labels,
+encode) plus writing it as a part file, for each way of storing the rectified image
+(``--content instances``, the default: only the objects' pixels, PNG; ``--content
+full`` as PNG or as a second JPEG generation), with a breakdown of the default::
 
-    nice .venv/bin/python bench/rectify_speed.py [--size 1920x1080] [--repeat 3]
+    nice .venv/bin/python bench/rectify_speed.py [--size 1920x1080] [--repeat 5]
 """
 from __future__ import annotations
 
@@ -19,9 +21,10 @@ import numpy as np
 from sgv3d_data.geometry.camera import Camera
 from sgv3d_data.geometry.ground import cam_from_ground_from_plane
 from sgv3d_data.geometry.projection import project_boxes
-from sgv3d_data.imageio import encode_instance_mask, encode_rgb
+from sgv3d_data.imageio import encode_instance_mask, encode_rgb, encode_valid_mask
+from sgv3d_data.pipeline.common import decoded_image, decoded_instance_mask, decoded_valid_mask
 from sgv3d_data.pipeline.masks import hull_masks, instance_mask_by_depth, object_depths
-from sgv3d_data.pipeline.rectify import RectifyConfig, dst_pix_from_src_pix, warp_image
+from sgv3d_data.pipeline.rectify import RectifyConfig, dst_pix_from_src_pix, rectify_arrays, warp_image
 from sgv3d_data.pipeline.rectify_step import EncodedValidMasks, rectify_sample
 from sgv3d_data.sample import Objects, Sample
 from sgv3d_data.shards.writer import write_part
@@ -79,7 +82,7 @@ def best_of(repeat: int, fn) -> float:
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--size", default="1920x1080")
-    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--repeat", type=int, default=5)
     args = parser.parse_args()
     width, height = (int(v) for v in args.size.split("x"))
     src, dst = cameras(width, height)
@@ -87,23 +90,54 @@ def main():
     background = Sample("bg", "b", "background", b"", "png", dst.width, dst.height, dst.K, dst.cam_from_ground)
     image = np.ascontiguousarray(np.random.default_rng(1).integers(0, 256, (height, width, 3), dtype=np.uint8))
     homography = dst_pix_from_src_pix(src, dst)
-    t_cv = best_of(args.repeat, lambda: warp_image(image, homography, dst))
-    t_np = best_of(1, lambda: numpy_bilinear_warp(image, homography, width, height))
     diff = np.abs(warp_image(image, homography, dst).astype(int) - numpy_bilinear_warp(image, homography, width, height))
+    configs = {
+        "instances, PNG (default)": RectifyConfig(),
+        "full image, JPEG q95": RectifyConfig(content="full", image_format="jpeg"),
+        "full image, PNG": RectifyConfig(content="full"),
+    }
+    e2e = {name: [] for name in configs}
+    t_cv, t_np = [], []
     with tempfile.TemporaryDirectory() as tmp:
-        valid_masks = EncodedValidMasks()  # as in rectify_shards: one per worker
-
-        def end_to_end():
-            row = rectify_sample(sample, background, RectifyConfig(image_format="jpeg"), valid_masks)
-            write_part(Path(tmp) / "part.parquet", [row], "bench")
-
-        t_e2e = best_of(args.repeat, end_to_end)
-    print(f"image {width}x{height}")
+        caches = {name: EncodedValidMasks() for name in configs}  # as in rectify_shards: one per worker
+        for _ in range(args.repeat):  # rounds of every measurement, so load changes hit all of them alike
+            t_cv.append(best_of(1, lambda: warp_image(image, homography, dst)))
+            t_np.append(best_of(1, lambda: numpy_bilinear_warp(image, homography, width, height)))
+            for name, config in configs.items():
+                e2e[name].append(best_of(1, lambda: write_part(
+                    Path(tmp) / "part.parquet", [rectify_sample(sample, background, config, caches[name])], "bench")))
+        stages = breakdown(sample, background, args.repeat, Path(tmp))
+    t_cv, t_np = min(t_cv), min(t_np)
+    e2e = {name: min(times) for name, times in e2e.items()}
+    print(f"image {width}x{height}, {len(sample.objects)} vehicles")
     print(f"cv2.warpPerspective (bilinear)       {t_cv * 1000:9.1f} ms")
     print(f"NumPy per-pixel bilinear warp        {t_np * 1000:9.1f} ms   ratio {t_np / t_cv:6.1f}x"
           f"   (max |diff| {diff.max()}, mean {diff.mean():.3f})")
-    print(f"end to end per image (decode, warp image + masks, labels, encode JPEG, write)"
-          f" {t_e2e * 1000:9.1f} ms   = {t_e2e / t_np:.3f} of the NumPy warp alone")
+    for name, t in e2e.items():
+        print(f"end to end, {name:26s} {t * 1000:9.1f} ms   = {t / t_np:.3f} of the NumPy warp alone")
+    print("breakdown of the default (each stage alone, best of --repeat):")
+    for name, t in stages.items():
+        print(f"  {name:34s} {t * 1000:7.1f} ms")
+
+
+def breakdown(sample: Sample, background: Sample, repeat: int, tmp: Path) -> dict[str, float]:
+    """Seconds per stage of ``rectify_sample`` + ``write_part`` with the default config."""
+    config = RectifyConfig()
+    image, instance, valid = decoded_image(sample), decoded_instance_mask(sample), decoded_valid_mask(sample)
+    rect = rectify_arrays(image, valid, instance, sample.objects, sample.camera, background.camera,
+                          config.height_mode, config.content)
+    row = rectify_sample(sample, background, config)
+    return {
+        "decode source JPEG": best_of(repeat, lambda: decoded_image(sample)),
+        "decode source instance PNG": best_of(repeat, lambda: decoded_instance_mask(sample)),
+        "warp objects + labels": best_of(repeat, lambda: rectify_arrays(
+            image, valid, instance, sample.objects, sample.camera, background.camera, config.height_mode,
+            config.content)),
+        "encode image PNG (sparse)": best_of(repeat, lambda: encode_rgb(rect.image, "png", sparse=True)),
+        "encode instance + valid PNG": best_of(repeat, lambda: (encode_instance_mask(rect.instance),
+                                                                  encode_valid_mask(rect.valid))),
+        "write part file": best_of(repeat, lambda: write_part(tmp / "part.parquet", [row], "bench")),
+    }
 
 
 if __name__ == "__main__":

@@ -223,7 +223,7 @@ def rectify_arrays(image, valid, instance, objects: Objects, src: Camera, dst: C
     finite = np.isfinite(boxes).all(axis=1)
     proj = project_boxes(dst, np.where(finite[:, None], boxes, 0.0))
     keep = finite & proj.visible & (proj.depth >= NEAR_PLANE_M).all(axis=1)
-    valid_u8 = np.where(valid, 255, 0).astype(np.uint8)
+    valid_u8 = np.full(valid.shape, 255, np.uint8) if valid.all() else np.where(valid, 255, 0).astype(np.uint8)
     if instance is None:
         if height_mode != "shift":
             raise ValueError("--height-mode ray needs instance masks; run `ssdg segment` before rectify")
@@ -237,23 +237,30 @@ def rectify_arrays(image, valid, instance, objects: Objects, src: Camera, dst: C
         new_instance = np.zeros((dst.height, dst.width), np.uint16)
         src_boxes, counts = boxes_from_instance(instance, len(objects))
         depths = np.linalg.norm(dst.ground_to_cam(np.where(finite[:, None], boxes, 0.0)[:, :3]), axis=-1)
+        windows = {}
         for k in sorted(np.flatnonzero(keep & (counts > 0)), key=lambda k: -depths[k]):  # far to near
             window = target_window(src_boxes[k], homographies[k], dst)
             if window is None:
                 continue
-            x0, y0, x1, y1 = window
+            x0, y0, x1, y1 = windows[k] = window
             mine = _warp_window(instance, homographies[k], window, cv2.INTER_NEAREST) == k + 1  # (h', w')
-            warped[y0:y1, x0:x1][mine] = _warp_window(image, homographies[k], window, cv2.INTER_LINEAR)[mine]
-            valid_w[y0:y1, x0:x1][mine] = (_warp_window(valid_u8, homographies[k], window, cv2.INTER_LINEAR)
-                                           == 255)[mine]
+            np.copyto(warped[y0:y1, x0:x1], _warp_window(image, homographies[k], window, cv2.INTER_LINEAR),
+                      where=mine[..., None])
+            np.copyto(valid_w[y0:y1, x0:x1], _warp_window(valid_u8, homographies[k], window, cv2.INTER_LINEAR) == 255,
+                      where=mine)
             new_instance[y0:y1, x0:x1][mine] = k + 1
-        mask_boxes, counts = boxes_from_instance(new_instance, len(objects))
-        keep &= counts > 0
+        box2d = np.full((len(objects), 4), np.nan)
+        for k, (x0, y0, x1, y1) in windows.items():  # what nearer objects left of each one
+            mine = new_instance[y0:y1, x0:x1] == k + 1
+            rows, cols = np.flatnonzero(mine.any(axis=1)), np.flatnonzero(mine.any(axis=0))
+            if len(rows):
+                box2d[k] = (x0 + cols[0], y0 + rows[0], x0 + cols[-1], y0 + rows[-1])
+        keep &= np.isfinite(box2d).all(axis=1)
         kept = np.flatnonzero(keep)
-        remap = np.zeros(len(objects) + 1, np.uint16)
-        remap[kept + 1] = np.arange(1, len(kept) + 1)
-        new_instance = remap[new_instance]
-        box2d = mask_boxes
+        if len(kept) < len(objects):  # renumber the kept objects' pixels 1..M
+            remap = np.zeros(len(objects) + 1, np.uint16)
+            remap[kept + 1] = np.arange(1, len(kept) + 1)
+            new_instance = remap[new_instance]
     kept = np.flatnonzero(keep)
     out = objects.select(kept)
     out = Objects(
