@@ -10,7 +10,8 @@
     backgrounds/unlabeled      ssdg extract-bg pseudo (masked by pseudo boxes; round 1 only)
     round-k/pseudo-masked      ssdg segment pseudo --backgrounds backgrounds/unlabeled
     round-k/rectified          ssdg rectify labeled-masked pseudo-masked backgrounds/unlabeled
-                                   --include-own-camera  (pseudo instances stay where they were seen)
+                                   --include-own-camera --height-mode ray  (pseudo instances stay
+                                   where they were seen; every labelled camera feeds the new one)
     round-k/composed           ssdg compose rectified backgrounds/unlabeled --t-iou
     round-k/student            sgv3d train labeled-masked composed   (the next teacher)
     round-k/eval.json          sgv3d eval V                          (every model, round 0 too)
@@ -53,7 +54,9 @@ class SelfTrainConfig:
         t_conf: pseudo-label confidence threshold (paper T_conf).
         t_iou: compose 2D-IoU gate (paper T_iou).
         segmenter: mask maker for the pasted instances.
-        max_height_diff: largest |H_bg - H_src| (m) of a source rectified into a new camera.
+        height_mode: how rectify moves objects into a new camera: "ray" (measured better on the
+            synthetic world, docs/ssdg.md; every labelled camera feeds the new one) or "shift" (Eq. 11).
+        max_height_diff: with "shift", largest |H_bg - H_src| (m) of a source rectified into a new camera.
         images_per_background: composed images per new-camera background and round.
         seed: seed of every step.
         bsm: train with the background-suppression module (off = the BEVHeight baseline).
@@ -68,6 +71,7 @@ class SelfTrainConfig:
     t_conf: float = 0.7
     t_iou: float = 0.25
     segmenter: str = "bgdiff"
+    height_mode: str = "ray"
     max_height_diff: float = 0.5
     images_per_background: int = 40
     seed: int = 0
@@ -154,7 +158,8 @@ def self_train(labeled: Path, unlabeled: Path, val: Path, out: Path, config: Sel
                  quiet)
         rectified, composed = rd / "rectified", rd / "composed"
         run_step(ssdg, ["rectify", masked, pseudo_masked, bg_new, rectified, "--include-own-camera",
-                        "--max-height-diff", config.max_height_diff, "--quiet", *seed], rectified, log, quiet)
+                        "--height-mode", config.height_mode, "--max-height-diff", config.max_height_diff,
+                        "--quiet", *seed], rectified, log, quiet)
         run_step(ssdg, ["compose", rectified, bg_new, composed, "--t-iou", config.t_iou,
                         "--images-per-background", config.images_per_background, "--quiet", *seed],
                  composed, log, quiet)

@@ -24,8 +24,11 @@ _shards = click.Path(exists=True, file_okay=False, path_type=Path)
 @click.option("--t-conf", type=click.FloatRange(0, 1), default=0.7, show_default=True)
 @click.option("--t-iou", type=click.FloatRange(0, 1), default=0.25, show_default=True)
 @click.option("--segmenter", default="bgdiff", show_default=True)
+@click.option("--height-mode", type=click.Choice(["ray", "shift"]), default="ray", show_default=True,
+              help="How rectify moves objects into a new camera: ray (every labelled camera feeds it) or "
+                   "shift (Eq. 11, only sources within --max-height-diff).")
 @click.option("--max-height-diff", type=click.FloatRange(min=0), default=0.5, show_default=True,
-              help="Largest camera-height difference (m) of a source rectified into a new camera.")
+              help="With --height-mode shift: largest camera-height difference (m) of a source.")
 @click.option("--images-per-background", type=click.IntRange(min=1), default=40, show_default=True)
 @click.option("--no-bsm", is_flag=True, help="Train without background suppression (BEVHeight baseline).")
 @click.option("--t-fg", type=click.FloatRange(0, 1, min_open=True, max_open=True), default=None,
@@ -34,8 +37,8 @@ _shards = click.Path(exists=True, file_okay=False, path_type=Path)
               help="Also train students on the pseudo-labelled frames (their missed road users count as background).")
 @click.option("--seed", type=int, default=0, show_default=True)
 @quiet_option
-def command(labeled, unlabeled, val, out, rounds, preset, epochs, student_epochs, t_conf, t_iou, segmenter, max_height_diff,
-            images_per_background, no_bsm, t_fg, pseudo_frames, seed, quiet):
+def command(labeled, unlabeled, val, out, rounds, preset, epochs, student_epochs, t_conf, t_iou, segmenter, height_mode,
+            max_height_diff, images_per_background, no_bsm, t_fg, pseudo_frames, seed, quiet):
     """Self-train a detector for new cameras: teacher, SSDG, student (paper section 3.2).
 
     Round 0 trains the teacher on LABELED; each round predicts UNLABELED, keeps
@@ -46,7 +49,7 @@ def command(labeled, unlabeled, val, out, rounds, preset, epochs, student_epochs
     """
     config = SelfTrainConfig(rounds=rounds, preset=preset, epochs=epochs, student_epochs=student_epochs,
                              t_conf=t_conf, t_iou=t_iou,
-                             segmenter=segmenter, max_height_diff=max_height_diff,
+                             segmenter=segmenter, height_mode=height_mode, max_height_diff=max_height_diff,
                              images_per_background=images_per_background, seed=seed,
                              bsm=not no_bsm, pseudo_frames=pseudo_frames, t_fg=t_fg)
     try:

@@ -47,3 +47,15 @@ def turned_view(view: View, K, pitch_deg: float, roll_deg: float, width: int, he
     cam2_from_cam = np.eye(4)
     cam2_from_cam[:3, :3] = roll @ pitch.T
     return View(np.asarray(K, dtype=np.float64), cam2_from_cam @ view.cam_from_world, width, height)
+
+
+def moved_view(view: View, offset_world) -> View:
+    """``view`` with its camera centre moved by ``offset_world`` (3,) metres in W, turned the same way.
+
+    Moving straight up changes the camera height and keeps the ground foot and ground axes
+    (what rectification assumes); moving sideways gives a camera whose ground frame is the
+    original one shifted by the offset.
+    """
+    world_from_moved = np.eye(4)
+    world_from_moved[:3, 3] = np.asarray(offset_world, dtype=np.float64)
+    return View(view.K, view.cam_from_world @ np.linalg.inv(world_from_moved), view.width, view.height)
