@@ -10,19 +10,22 @@ Two kinds of ghost survive a masked temporal median (:mod:`~sgv3d_data.pipeline.
 :func:`fill_ghosts` combines the median that leaves objects out (``image``) with the
 looser one that also leaves out a *shadow band* around each object (``loose_image``)::
 
-    base   = loose median where the pixel was free of objects and bands at least once, else the median
-    band   = pixels never free of objects and bands (shadows of standing objects can only be here)
-    road   = base inpainted over ``band`` (OpenCV Telea: from the surrounding road)
-    shadow = band pixels darker than ``road`` in every channel (< SHADOW_RATIO x), grown by GROW_PX inside band
-    filled = (never-free pixels | shadow) inpainted from the rest of ``base``
+    base     = loose median where the pixel was free of objects and bands at least once, else the median
+    band     = pixels never free of objects and bands (shadows of standing objects can only be here)
+    standing = the connected parts of ``band`` that hold a never-free pixel (a queue that never left)
+    road     = base inpainted over ``band`` (OpenCV Telea: from the surrounding road)
+    shadow   = standing pixels darker than ``road`` in every channel (< SHADOW_RATIO x), grown by GROW_PX in band
+    filled   = (never-free pixels | shadow) inpainted from the rest of ``base``
 
 Chosen by measurement on the synthetic world (``ssdg synth --scenes 3 --frames 30 --size
 640x360 --seed 5``, new camera, truth as pseudo-labels; ``docs/ssdg.md``): the median
 alone 33.9 dB against the rendered empty road, inpainting never-free pixels 39.3 dB,
-adding the loose median 40.1 dB, adding the shadow test 41.1 dB; inpainting the whole
-band instead (or masks grown on the ground plane) blurs lane markings and loses
-(39.2 dB and below). ``cv2.xphoto``'s FSR and shift-map inpainting measured no better
-than Telea and 50-1000x slower.
+adding the loose median and the shadow test 41.0 dB; inpainting the whole band instead
+(or masks grown on the ground plane) blurs lane markings and loses (39.2 dB and below).
+The shadow test only looks next to never-free pixels: applied to the whole band it also
+takes dark static road next to markings for shadows (a labelled camera with busy traffic
+and no standing queue: 45.5 dB without it, 38.3 dB with it). ``cv2.xphoto``'s FSR and
+shift-map inpainting measured no better than Telea and 50-1000x slower.
 """
 from __future__ import annotations
 
@@ -80,8 +83,13 @@ def fill_ghosts(estimate: BackgroundEstimate) -> FilledBackground:
     from_loose = estimate.loose_free_frames > 0
     base = np.where(from_loose[..., None], estimate.loose_image, estimate.image)  # (H, W, 3)
     band = ~from_loose
-    road = _inpaint(base, band).astype(np.float32)
-    shadow = (base.astype(np.float32) < SHADOW_RATIO * road).all(axis=-1) & band
+    shadow = np.zeros_like(band)
+    if never_free.any():
+        _, parts = cv2.connectedComponents(band.astype(np.uint8), connectivity=8)
+        standing_parts = np.unique(parts[never_free])
+        standing = np.isin(parts, standing_parts[standing_parts > 0])
+        road = _inpaint(base, band).astype(np.float32)
+        shadow = (base.astype(np.float32) < SHADOW_RATIO * road).all(axis=-1) & standing
     if GROW_PX and shadow.any():
         kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * GROW_PX + 1, 2 * GROW_PX + 1))
         shadow = (cv2.dilate(shadow.astype(np.uint8), kernel) > 0) & band

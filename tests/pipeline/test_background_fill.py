@@ -21,14 +21,27 @@ def test_never_free_pixels_are_filled_from_the_road_around_them():
     assert filled.filled_fraction == 100 / (40 * 60)
 
 
-def test_shadows_in_the_band_are_filled_and_bright_markings_there_kept():
+def strip_of_shadow(standing: bool):
+    """A dark strip in the band around objects, with a marking; ``standing``: a vehicle there never left."""
     tight = road()
     tight[25:30, 10:50] = 60     # a shadow strip beside standing vehicles ...
     tight[25:30, 30:38] = 230    # ... with a bright lane marking inside the band
     loose = road()
     free, loose_free = np.full((40, 60), 5), np.full((40, 60), 3)
     loose_free[23:32, 8:52] = 0  # the band: never free of objects and their bands
-    filled = fill_ghosts(BackgroundEstimate(tight, free, loose, loose_free))
+    if standing:
+        free[23:25, 12:16] = 0   # a vehicle standing through every frame (already inpainted road colour)
+    return BackgroundEstimate(tight, free, loose, loose_free)
+
+
+def test_dark_band_pixels_far_from_a_standing_object_are_kept():
+    # Without a never-free pixel in it, the band is moving traffic: dark road there is road.
+    filled = fill_ghosts(strip_of_shadow(standing=False))
+    assert not filled.filled.any() and np.array_equal(filled.image, strip_of_shadow(False).image)
+
+
+def test_shadows_next_to_a_standing_object_are_filled_and_bright_markings_kept():
+    filled = fill_ghosts(strip_of_shadow(standing=True))
     shadow = np.zeros((40, 60), bool)
     shadow[25:30, 10:50] = True
     shadow[25:30, 30:38] = False
@@ -36,6 +49,7 @@ def test_shadows_in_the_band_are_filled_and_bright_markings_there_kept():
     assert (filled.image[shadow].astype(int) >= 95).all()  # dark 60 -> about the road's 100
     assert (filled.image[25:30, 33:35] == 230).all()       # the marking (but its 2 px rim) is not a shadow
     assert not filled.filled[:20].any() and not filled.from_loose[23:32, 8:52].any()
+    assert filled.filled[23:25, 12:16].all()
 
 
 def test_nothing_to_fill_leaves_the_median_unchanged():
