@@ -34,8 +34,10 @@ from click.testing import CliRunner
 
 from sgv3d_cli.ssdg import ssdg
 from sgv3d_data.geometry.boxes import bev_footprints, box_corners
+from sgv3d_data.geometry.projection import project_boxes
 from sgv3d_data.imageio import decode_instance_mask, decode_rgb
-from sgv3d_data.pipeline.masks import hull_masks
+from sgv3d_data.pipeline.compose import HULL_TOLERANCE_PX
+from sgv3d_data.pipeline.masks import grown_hull_in_window, hull_masks
 from sgv3d_data.pipeline.overlap import box_iou, footprints_overlap
 from sgv3d_data.pipeline.rectify import rectify_arrays
 from sgv3d_data.pipeline.segment_step import segment_arrays
@@ -225,7 +227,7 @@ def compose_report(paths: dict[str, Path], root: Path, truth: np.ndarray):
         out = root / f"composed-{method}"
         ssdg_run("compose", root / "rectified", root / f"bg-{method}", out, "--images-per-background", "12")
         residue, pasted, objects = [], [], 0
-        bad_bev = bad_iou = outside = 0
+        bad_bev = bad_iou = outside = outside_polygon = 0
         for row in ShardSet(out):
             image, inst = decode_rgb(row.image), decode_instance_mask(row.instance_mask)
             residue.append(ghost_share(image, truth, inst == 0))
@@ -233,16 +235,21 @@ def compose_report(paths: dict[str, Path], root: Path, truth: np.ndarray):
             objects += len(row.objects)
             feet = bev_footprints(row.objects.boxes)
             hulls = hull_masks(row.camera, row.objects.boxes)
+            proj = project_boxes(row.camera, row.objects.boxes)
             for m in range(len(row.objects)):
                 rest = [i for i in range(len(row.objects)) if i != m]
                 bad_bev += int(footprints_overlap(feet[m], feet[rest]).any())
                 bad_iou += int((box_iou(row.objects.box2d[m], row.objects.box2d[rest]) >= 0.25).any())
                 grown = cv2.dilate(hulls[m].astype(np.uint8), np.ones((3, 3), np.uint8)) > 0
                 outside += int(((inst == m + 1) & ~grown).sum())
+                polygon = grown_hull_in_window(proj.corners_uv[m], slice(0, inst.shape[0]), slice(0, inst.shape[1]),
+                                               HULL_TOLERANCE_PX)
+                outside_polygon += int(((inst == m + 1) & ~polygon).sum())
         print(f"[compose] on the {method:6s} background: residue {100 * np.mean(residue):.3f} % of the pixels outside "
               f"the pasted masks (max {100 * np.max(residue):.3f} %), {len(residue)} images, {objects} objects, "
               f"{100 * np.mean(pasted):.1f} % of the image pasted; BEV overlaps {bad_bev}, visible-box IoU >= 0.25 "
-              f"{bad_iou}, mask pixels outside the projected box {outside}")
+              f"{bad_iou}; mask pixels outside the projected box: {outside} beyond its pixels dilated by 1, "
+              f"{outside_polygon} beyond its polygon grown by {HULL_TOLERANCE_PX} px (what compose clips to)")
 
 
 def write_background_picture(path: Path, images: dict[str, np.ndarray]):

@@ -202,6 +202,27 @@ def target_window(box2d, homography: np.ndarray, dst: Camera, margin: int = 2):
     return (int(lo[0]), int(lo[1]), int(hi[0]), int(hi[1]))
 
 
+def source_pixel_boxes(instance: np.ndarray, box2d) -> np.ndarray:
+    """(N, 4) xyxy boxes bounding the pixels of ids 1..N of ``instance`` (H, W) (NaN: no box).
+
+    The shard schema makes an object's 2D box the bounds of its visible pixels when the row
+    has an instance mask, so the stored ``box2d`` (N, 4) is used when it holds every object
+    pixel (checked: the pixels of each id inside its own box add up to all nonzero pixels);
+    otherwise the tight boxes are computed from the mask.
+    """
+    boxes = np.asarray(box2d, dtype=np.float64).reshape(-1, 4)
+    h, w = instance.shape
+    inside = 0
+    for k, box in enumerate(boxes):
+        if np.isfinite(box).all():
+            x0, y0 = np.clip(np.floor(box[:2]).astype(int), 0, [w, h])
+            x1, y1 = np.clip(np.ceil(box[2:]).astype(int) + 1, 0, [w, h])
+            inside += np.count_nonzero(instance[y0:y1, x0:x1] == k + 1)
+    if inside == np.count_nonzero(instance):
+        return boxes
+    return boxes_from_instance(instance, len(boxes))[0]
+
+
 def rectify_arrays(image, valid, instance, objects: Objects, src: Camera, dst: Camera,
                    height_mode: str = "shift", content: str = "full") -> Rectified:
     """Rectify one source (image (H, W, 3) uint8, valid (H, W) bool, instance (H, W) uint16 or None).
@@ -235,10 +256,11 @@ def rectify_arrays(image, valid, instance, objects: Objects, src: Camera, dst: C
         warped = warp_image(image, homography, dst) if full else np.zeros((dst.height, dst.width, 3), np.uint8)
         valid_w = (warp_image(valid_u8, homography, dst) == 255) if full else np.zeros((dst.height, dst.width), bool)
         new_instance = np.zeros((dst.height, dst.width), np.uint16)
-        src_boxes, counts = boxes_from_instance(instance, len(objects))
+        src_boxes = source_pixel_boxes(instance, objects.box2d)
         depths = np.linalg.norm(dst.ground_to_cam(np.where(finite[:, None], boxes, 0.0)[:, :3]), axis=-1)
         windows = {}
-        for k in sorted(np.flatnonzero(keep & (counts > 0)), key=lambda k: -depths[k]):  # far to near
+        far_to_near = sorted(np.flatnonzero(keep & np.isfinite(src_boxes).all(axis=1)), key=lambda k: -depths[k])
+        for k in far_to_near:
             window = target_window(src_boxes[k], homographies[k], dst)
             if window is None:
                 continue

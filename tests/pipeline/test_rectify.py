@@ -11,7 +11,9 @@ from sgv3d_cli.ssdg import ssdg
 from sgv3d_data.geometry.boxes import box_corners
 from sgv3d_data.geometry.camera import Camera
 from sgv3d_data.imageio import decode_instance_mask, decode_rgb, decode_valid_mask
-from sgv3d_data.pipeline.rectify import RectifyConfig, dst_pix_from_src_pix, rectify_arrays, shift_boxes_to_camera
+from sgv3d_data.pipeline.rectify import (
+    RectifyConfig, dst_pix_from_src_pix, rectify_arrays, shift_boxes_to_camera, source_pixel_boxes,
+)
 from sgv3d_data.pipeline.rectify_step import EncodedValidMasks, rectify_sample
 from sgv3d_data.sample import Objects
 from sgv3d_data.shards.reader import ShardSet
@@ -171,3 +173,15 @@ def test_rectify_refuses_a_sample_id_in_two_source_sets(tmp_path):
         toy_sample("background@other", OTHER, [], [], camera_id="other", kind="background")])
     res = CliRunner().invoke(ssdg, ["rectify", str(a), str(b), str(backgrounds), str(tmp_path / "out"), "--quiet"])
     assert res.exit_code == 2 and "s0" in res.output
+
+
+def test_source_pixel_boxes_use_the_stored_boxes_only_when_they_hold_every_pixel():
+    instance = np.zeros((20, 30), np.uint16)
+    instance[2:6, 3:9] = 1
+    instance[10:15, 20:28] = 2
+    tight = np.array([[3, 2, 8, 5], [20, 10, 27, 14]], float)
+    loose = tight + [[-2, -1, 2, 1], [0, 0, 1, 1]]
+    assert np.array_equal(source_pixel_boxes(instance, loose), loose)  # they hold every pixel: kept as stored
+    wrong = np.array([[3, 2, 8, 5], [20, 10, 24, 14]], float)          # misses columns 25-27 of object 2
+    assert np.array_equal(source_pixel_boxes(instance, wrong), tight)
+    assert np.array_equal(source_pixel_boxes(instance, np.full((2, 4), np.nan)), tight)

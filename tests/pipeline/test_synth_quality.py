@@ -1,7 +1,7 @@
 """Quality bounds of the SSDG steps on the synthetic world (the figures of docs/ssdg.md).
 
 Small renders (320x180) keep this under a minute; ``bench/ssdg_quality.py`` measures
-the same figures at 960x540.
+the figures of docs/ssdg.md on a 640x360 world, running every step as its command.
 """
 from __future__ import annotations
 
