@@ -44,11 +44,13 @@ def test_ray_transfer_round_trip_and_keeps_the_viewing_direction():
     there, _ = ray_boxes_to_camera(BOXES, cam(CAM), cam(HIGH))
     back, _ = ray_boxes_to_camera(there, cam(HIGH), cam(CAM))
     assert np.allclose(back, BOXES, atol=1e-12)
-    for src, dst, before, after in ((CAM, HIGH, BOXES, there),):
-        old = before[:, :3] - [0, 0, src.height_m] - np.c_[np.zeros((2, 2)), before[:, 5] / 2]
-        new = after[:, :3] - [0, 0, dst.height_m] - np.c_[np.zeros((2, 2)), after[:, 5] / 2]
-        cos = (old * new).sum(1) / np.linalg.norm(old, axis=1) / np.linalg.norm(new, axis=1)
-        assert np.allclose(cos, 1.0, atol=1e-12)  # bottom centres on one ray direction from each centre
+    # Bottom centres relative to each camera centre (shared ground axes): the same direction.
+    half_height = np.c_[np.zeros((2, 2)), BOXES[:, 5] / 2]
+    old = BOXES[:, :3] - half_height - [0, 0, CAM.height_m]
+    new = there[:, :3] - half_height - [0, 0, HIGH.height_m]
+    cos = (old * new).sum(1) / np.linalg.norm(old, axis=1) / np.linalg.norm(new, axis=1)
+    assert np.allclose(cos, 1.0, atol=1e-12)
+    assert np.allclose(np.linalg.norm(new, axis=1) / np.linalg.norm(old, axis=1), 1.25)
 
 
 def test_ray_rectified_objects_match_a_render_from_the_higher_camera_better_than_shift():
