@@ -183,20 +183,21 @@ def _warp_window(array: np.ndarray, homography: np.ndarray, window, interpolatio
                                borderMode=cv2.BORDER_CONSTANT, borderValue=0)
 
 
-def target_window(box2d, homography: np.ndarray, dst: Camera, margin: int = 2):
+def target_window(box2d, homography: np.ndarray, width: int, height: int, margin: int = 2):
     """Target pixels ``(x0, y0, x1, y1)`` (exclusive ends) covering source ``box2d`` after ``homography``.
 
-    None when the window is empty or a corner maps behind the target camera.
+    The target is ``width`` x ``height``; None when the window is empty; the whole target
+    when a corner maps behind the camera.
     """
     x0, y0, x1, y1 = np.asarray(box2d, dtype=np.float64)
     corners = np.array([[x0, y0, 1], [x1, y0, 1], [x0, y1, 1], [x1, y1, 1]]) + [[-1, -1, 0], [1, -1, 0], [-1, 1, 0],
                                                                                  [1, 1, 0]]
     p = corners @ homography.T
     if not (p[:, 2] > 0).all():
-        return (0, 0, dst.width, dst.height)
+        return (0, 0, width, height)
     uv = p[:, :2] / p[:, 2:]
-    lo = np.clip(np.floor(uv.min(axis=0)) - margin, 0, [dst.width, dst.height]).astype(int)
-    hi = np.clip(np.ceil(uv.max(axis=0)) + margin + 1, 0, [dst.width, dst.height]).astype(int)
+    lo = np.clip(np.floor(uv.min(axis=0)) - margin, 0, [width, height]).astype(int)
+    hi = np.clip(np.ceil(uv.max(axis=0)) + margin + 1, 0, [width, height]).astype(int)
     if (hi <= lo).any():
         return None
     return (int(lo[0]), int(lo[1]), int(hi[0]), int(hi[1]))
@@ -223,6 +224,39 @@ def source_pixel_boxes(instance: np.ndarray, box2d) -> np.ndarray:
     return boxes_from_instance(instance, len(boxes))[0]
 
 
+def warp_objects(image, valid_u8, instance, src_boxes, homographies, order, canvas):
+    """Warp each object's pixels by its own homography into ``canvas``, in ``order`` (far to near).
+
+    image (H, W, 3) uint8, valid_u8 (H, W) uint8 (255 = valid), instance (H, W) uint16 of the
+    source; src_boxes (N, 4) bounds of each object's source pixels; homographies (N, 3, 3);
+    canvas = (image (H', W', 3), valid (H', W') bool) of the target, written in place. Returns
+    the target's instance mask (H', W') uint16 (same ids) and each object's box of its
+    pixels left visible (N, 4), NaN for objects with none.
+    """
+    warped, valid_w = canvas
+    height, width = valid_w.shape
+    new_instance = np.zeros((height, width), np.uint16)
+    windows = {}
+    for k in order:
+        window = target_window(src_boxes[k], homographies[k], width, height)
+        if window is None:
+            continue
+        x0, y0, x1, y1 = windows[k] = window
+        mine = _warp_window(instance, homographies[k], window, cv2.INTER_NEAREST) == k + 1  # (h', w')
+        np.copyto(warped[y0:y1, x0:x1], _warp_window(image, homographies[k], window, cv2.INTER_LINEAR),
+                  where=mine[..., None])
+        np.copyto(valid_w[y0:y1, x0:x1], _warp_window(valid_u8, homographies[k], window, cv2.INTER_LINEAR) == 255,
+                  where=mine)
+        new_instance[y0:y1, x0:x1][mine] = k + 1
+    box2d = np.full((len(src_boxes), 4), np.nan)
+    for k, (x0, y0, x1, y1) in windows.items():  # what nearer objects left of each one
+        mine = new_instance[y0:y1, x0:x1] == k + 1
+        rows, cols = np.flatnonzero(mine.any(axis=1)), np.flatnonzero(mine.any(axis=0))
+        if len(rows):
+            box2d[k] = (x0 + cols[0], y0 + rows[0], x0 + cols[-1], y0 + rows[-1])
+    return new_instance, box2d
+
+
 def rectify_arrays(image, valid, instance, objects: Objects, src: Camera, dst: Camera,
                    height_mode: str = "shift", content: str = "full") -> Rectified:
     """Rectify one source (image (H, W, 3) uint8, valid (H, W) bool, instance (H, W) uint16 or None).
@@ -234,49 +268,30 @@ def rectify_arrays(image, valid, instance, objects: Objects, src: Camera, dst: C
     the projection.
 
     With an instance mask each object's pixels are warped by its own homography inside
-    its target window, far to near (nearer objects win where they overlap). ``content``
-    "full" also warps the whole image by the rotation homography underneath (the valid
-    mask then marks every real pixel); "instances" leaves everything else 0 and invalid.
-    Ray mode needs an instance mask (which pixels belong to which object).
+    its target window, far to near (:func:`warp_objects`). ``content`` "full" also warps
+    the whole image by the rotation homography underneath (the valid mask then marks every
+    real pixel); "instances" leaves everything else 0 and invalid. Ray mode needs an
+    instance mask (which pixels belong to which object).
     """
     homography = dst_pix_from_src_pix(src, dst)
     boxes, homographies = transfer_objects(objects.boxes, src, dst, height_mode)
     finite = np.isfinite(boxes).all(axis=1)
-    proj = project_boxes(dst, np.where(finite[:, None], boxes, 0.0))
+    boxes_or_0 = np.where(finite[:, None], boxes, 0.0)
+    proj = project_boxes(dst, boxes_or_0)
     keep = finite & proj.visible & (proj.depth >= NEAR_PLANE_M).all(axis=1)
     valid_u8 = np.full(valid.shape, 255, np.uint8) if valid.all() else np.where(valid, 255, 0).astype(np.uint8)
-    if instance is None:
-        if height_mode != "shift":
-            raise ValueError("--height-mode ray needs instance masks; run `ssdg segment` before rectify")
-        warped = warp_image(image, homography, dst)
-        valid_w = warp_image(valid_u8, homography, dst) == 255
-        new_instance, box2d = None, proj.box2d
-    else:
-        full = content == "full"
-        warped = warp_image(image, homography, dst) if full else np.zeros((dst.height, dst.width, 3), np.uint8)
-        valid_w = (warp_image(valid_u8, homography, dst) == 255) if full else np.zeros((dst.height, dst.width), bool)
-        new_instance = np.zeros((dst.height, dst.width), np.uint16)
+    whole = instance is None or content == "full"
+    if instance is None and height_mode != "shift":
+        raise ValueError("--height-mode ray needs instance masks; run `ssdg segment` before rectify")
+    warped = warp_image(image, homography, dst) if whole else np.zeros((dst.height, dst.width, 3), np.uint8)
+    valid_w = (warp_image(valid_u8, homography, dst) == 255) if whole else np.zeros((dst.height, dst.width), bool)
+    new_instance, box2d = None, proj.box2d
+    if instance is not None:
         src_boxes = source_pixel_boxes(instance, objects.box2d)
-        depths = np.linalg.norm(dst.ground_to_cam(np.where(finite[:, None], boxes, 0.0)[:, :3]), axis=-1)
-        windows = {}
-        far_to_near = sorted(np.flatnonzero(keep & np.isfinite(src_boxes).all(axis=1)), key=lambda k: -depths[k])
-        for k in far_to_near:
-            window = target_window(src_boxes[k], homographies[k], dst)
-            if window is None:
-                continue
-            x0, y0, x1, y1 = windows[k] = window
-            mine = _warp_window(instance, homographies[k], window, cv2.INTER_NEAREST) == k + 1  # (h', w')
-            np.copyto(warped[y0:y1, x0:x1], _warp_window(image, homographies[k], window, cv2.INTER_LINEAR),
-                      where=mine[..., None])
-            np.copyto(valid_w[y0:y1, x0:x1], _warp_window(valid_u8, homographies[k], window, cv2.INTER_LINEAR) == 255,
-                      where=mine)
-            new_instance[y0:y1, x0:x1][mine] = k + 1
-        box2d = np.full((len(objects), 4), np.nan)
-        for k, (x0, y0, x1, y1) in windows.items():  # what nearer objects left of each one
-            mine = new_instance[y0:y1, x0:x1] == k + 1
-            rows, cols = np.flatnonzero(mine.any(axis=1)), np.flatnonzero(mine.any(axis=0))
-            if len(rows):
-                box2d[k] = (x0 + cols[0], y0 + rows[0], x0 + cols[-1], y0 + rows[-1])
+        depths = np.linalg.norm(dst.ground_to_cam(boxes_or_0[:, :3]), axis=-1)
+        order = sorted(np.flatnonzero(keep & np.isfinite(src_boxes).all(axis=1)), key=lambda k: -depths[k])
+        new_instance, box2d = warp_objects(image, valid_u8, instance, src_boxes, homographies, order,
+                                           (warped, valid_w))
         keep &= np.isfinite(box2d).all(axis=1)
         kept = np.flatnonzero(keep)
         if len(kept) < len(objects):  # renumber the kept objects' pixels 1..M
