@@ -25,7 +25,7 @@ from sgv3d_data.imageio import encode_instance_mask, encode_rgb, encode_valid_ma
 from sgv3d_data.pipeline.common import decoded_image, decoded_instance_mask, decoded_valid_mask
 from sgv3d_data.pipeline.masks import hull_masks, instance_mask_by_depth, object_depths
 from sgv3d_data.pipeline.rectify import RectifyConfig, dst_pix_from_src_pix, rectify_arrays, warp_image
-from sgv3d_data.pipeline.rectify_step import EncodedValidMasks, rectify_sample
+from sgv3d_data.pipeline.rectify_step import JPEG_QUALITY, EncodedValidMasks, rectify_sample
 from sgv3d_data.sample import Objects, Sample
 from sgv3d_data.shards.writer import write_part
 
@@ -92,9 +92,10 @@ def main():
     homography = dst_pix_from_src_pix(src, dst)
     diff = np.abs(warp_image(image, homography, dst).astype(int) - numpy_bilinear_warp(image, homography, width, height))
     configs = {
-        "instances, PNG (default)": RectifyConfig(),
-        "full image, JPEG q95": RectifyConfig(content="full", image_format="jpeg"),
-        "full image, PNG": RectifyConfig(content="full"),
+        "objects, JPEG q98 (default)": RectifyConfig(),
+        "objects, PNG": RectifyConfig(image_format="png"),
+        "full image, JPEG q98": RectifyConfig(content="full", image_format="jpeg"),
+        "full image, PNG": RectifyConfig(content="full", image_format="png"),
     }
     e2e = {name: [] for name in configs}
     t_cv, t_np = [], []
@@ -133,7 +134,8 @@ def breakdown(sample: Sample, background: Sample, repeat: int, tmp: Path) -> dic
         "warp objects + labels": best_of(repeat, lambda: rectify_arrays(
             image, valid, instance, sample.objects, sample.camera, background.camera, config.height_mode,
             config.content)),
-        "encode image PNG (sparse)": best_of(repeat, lambda: encode_rgb(rect.image, "png", sparse=True)),
+        f"encode image {config.image_format.upper()}": best_of(
+            repeat, lambda: encode_rgb(rect.image, config.image_format, JPEG_QUALITY, sparse=True)),
         "encode instance + valid PNG": best_of(repeat, lambda: (encode_instance_mask(rect.instance),
                                                                   encode_valid_mask(rect.valid))),
         "write part file": best_of(repeat, lambda: write_part(tmp / "part.parquet", [row], "bench")),

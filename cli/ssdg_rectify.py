@@ -20,7 +20,8 @@ from sgv3d_data.pipeline.rectify_step import rectify_shards
 @click.option("--max-height-diff", type=click.FloatRange(min=0.0), default=0.3, show_default=True,
               help="Shift mode: skip sources whose camera height differs from the target's by more (m).")
 @click.option("--include-own-camera", is_flag=True, help="Also rectify each source into its own camera.")
-@click.option("--image-format", type=click.Choice(["png", "jpeg"]), default="png", show_default=True)
+@click.option("--image-format", type=click.Choice(["jpeg", "png"]), default="jpeg", show_default=True,
+              help="Rectified images as JPEG (quality 98) or lossless PNG (slower).")
 @click.option("--content", type=click.Choice(CONTENTS), default="instances", show_default=True,
               help="Store only the objects' pixels (what compose pastes) or the whole warped image.")
 @job_options

@@ -47,7 +47,8 @@ def encode_rgb(image: np.ndarray, fmt: str = "png", quality: int = 95, *, sparse
     """Encode an (H, W, 3) uint8 RGB image as PNG or JPEG bytes.
 
     ``sparse``: the image is mostly zeros (rectified objects alone): PNG without row
-    filters and with run-length deflate, about 3x faster to encode at full HD.
+    filters and with run-length deflate, about 3x faster to encode at full HD; JPEG
+    without chroma subsampling, so the black around the objects does not bleed into them.
     """
     if image.ndim != 3 or image.shape[2] != 3 or image.dtype != np.uint8:
         raise ValueError(f"image must be (H, W, 3) uint8, got {image.shape} {image.dtype}")
@@ -56,6 +57,8 @@ def encode_rgb(image: np.ndarray, fmt: str = "png", quality: int = 95, *, sparse
     if sparse and fmt == "png":
         params += [cv2.IMWRITE_PNG_FILTER, cv2.IMWRITE_PNG_FILTER_NONE,
                    cv2.IMWRITE_PNG_STRATEGY, cv2.IMWRITE_PNG_STRATEGY_RLE]
+    elif sparse:
+        params += [cv2.IMWRITE_JPEG_SAMPLING_FACTOR, cv2.IMWRITE_JPEG_SAMPLING_FACTOR_444]
     ok, buf = cv2.imencode(".jpg" if fmt == "jpeg" else ".png", bgr, params)
     if not ok:
         raise ValueError(f"could not encode image as {fmt}")

@@ -62,7 +62,8 @@ class RectifyConfig:
         max_height_diff: in shift mode, skip a source whose camera height differs from the
             target's by more (m).
         include_own_camera: also rectify a source into its own camera's background.
-        image_format: encoding of the warped images ("png" or "jpeg").
+        image_format: encoding of the warped images: "jpeg" (quality 98: the cost of a second JPEG
+            generation is measured in docs/ssdg.md) or "png" (lossless, slower).
         content: "instances" stores only the objects' pixels (what compose pastes; the rest is
             0 and invalid), "full" the whole warped image.
     """
@@ -70,7 +71,7 @@ class RectifyConfig:
     height_mode: str = "shift"
     max_height_diff: float = 0.3
     include_own_camera: bool = False
-    image_format: str = "png"
+    image_format: str = "jpeg"
     content: str = "instances"
 
     def __post_init__(self):

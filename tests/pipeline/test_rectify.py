@@ -150,7 +150,7 @@ def test_rectify_command_takes_several_source_sets(tmp_path):
         toy_sample("background@new", new, [], [], camera_id="new", kind="background")])
     out = tmp_path / "rect"
     res = CliRunner().invoke(ssdg, ["rectify", str(labeled), str(pseudo), str(backgrounds), str(out),
-                                    "--include-own-camera", "--json", "--quiet"])
+                                    "--include-own-camera", "--image-format", "png", "--json", "--quiet"])
     assert res.exit_code == 0, res.output
     rows = {s.sample_id: s for s in ShardSet(out)}
     assert sorted(rows) == ["l0@new", "p0@new"]
@@ -185,3 +185,14 @@ def test_source_pixel_boxes_use_the_stored_boxes_only_when_they_hold_every_pixel
     wrong = np.array([[3, 2, 8, 5], [20, 10, 24, 14]], float)          # misses columns 25-27 of object 2
     assert np.array_equal(source_pixel_boxes(instance, wrong), tight)
     assert np.array_equal(source_pixel_boxes(instance, np.full((2, 4), np.nan)), tight)
+
+
+def test_rectified_objects_stored_as_jpeg_stay_within_45_db_of_the_lossless_ones():
+    source = toy_sample("s0", CAM, BOXES, COLOURS, with_instance_mask=True)
+    background = toy_sample("background@other", OTHER, [], [], camera_id="other", kind="background")
+    png = rectify_sample(source, background, RectifyConfig(image_format="png"))
+    jpeg = rectify_sample(source, background, RectifyConfig())  # the default
+    assert (png.image_format, jpeg.image_format) == ("png", "jpeg")
+    objects = decode_instance_mask(png.instance_mask) > 0
+    assert np.array_equal(decode_instance_mask(jpeg.instance_mask) > 0, objects)
+    assert psnr(decode_rgb(jpeg.image), decode_rgb(png.image), objects) > 45
