@@ -100,6 +100,9 @@ def compose_image(background: Sample, sources: list[Sample], config: ComposeConf
     """
     layers = []
     for s in sources:
+        if config.harmonise and s.provenance.get("content") == "instances":
+            raise Rejected(s.sample_id, "--harmonise matches whole images, but this rectified row holds only its "
+                                        "objects; rectify with --content full")
         try:
             layers.append(layer_of(s))
         except ValueError as err:

@@ -213,3 +213,15 @@ def test_compose_plans_only_sources_with_objects(tmp_path):
     for row in ShardSet(out):
         assert not any(s.startswith("empty") for s in row.provenance["sources"])
         assert len(row.objects) > 0
+
+
+def test_harmonise_refuses_sources_that_hold_only_their_objects(tmp_path):
+    rows = [r.with_changes(provenance={"content": "instances"}) for r in rectified_rows()]
+    rect = write_shard_set(tmp_path / "rect", rows)
+    bg = write_shard_set(tmp_path / "bg", [toy_sample("background@cam0", CAM, [], [], kind="background")])
+    out = tmp_path / "out"
+    res = CliRunner().invoke(ssdg, ["compose", str(rect), str(bg), str(out), "--images-per-background", "1",
+                                    "--harmonise", "--quiet"])
+    assert res.exit_code == 1, res.output
+    (reject,) = map(json.loads, (out / "_rejected.jsonl").read_text().splitlines())
+    assert "--content full" in reject["reason"]
