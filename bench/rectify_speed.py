@@ -22,10 +22,10 @@ from sgv3d_data.geometry.camera import Camera
 from sgv3d_data.geometry.ground import cam_from_ground_from_plane
 from sgv3d_data.geometry.projection import project_boxes
 from sgv3d_data.imageio import encode_instance_mask, encode_rgb, encode_valid_mask
-from sgv3d_data.pipeline.common import decoded_image, decoded_instance_mask, decoded_valid_mask
 from sgv3d_data.pipeline.masks import hull_masks, instance_mask_by_depth, object_depths
 from sgv3d_data.pipeline.rectify import RectifyConfig, dst_pix_from_src_pix, rectify_arrays, warp_image
 from sgv3d_data.pipeline.rectify_step import JPEG_QUALITY, EncodedValidMasks, rectify_sample
+from sgv3d_data.pipeline.rows import decoded_image, decoded_instance_mask, decoded_valid_mask
 from sgv3d_data.sample import Objects, Sample
 from sgv3d_data.shards.writer import write_part
 
@@ -90,7 +90,8 @@ def main():
     background = Sample("bg", "b", "background", b"", "png", dst.width, dst.height, dst.K, dst.cam_from_ground)
     image = np.ascontiguousarray(np.random.default_rng(1).integers(0, 256, (height, width, 3), dtype=np.uint8))
     homography = dst_pix_from_src_pix(src, dst)
-    diff = np.abs(warp_image(image, homography, dst).astype(int) - numpy_bilinear_warp(image, homography, width, height))
+    plain = numpy_bilinear_warp(image, homography, width, height)
+    diff = np.abs(warp_image(image, homography, dst).astype(int) - plain)
     configs = {
         "objects, JPEG q98 (default)": RectifyConfig(),
         "objects, PNG": RectifyConfig(image_format="png"),

@@ -40,7 +40,7 @@ from sgv3d_data.pipeline.compose import HULL_TOLERANCE_PX
 from sgv3d_data.pipeline.masks import grown_hull_in_window, hull_masks
 from sgv3d_data.pipeline.overlap import box_iou, footprints_overlap
 from sgv3d_data.pipeline.rectify import rectify_arrays
-from sgv3d_data.pipeline.segment_step import segment_arrays
+from sgv3d_data.pipeline.segment import segment_arrays
 from sgv3d_data.pipeline.segmenters import create_segmenter
 from sgv3d_data.shards.reader import ShardSet
 from sgv3d_data.synth import SceneRenderer, SynthConfig, generate, make_scene

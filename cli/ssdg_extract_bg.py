@@ -6,6 +6,7 @@ from pathlib import Path
 import click
 
 from sgv3d_cli.options import fail_on_existing_output, job_options, job_options_from, report
+from sgv3d_data.errors import DataError
 from sgv3d_data.pipeline.background import BackgroundConfig
 from sgv3d_data.pipeline.background_step import extract_backgrounds
 
@@ -34,14 +35,14 @@ def command(shards, out, max_frames, mask_objects, dilate_px, mask_score, fill, 
     Each background is the per-pixel temporal median of up to --max-frames frames;
     with --mask-objects, pixels inside objects (projected 3D boxes, instance masks)
     are left out of their pixel's median, and with --fill, pixels never free and
-    shadows next to objects are filled from the surrounding road. Previews go to OUT/_previews/<camera>.png (a folder that
-    shard readers skip).
+    shadows next to objects are filled from the surrounding road. Previews go to
+    OUT/_previews/<camera>.png (a folder that shard readers skip).
     """
     options, json_mode = job_options_from(kwargs)
     config = BackgroundConfig(max_frames=max_frames, mask_objects=mask_objects, dilate_px=dilate_px,
                               mask_score=mask_score, fill=fill, shadow_band=shadow_band)
     try:
         result = extract_backgrounds(shards, out, config, options)
-    except ValueError as err:
+    except DataError as err:
         raise click.UsageError(str(err)) from None
     report(result.summary, result.exit_code, json_mode)

@@ -91,11 +91,11 @@ class FrameStack:
     """Frames (T, H, W, 3) uint8 and mask codes (T, H, W) uint8 in temporary files on disk.
 
     ``with FrameStack(T, H, W, with_masks=True) as stack: stack.put(t, frame, mask, shadow)``;
-    :meth:`band` reads rows ``r0:r1`` of every frame back. Each pixel's code is
-    ``OBJECT`` inside the object mask, else ``SHADOW_BAND`` inside the shadow band, else ``FREE``. Plain file I/O (``os.pwrite`` /
-    ``os.preadv``) rather than a memory map, so the data never counts toward the
-    process's resident memory; only the band being reduced does. The files are removed
-    on exit.
+    :meth:`band` reads rows ``r0:r1`` of every frame back. Each pixel's code is ``OBJECT``
+    inside the object mask, else ``SHADOW_BAND`` inside the shadow band, else ``FREE``.
+    Plain file I/O (``os.pwrite`` / ``os.preadv``) rather than a memory map, so the data
+    never counts toward the process's resident memory; only the band being reduced does.
+    The files are removed on exit.
     """
 
     def __init__(self, frames: int, height: int, width: int, *, with_masks: bool, tmp_dir=None):

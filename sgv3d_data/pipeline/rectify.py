@@ -42,6 +42,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from sgv3d_data.errors import DataError
 from sgv3d_data.geometry.camera import NEAR_PLANE_M, Camera
 from sgv3d_data.geometry.projection import project_boxes
 from sgv3d_data.pipeline.masks import boxes_from_instance
@@ -283,7 +284,7 @@ def rectify_arrays(image, valid, instance, objects: Objects, src: Camera, dst: C
     valid_u8 = np.full(valid.shape, 255, np.uint8) if valid.all() else np.where(valid, 255, 0).astype(np.uint8)
     whole = instance is None or content == "full"
     if instance is None and height_mode != "shift":
-        raise ValueError("--height-mode ray needs instance masks; run `ssdg segment` before rectify")
+        raise DataError("--height-mode ray needs instance masks; run `ssdg segment` before rectify")
     warped = warp_image(image, homography, dst) if whole else np.zeros((dst.height, dst.width, 3), np.uint8)
     valid_w = (warp_image(valid_u8, homography, dst) == 255) if whole else np.zeros((dst.height, dst.width), bool)
     new_instance, box2d = None, proj.box2d
@@ -300,9 +301,5 @@ def rectify_arrays(image, valid, instance, objects: Objects, src: Camera, dst: C
             remap[kept + 1] = np.arange(1, len(kept) + 1)
             new_instance = remap[new_instance]
     kept = np.flatnonzero(keep)
-    out = objects.select(kept)
-    out = Objects(
-        category=out.category, source_category=out.source_category, boxes=boxes[kept], score=out.score,
-        box2d=box2d[kept], truncated=proj.truncation[kept], occluded=out.occluded, origin=out.origin,
-    )
+    out = objects.select(kept).replace(boxes=boxes[kept], box2d=box2d[kept], truncated=proj.truncation[kept])
     return Rectified(warped, valid_w, new_instance, out, kept)

@@ -117,9 +117,7 @@ def test_background_config_validates():
 def test_object_pixels_masks_only_objects_scoring_at_least_mask_score():
     boxes = [[19.0, -2.5, 0.75, 4.2, 1.8, 1.5, 0.0], [30.0, 3.0, 0.75, 4.2, 1.8, 1.5, 0.0]]
     sample = toy_sample("s", CAM, boxes, [(200, 30, 30), (30, 200, 30)], with_instance_mask=True)
-    objects = sample.objects.select([0, 1])
-    objects.score = np.array([0.9, 0.3])
-    sample = sample.with_changes(objects=objects)
+    sample = sample.with_changes(objects=sample.objects.replace(score=np.array([0.9, 0.3])))
     hulls = [render(CAM, [b], [(1, 1, 1)])[1] > 0 for b in boxes]
     everything = object_pixels(sample, 0)
     confident = object_pixels(sample, 0, min_score=0.5)

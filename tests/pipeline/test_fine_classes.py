@@ -1,17 +1,18 @@
 """Fine classes survive the chain: a Truck prediction -> pseudo-label -> segment -> rectify -> compose."""
 from __future__ import annotations
 
+import inspect
 import json
 
 import numpy as np
 from click.testing import CliRunner
 
-from sgv3d_cli.selftrain import SelfTrainConfig, predict_arguments
+from sgv3d_cli import selftrain
 from sgv3d_cli.sgv3d_predict import kitti_lines
 from sgv3d_cli.ssdg import ssdg
 from sgv3d_data.categories import SEMANTIC_CLASS
 from sgv3d_data.shards.reader import ShardSet
-from sgv3d_det.predict import Prediction
+from sgv3d_det.predict import PredictedSample, Prediction
 from tests.shard_fixtures import write_shard_set
 
 from .toy_world import CAM, ToyCamera, toy_sample
@@ -21,11 +22,21 @@ NEW_CAM = ToyCamera(width=240, height=136, fx=230.0, fy=226.0, cx=121.0, cy=64.0
 BOXES = np.array([[20.0, -3.0, 1.6, 8.0, 2.5, 3.2, 0.1], [28.0, 3.5, 0.75, 4.2, 1.8, 1.5, -0.2]])
 
 
-def test_selftrain_asks_the_teacher_for_fine_classes(tmp_path):
-    args = [str(a) for a in predict_arguments(tmp_path / "teacher.pt", tmp_path / "u", tmp_path / "p",
-                                              SelfTrainConfig())]
-    assert args[:4] == ["predict", str(tmp_path / "teacher.pt"), str(tmp_path / "u"), str(tmp_path / "p")]
-    assert "--fine-classes" in args and args[args.index("--format") + 1] == "kitti"
+def test_the_loop_writes_the_teachers_pseudo_label_predictions_with_fine_classes(tmp_path, monkeypatch):
+    frame = toy_sample("f0", CAM, [], [], kind="unlabeled")
+    prediction = Prediction(boxes=BOXES, scores=np.array([0.9, 0.8]), categories=["truck", "car"])
+    predicted = PredictedSample(frame.sample_id, frame.camera_id, np.zeros((frame.height, frame.width, 3), np.uint8),
+                                frame.K, frame.cam_from_ground, prediction)
+    monkeypatch.setattr(selftrain.Detector, "from_checkpoint", staticmethod(lambda *a, **k: None))
+    monkeypatch.setattr(selftrain, "predict_shards", lambda *a, **k: iter([predicted]))
+    source = inspect.getsource(selftrain.self_train)
+    assert 'predict_kitti(checkpoint_of(teacher), unlabeled, pred, config.device,\n' in source
+    assert "fine_classes=True" in source  # the round's predictions (val predictions stay evaluation classes)
+    for fine, names in ((True, ["truck", "car"]), (False, ["Car", "Car"])):
+        out = tmp_path / f"pred-{fine}"
+        selftrain.predict_kitti(tmp_path / "teacher.pt", tmp_path / "u", out, fine_classes=fine)
+        assert [line.split()[0] for line in (out / "f0.txt").read_text().splitlines()] == names
+    assert selftrain.SelfTrainConfig().rectify.height_mode == "ray"
 
 
 def test_a_truck_prediction_stays_a_truck_through_pseudo_label_rectify_and_compose(tmp_path):
