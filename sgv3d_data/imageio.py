@@ -87,17 +87,17 @@ def encode_instance_mask(mask: np.ndarray) -> bytes:
     """(H, W) integer instance ids (0 = background, k = object k-1) -> 16-bit PNG bytes."""
     if mask.ndim != 2 or mask.max(initial=0) > 65535 or mask.min(initial=0) < 0:
         raise ValueError("instance mask must be 2D with ids in [0, 65535]")
-    return _encode_png(mask.astype(np.uint16))
+    return _encode_png(mask.astype(np.uint16, copy=False))
 
 
 def decode_instance_mask(data: bytes) -> np.ndarray:
     """16-bit PNG bytes -> (H, W) uint16 instance ids."""
-    return _decode_single_channel(data, "instance mask").astype(np.uint16)
+    return _decode_single_channel(data, "instance mask").astype(np.uint16, copy=False)
 
 
 def encode_valid_mask(mask: np.ndarray) -> bytes:
     """(H, W) bool -> 8-bit PNG bytes, 255 where pixels are real image content."""
-    return _encode_png(np.where(mask, 255, 0).astype(np.uint8))
+    return _encode_png(np.where(mask, np.uint8(255), np.uint8(0)))  # uint8 throughout (no int64 temporary)
 
 
 def decode_valid_mask(data: bytes) -> np.ndarray:

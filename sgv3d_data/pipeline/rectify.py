@@ -229,14 +229,19 @@ def source_pixel_boxes(instance: np.ndarray, box2d) -> np.ndarray:
 def warp_objects(image, valid_u8, instance, src_boxes, homographies, order, canvas):
     """Warp each object's pixels by its own homography into ``canvas``, in ``order`` (far to near).
 
-    image (H, W, 3) uint8, valid_u8 (H, W) uint8 (255 = valid), instance (H, W) uint16 of the
-    source; src_boxes (N, 4) bounds of each object's source pixels; homographies (N, 3, 3);
-    canvas = (image (H', W', 3), valid (H', W') bool) of the target, written in place. Returns
-    the target's instance mask (H', W') uint16 (same ids) and each object's box of its
-    pixels left visible (N, 4), NaN for objects with none.
+    image (H, W, 3) uint8, valid_u8 (H, W) uint8 (255 = valid) or None when every source pixel
+    is valid, instance (H, W) uint16 of the source; src_boxes (N, 4) bounds of each object's
+    source pixels; homographies (N, 3, 3); canvas = (image (H', W', 3), valid (H', W') bool)
+    of the target, written in place. Returns the target's instance mask (H', W') uint16
+    (same ids) and each object's box of its pixels left visible (N, 4), NaN for objects with none.
+
+    A target pixel of object k samples the source within one pixel of a pixel of k, so when
+    every source pixel is valid and k's box grown by one pixel lies inside the source, all
+    of k's target pixels are valid without warping the valid mask.
     """
     warped, valid_w = canvas
     height, width = valid_w.shape
+    src_h, src_w = instance.shape
     new_instance = np.zeros((height, width), np.uint16)
     windows = {}
     for k in order:
@@ -247,9 +252,14 @@ def warp_objects(image, valid_u8, instance, src_boxes, homographies, order, canv
         mine = _warp_window(instance, homographies[k], window, cv2.INTER_NEAREST) == k + 1  # (h', w')
         np.copyto(warped[y0:y1, x0:x1], _warp_window(image, homographies[k], window, cv2.INTER_LINEAR),
                   where=mine[..., None])
-        np.copyto(valid_w[y0:y1, x0:x1], _warp_window(valid_u8, homographies[k], window, cv2.INTER_LINEAR) == 255,
-                  where=mine)
-        new_instance[y0:y1, x0:x1][mine] = k + 1
+        bx0, by0, bx1, by1 = src_boxes[k]
+        if valid_u8 is None and bx0 >= 1 and by0 >= 1 and bx1 <= src_w - 2 and by1 <= src_h - 2:
+            np.copyto(valid_w[y0:y1, x0:x1], True, where=mine)
+        else:
+            full_valid = np.full(instance.shape, 255, np.uint8) if valid_u8 is None else valid_u8
+            taps_valid = _warp_window(full_valid, homographies[k], window, cv2.INTER_LINEAR) == 255
+            np.copyto(valid_w[y0:y1, x0:x1], taps_valid, where=mine)
+        np.copyto(new_instance[y0:y1, x0:x1], np.uint16(k + 1), where=mine)
     box2d = np.full((len(src_boxes), 4), np.nan)
     for k, (x0, y0, x1, y1) in windows.items():  # what nearer objects left of each one
         mine = new_instance[y0:y1, x0:x1] == k + 1
@@ -281,12 +291,17 @@ def rectify_arrays(image, valid, instance, objects: Objects, src: Camera, dst: C
     boxes_or_0 = np.where(finite[:, None], boxes, 0.0)
     proj = project_boxes(dst, boxes_or_0)
     keep = finite & proj.visible & (proj.depth >= NEAR_PLANE_M).all(axis=1)
-    valid_u8 = np.full(valid.shape, 255, np.uint8) if valid.all() else np.where(valid, 255, 0).astype(np.uint8)
     whole = instance is None or content == "full"
     if instance is None and height_mode != "shift":
         raise DataError("--height-mode ray needs instance masks; run `ssdg segment` before rectify")
+    all_valid = bool(valid.all())
+    valid_u8 = None if all_valid else np.where(valid, np.uint8(255), np.uint8(0))  # (H, W) uint8, 255 = valid
     warped = warp_image(image, homography, dst) if whole else np.zeros((dst.height, dst.width, 3), np.uint8)
-    valid_w = (warp_image(valid_u8, homography, dst) == 255) if whole else np.zeros((dst.height, dst.width), bool)
+    if whole:
+        full_valid = np.full(valid.shape, 255, np.uint8) if all_valid else valid_u8
+        valid_w = warp_image(full_valid, homography, dst) == 255
+    else:
+        valid_w = np.zeros((dst.height, dst.width), bool)
     new_instance, box2d = None, proj.box2d
     if instance is not None:
         src_boxes = source_pixel_boxes(instance, objects.box2d)

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import json
 
+import cv2
 import numpy as np
 import pytest
 from click.testing import CliRunner
@@ -196,3 +197,21 @@ def test_rectified_objects_stored_as_jpeg_stay_within_45_db_of_the_lossless_ones
     objects = decode_instance_mask(png.instance_mask) > 0
     assert np.array_equal(decode_instance_mask(jpeg.instance_mask) > 0, objects)
     assert psnr(decode_rgb(jpeg.image), decode_rgb(png.image), objects) > 45
+
+
+def test_objects_only_valid_mask_equals_the_warped_valid_mask_on_the_objects():
+    # One object well inside the source, one cut by its left edge (bilinear taps off the image there),
+    # into a camera with its principal point moved, so both stay in view.
+    near = ToyCamera(**{**CAM.__dict__, "cx": 120.6})  # shifted by 3.3 px: edge pixels sample x = -0.3
+    boxes = np.vstack([BOXES[:1], [[14.0, 9.5, 0.75, 4.2, 1.8, 1.5, 0.2]]])
+    source = toy_sample("s0", CAM, boxes, COLOURS, with_instance_mask=True)
+    img, inst = decode_rgb(source.image), decode_instance_mask(source.instance_mask)
+    assert (inst[:, 0] > 0).any()  # the second object touches the border
+    rect = rectify_arrays(img, np.ones(inst.shape, bool), inst, source.objects, cam(CAM), cam(near),
+                          content="instances")
+    assert rect.kept.tolist() == [0, 1]
+    full = np.full(inst.shape, 255, np.uint8)
+    warped_valid = cv2.warpPerspective(full, dst_pix_from_src_pix(cam(CAM), cam(near)), (near.width, near.height),
+                                       flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0) == 255
+    assert np.array_equal(rect.valid, warped_valid & (rect.instance > 0))
+    assert (rect.instance > 0).sum() > rect.valid.sum()  # some border pixels of the cut object are not valid
