@@ -6,7 +6,7 @@ it, called with the matching part of :class:`SelfTrainConfig`::
     backgrounds/labeled        extract_backgrounds(L)          ssdg extract-bg (masked by the labels)
     labeled-masked             segment_shards(L, backgrounds/labeled)        ssdg segment
     round-0/teacher            train(labeled-masked, teacher)  sgv3d train   (the first teacher)
-    round-k/predictions        predict_kitti(teacher, U, fine) sgv3d predict --format kitti --fine-classes
+    round-k/predictions        predict_pseudo_labels(teacher, U)  sgv3d predict --format kitti --fine-classes
     round-k/pseudo             pseudo_label_shards(U, predictions)           ssdg pseudo-label
     backgrounds/unlabeled      extract_backgrounds(pseudo)     (masked by pseudo boxes; round 1 only)
     round-k/pseudo-masked      segment_shards(pseudo, backgrounds/unlabeled)
@@ -176,6 +176,13 @@ def predict_kitti(checkpoint: Path, shards: Path, out: Path, device: str | None 
     return 0
 
 
+def predict_pseudo_labels(checkpoint: Path, unlabeled: Path, out: Path, device: str | None = None) -> int:
+    """The teacher's predictions on the new camera, for the pseudo-labels: with fine classes, so
+    vans, trucks and buses stay what they are in the pseudo-labels, the composed images and
+    their BSM classes (predictions on the validation set keep the evaluation classes)."""
+    return predict_kitti(checkpoint, unlabeled, out, device, fine_classes=True)
+
+
 def evaluate_to_file(gt: Path, pred: Path, out_json: Path) -> int:
     """Score ``pred`` against ``gt`` (``sgv3d eval`` defaults) into ``out_json``; returns 0."""
     result = evaluate(load_frames(gt, predictions=False), load_frames(pred, predictions=True))
@@ -235,8 +242,8 @@ def self_train(labeled: Path, unlabeled: Path, val: Path, out: Path, config: Sel
         rd = out / f"round-{k}"
         rd.mkdir(exist_ok=True)
         pred, pseudo, pseudo_masked = rd / "predictions", rd / "pseudo", rd / "pseudo-masked"
-        steps.run("predict", pred, lambda _: predict_kitti(checkpoint_of(teacher), unlabeled, pred, config.device,
-                                                           fine_classes=True))
+        steps.run("predict", pred, lambda _: predict_pseudo_labels(checkpoint_of(teacher), unlabeled, pred,
+                                                                   config.device))
         steps.run("pseudo-label", pseudo, lambda _: pseudo_label_shards(unlabeled, pred, pseudo, config.pseudo_label,
                                                                         jobs)[0].exit_code)
         extract_bg(pseudo, bg_new)

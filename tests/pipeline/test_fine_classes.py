@@ -1,7 +1,6 @@
 """Fine classes survive the chain: a Truck prediction -> pseudo-label -> segment -> rectify -> compose."""
 from __future__ import annotations
 
-import inspect
 import json
 
 import numpy as np
@@ -29,12 +28,10 @@ def test_the_loop_writes_the_teachers_pseudo_label_predictions_with_fine_classes
                                 frame.K, frame.cam_from_ground, prediction)
     monkeypatch.setattr(selftrain.Detector, "from_checkpoint", staticmethod(lambda *a, **k: None))
     monkeypatch.setattr(selftrain, "predict_shards", lambda *a, **k: iter([predicted]))
-    source = inspect.getsource(selftrain.self_train)
-    assert 'predict_kitti(checkpoint_of(teacher), unlabeled, pred, config.device,\n' in source
-    assert "fine_classes=True" in source  # the round's predictions (val predictions stay evaluation classes)
-    for fine, names in ((True, ["truck", "car"]), (False, ["Car", "Car"])):
-        out = tmp_path / f"pred-{fine}"
-        selftrain.predict_kitti(tmp_path / "teacher.pt", tmp_path / "u", out, fine_classes=fine)
+    for predict, names in ((selftrain.predict_pseudo_labels, ["truck", "car"]),  # each round's teacher
+                           (selftrain.predict_kitti, ["Car", "Car"])):               # validation (eval classes)
+        out = tmp_path / predict.__name__
+        predict(tmp_path / "teacher.pt", tmp_path / "u", out)
         assert [line.split()[0] for line in (out / "f0.txt").read_text().splitlines()] == names
     assert selftrain.SelfTrainConfig().rectify.height_mode == "ray"
 
