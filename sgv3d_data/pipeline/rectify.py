@@ -250,8 +250,9 @@ def warp_objects(image, valid_u8, instance, src_boxes, homographies, order, canv
             continue
         x0, y0, x1, y1 = windows[k] = window
         mine = _warp_window(instance, homographies[k], window, cv2.INTER_NEAREST) == k + 1  # (h', w')
-        np.copyto(warped[y0:y1, x0:x1], _warp_window(image, homographies[k], window, cv2.INTER_LINEAR),
-                  where=mine[..., None])
+        # masked copy into the window's view (OpenCV's is ~50x faster than np.copyto with a broadcast mask)
+        cv2.copyTo(_warp_window(image, homographies[k], window, cv2.INTER_LINEAR), mine.view(np.uint8),
+                   warped[y0:y1, x0:x1])
         bx0, by0, bx1, by1 = src_boxes[k]
         if valid_u8 is None and bx0 >= 1 and by0 >= 1 and bx1 <= src_w - 2 and by1 <= src_h - 2:
             np.copyto(valid_w[y0:y1, x0:x1], True, where=mine)
