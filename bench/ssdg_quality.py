@@ -71,7 +71,7 @@ def make_world(root: Path, width: int, height: int, frames: int, seed: int) -> d
     world = root / "world"
     generate(world, SynthConfig(scenes=3, frames=frames, width=width, height=height, seed=seed))
     paths = {name: root / name for name in ("labeled", "unlabeled", "pseudo", "predictions")}
-    ssdg_run("import", world, paths["labeled"], "--split", "train")
+    ssdg_run("import", world, paths["labeled"], "--split", "train", "--allow-empty-labels")
     ssdg_run("import", world, paths["unlabeled"], "--split", "unlabeled", "--kind", "unlabeled")
     paths["predictions"].mkdir()
     for sid in (world / "ImageSets" / "unlabeled.txt").read_text().split():

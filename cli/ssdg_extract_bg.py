@@ -5,8 +5,7 @@ from pathlib import Path
 
 import click
 
-from sgv3d_cli.options import fail_on_existing_output, job_options, job_options_from, report
-from sgv3d_data.errors import DataError
+from sgv3d_cli.options import guarded, job_options, job_options_from, report
 from sgv3d_data.pipeline.background import BackgroundConfig
 from sgv3d_data.pipeline.background_step import extract_backgrounds
 
@@ -28,7 +27,7 @@ from sgv3d_data.pipeline.background_step import extract_backgrounds
 @click.option("--shadow-band", type=click.FloatRange(0.0, 0.5, max_open=True), default=0.03, show_default=True,
               help="Width of the shadow band around objects, as a fraction of the image width.")
 @job_options
-@fail_on_existing_output
+@guarded(out="out", inputs=("shards",))
 def command(shards, out, max_frames, mask_objects, dilate_px, mask_score, fill, shadow_band, **kwargs):
     """Extract the empty background of each camera in SHARDS into the shard set OUT.
 
@@ -41,8 +40,5 @@ def command(shards, out, max_frames, mask_objects, dilate_px, mask_score, fill, 
     options, json_mode = job_options_from(kwargs)
     config = BackgroundConfig(max_frames=max_frames, mask_objects=mask_objects, dilate_px=dilate_px,
                               mask_score=mask_score, fill=fill, shadow_band=shadow_band)
-    try:
-        result = extract_backgrounds(shards, out, config, options)
-    except DataError as err:
-        raise click.UsageError(str(err)) from None
+    result = extract_backgrounds(shards, out, config, options)
     report(result.summary, result.exit_code, json_mode)

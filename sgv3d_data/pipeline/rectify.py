@@ -70,7 +70,7 @@ class RectifyConfig:
     """
 
     height_mode: str = "shift"
-    max_height_diff: float = 0.3
+    max_height_diff: float = 0.5
     include_own_camera: bool = False
     image_format: str = "jpeg"
     content: str = "instances"

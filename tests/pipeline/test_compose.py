@@ -204,11 +204,11 @@ def test_compose_plans_only_sources_with_objects(tmp_path):
     rect = write_shard_set(tmp_path / "rect", rows + empty)
     bg = write_shard_set(tmp_path / "bg", [toy_sample("background@cam0", CAM, [], [], kind="background")])
     out = tmp_path / "out"
-    res = CliRunner().invoke(ssdg, ["compose", str(rect), str(bg), str(out), "--quiet", "--json"])
+    res = CliRunner().invoke(ssdg, ["compose", str(rect), str(bg), str(out), "--images-per-background", "6",
+                                    "--quiet", "--json"])
     assert res.exit_code == 0, res.output
     summary = json.loads(res.output)
-    assert summary["sources_without_objects"] == 5
-    assert summary["rows"] == -(-len(rows) // 3)  # one image per N_s sources *with objects*
+    assert summary["sources_without_objects"] == 5 and summary["rows"] == 6
     for row in ShardSet(out):
         assert not any(s.startswith("empty") for s in row.provenance["sources"])
         assert len(row.objects) > 0

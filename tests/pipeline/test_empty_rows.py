@@ -35,7 +35,7 @@ def test_empty_rows_through_the_chain(tmp_path):
     res = runner.invoke(ssdg, ["compose", str(tmp_path / "rect"), str(tmp_path / "bg"), str(tmp_path / "composed"),
                                "--images-per-background", "2", "--quiet", "--json"])
     assert res.exit_code == 1, res.output
-    summary = json.loads(res.output)
+    summary = json.loads(res.stdout)
     assert summary["sources_without_objects"] == 3 and summary["rows"] == 0 and summary["rejected"] == 1
     (reject,) = map(json.loads, (tmp_path / "composed" / "_rejected.jsonl").read_text().splitlines())
     assert "no usable rectified sources" in reject["reason"]

@@ -26,7 +26,7 @@ def test_every_shard_set_opens_with_plain_pyarrow_dataset(tmp_path):
         (preds / f"{sid}.txt").write_text("".join(f"{line} 0.9\n" for line in lines))
     t = tmp_path
     steps = [  # (output, command line)
-        (t / "labeled", ["import", world, t / "labeled", "--split", "train"]),
+        (t / "labeled", ["import", world, t / "labeled", "--split", "train", "--allow-empty-labels"]),
         (t / "unlabeled", ["import", world, t / "unlabeled", "--split", "unlabeled", "--kind", "unlabeled"]),
         (t / "pseudo", ["pseudo-label", t / "unlabeled", preds, t / "pseudo"]),
         (t / "bg", ["extract-bg", t / "pseudo", t / "bg"]),

@@ -90,12 +90,14 @@ def test_rectify_command_in_ray_mode_uses_every_source(tmp_path):
     backgrounds = write_shard_set(tmp_path / "bg", [
         toy_sample("background@high", HIGH, [], [], camera_id="high", kind="background")])
     runner = CliRunner()
-    for mode, rows in (("shift", 0), ("ray", 1)):
-        out = tmp_path / mode
-        res = runner.invoke(ssdg, ["rectify", str(sources), str(backgrounds), str(out), "--height-mode", mode,
-                                   "--json", "--quiet"])
-        summary = json.loads(res.output)
-        assert summary["rows"] == rows and summary["skipped_height"] == 1 - rows, res.output
+    res = runner.invoke(ssdg, ["rectify", str(sources), str(backgrounds), str(tmp_path / "shift"),
+                               "--height-mode", "shift", "--quiet"])
+    assert res.exit_code == 1 and "nothing produced" in res.output and "1 differ in camera height" in res.output
+    res = runner.invoke(ssdg, ["rectify", str(sources), str(backgrounds), str(tmp_path / "ray"),
+                               "--height-mode", "ray", "--json", "--quiet"])
+    assert res.exit_code == 0, res.output
+    summary = json.loads(res.output)
+    assert summary["rows"] == 1 and summary["skipped_height"] == 0
     (row,) = ShardSet(tmp_path / "ray")
     assert row.provenance["height_mode"] == "ray"
     assert np.allclose(row.objects.boxes, ray_boxes_to_camera(BOXES, cam(CAM), cam(HIGH))[0], atol=1e-5)
