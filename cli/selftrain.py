@@ -35,13 +35,12 @@ from pathlib import Path
 
 import cv2
 
-from sgv3d_cli.sgv3d_predict import kitti_lines
+from sgv3d_cli.predictions import PredictConfig, predict_rows
 from sgv3d_cli.steps import Steps
 from sgv3d_cli.viz import EVAL_CLASSES, draw_ap_per_round
 from sgv3d_data.atomic import write_text_atomic
 from sgv3d_data.evaluation import evaluate, load_frames
 from sgv3d_data.jobs import JobOptions
-from sgv3d_data.outdir import staged_output_dir
 from sgv3d_data.pipeline.background import BackgroundConfig
 from sgv3d_data.pipeline.background_step import extract_backgrounds
 from sgv3d_data.pipeline.compose import ComposeConfig
@@ -52,8 +51,6 @@ from sgv3d_data.pipeline.rectify import RectifyConfig
 from sgv3d_data.pipeline.rectify_step import rectify_shards
 from sgv3d_data.pipeline.segment_step import SegmentConfig, segment_shards
 from sgv3d_det.config import DetectorConfig
-from sgv3d_det.model.detector import Detector
-from sgv3d_det.predict import predict_shards
 from sgv3d_det.presets import PRESETS, tiny
 from sgv3d_det.train.loop import train
 
@@ -164,18 +161,16 @@ def predict_kitti(checkpoint: Path, shards: Path, out: Path, device: str | None 
                   fine_classes: bool = False) -> int:
     """KITTI label files (``sgv3d predict --format kitti``) of ``checkpoint`` for every row of ``shards``.
 
-    The loop's one call into prediction; ``out`` appears whole (an earlier partial
-    ``out`` is replaced). ``fine_classes`` writes canonical names (van, truck, bus stay
-    what they are: the pseudo-labels, composed images and their BSM classes keep them)
-    instead of evaluation classes. Returns exit code 0.
+    The loop's one call into prediction, the library function behind the command
+    (:func:`sgv3d_cli.predictions.predict_rows`): an interrupted step resumes.
+    ``fine_classes`` writes canonical names (van, truck, bus stay what they are: the
+    pseudo-labels, composed images and their BSM classes keep them) instead of evaluation
+    classes. Returns the job's exit code (1 when rows were rejected).
     """
-    model = Detector.from_checkpoint(checkpoint, device=device)
-    with staged_output_dir(out, overwrite=True, command="sgv3d predict") as tmp:
-        for sample in predict_shards(model, [shards], PREDICTION_SCORE_THRESHOLD):
-            h, w = sample.image.shape[:2]
-            lines = kitti_lines(sample.prediction, sample.K, sample.cam_from_ground, w, h, fine_classes)
-            (tmp / f"{sample.sample_id}.txt").write_text("".join(line + "\n" for line in lines))
-    return 0
+    config = PredictConfig(model=str(checkpoint), format="kitti", score_threshold=PREDICTION_SCORE_THRESHOLD,
+                           device=device, fine_classes=fine_classes)
+    result, _ = predict_rows(shards, out, config, JobOptions(progress=False))
+    return result.exit_code
 
 
 def predict_pseudo_labels(checkpoint: Path, unlabeled: Path, out: Path, device: str | None = None) -> int:

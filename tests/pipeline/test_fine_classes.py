@@ -7,11 +7,13 @@ import numpy as np
 from click.testing import CliRunner
 
 from sgv3d_cli import selftrain
-from sgv3d_cli.sgv3d_predict import kitti_lines
+from sgv3d_cli.predictions import predicted_objects
 from sgv3d_cli.ssdg import ssdg
 from sgv3d_data.categories import SEMANTIC_CLASS
+from sgv3d_data.export_kitti import label_texts
+from sgv3d_data.jobs import JobResult
 from sgv3d_data.shards.reader import ShardSet
-from sgv3d_det.predict import PredictedSample, Prediction
+from sgv3d_det.predict import Prediction
 from tests.shard_fixtures import write_shard_set
 
 from .toy_world import CAM, ToyCamera, toy_sample
@@ -21,18 +23,18 @@ NEW_CAM = ToyCamera(width=240, height=136, fx=230.0, fy=226.0, cx=121.0, cy=64.0
 BOXES = np.array([[20.0, -3.0, 1.6, 8.0, 2.5, 3.2, 0.1], [28.0, 3.5, 0.75, 4.2, 1.8, 1.5, -0.2]])
 
 
-def test_the_loop_writes_the_teachers_pseudo_label_predictions_with_fine_classes(tmp_path, monkeypatch):
-    frame = toy_sample("f0", CAM, [], [], kind="unlabeled")
-    prediction = Prediction(boxes=BOXES, scores=np.array([0.9, 0.8]), categories=["truck", "car"])
-    predicted = PredictedSample(frame.sample_id, frame.camera_id, np.zeros((frame.height, frame.width, 3), np.uint8),
-                                frame.K, frame.cam_from_ground, prediction)
-    monkeypatch.setattr(selftrain.Detector, "from_checkpoint", staticmethod(lambda *a, **k: None))
-    monkeypatch.setattr(selftrain, "predict_shards", lambda *a, **k: iter([predicted]))
-    for predict, names in ((selftrain.predict_pseudo_labels, ["truck", "car"]),  # each round's teacher
-                           (selftrain.predict_kitti, ["Car", "Car"])):               # validation (eval classes)
-        out = tmp_path / predict.__name__
-        predict(tmp_path / "teacher.pt", tmp_path / "u", out)
-        assert [line.split()[0] for line in (out / "f0.txt").read_text().splitlines()] == names
+def test_the_loop_predicts_pseudo_labels_with_fine_classes_and_validation_with_eval_classes(tmp_path, monkeypatch):
+    seen = {}
+
+    def fake_predict_rows(shards, out, config, options):
+        seen[out.name] = config
+        return JobResult(out, "sgv3d predict", 0, 0, [], True, 0), 0
+
+    monkeypatch.setattr(selftrain, "predict_rows", fake_predict_rows)
+    assert selftrain.predict_pseudo_labels(tmp_path / "teacher.pt", tmp_path / "u", tmp_path / "pseudo") == 0
+    assert selftrain.predict_kitti(tmp_path / "teacher.pt", tmp_path / "v", tmp_path / "val") == 0
+    assert seen["pseudo"].fine_classes and seen["pseudo"].format == "kitti"
+    assert not seen["val"].fine_classes
     assert selftrain.SelfTrainConfig().rectify.height_mode == "ray"
 
 
@@ -42,11 +44,11 @@ def test_a_truck_prediction_stays_a_truck_through_pseudo_label_rectify_and_compo
     preds = tmp_path / "preds"
     preds.mkdir()
     prediction = Prediction(boxes=BOXES, scores=np.array([0.9, 0.8]), categories=["truck", "car"])
-    lines = kitti_lines(prediction, frame.K, frame.cam_from_ground, frame.width, frame.height, fine_classes=True)
-    assert [line.split()[0] for line in lines] == ["truck", "car"]
-    coarse = kitti_lines(prediction, frame.K, frame.cam_from_ground, frame.width, frame.height, fine_classes=False)
-    assert [line.split()[0] for line in coarse] == ["Car", "Car"]  # what selftrain used to write
-    (preds / "f0.txt").write_text("\n".join(lines) + "\n")
+    predicted = frame.with_changes(objects=predicted_objects(prediction, frame.camera))
+    fine, evaluated = label_texts(predicted, frame.camera, scores=True)  # what `sgv3d predict` writes
+    assert [line.split()[0] for line in fine.splitlines()] == ["truck", "car"]
+    assert [line.split()[0] for line in evaluated.splitlines()] == ["Car", "Car"]  # without --fine-classes
+    (preds / "f0.txt").write_text(fine)
     bg = write_shard_set(tmp_path / "bg", [toy_sample("background@new", NEW_CAM, [], [], kind="background",
                                                       camera_id="new")])
     runner = CliRunner()
