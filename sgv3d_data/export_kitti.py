@@ -1,6 +1,6 @@
 """``ssdg export-kitti``: a shard set as the KITTI-with-denorm layout of Rope3D / SGV3D tools.
 
-Layout written (``formats.md`` 3, SGV3D's ``rope2kitti.py`` output)::
+Layout written (SGV3D's ``rope2kitti.py`` output; file formats in ``docs/datasets.md``)::
 
     OUT/training/image_2/<id>.jpg|png   the stored image bytes, not re-encoded
     OUT/training/calib/<id>.txt         P2 first (K | 0), then P0 P1 P3 R0_rect Tr_velo_to_cam Tr_imu_to_velo
@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from sgv3d_data.errors import DataError
 from sgv3d_data.atomic import write_text_atomic
 from sgv3d_data.categories import EVAL_CLASS, canonical_category
 from sgv3d_data.geometry.camera import Camera
@@ -64,7 +65,7 @@ def calib_text(K, cam_from_ground) -> str:
 
 
 def denorm_text(cam_from_ground) -> str:
-    """``a b c d`` of the ground plane in the camera frame (``formats.md`` 1.1)."""
+    """``a b c d`` of the ground plane in the camera frame (``docs/datasets.md``)."""
     return " ".join(f"{v:.10f}" for v in plane_in_cam_from_cam_from_ground(cam_from_ground)) + "\n"
 
 
@@ -80,11 +81,12 @@ def label_type(category: str, source_category: str) -> str:
     return src if rope3d_style and canonical_category(src) == category else category
 
 
-def label_texts(sample: Sample, camera: Camera) -> tuple[str, str]:
+def label_texts(sample: Sample, camera: Camera, *, scores: bool = False) -> tuple[str, str]:
     """``(label_2 text, label_eval text)`` of a sample's objects, one KITTI line per object.
 
     A stored 2D box with NaN (never written by this package's steps) is replaced by the
     clipped projection of the 3D box through ``camera``, as the schema defines it.
+    ``scores`` appends each object's score as a 16th column (predictions, Rope3D style).
     """
     objects = sample.objects
     if len(objects) == 0:
@@ -96,7 +98,8 @@ def label_texts(sample: Sample, camera: Camera) -> tuple[str, str]:
         box2d = np.nan_to_num(box2d)
     fine, evaluated = [], []
     for i, category in enumerate(objects.category):
-        args = (float(objects.truncated[i]), int(objects.occluded[i]), box2d[i], hwl_xyz_ry[i])
+        args = (float(objects.truncated[i]), int(objects.occluded[i]), box2d[i], hwl_xyz_ry[i],
+                float(objects.score[i]) if scores else None)
         fine.append(format_kitti_line(label_type(category, objects.source_category[i]), *args))
         if category in EVAL_CLASS:
             evaluated.append(format_kitti_line(EVAL_CLASS[category], *args))
@@ -107,7 +110,7 @@ def write_sample_files(training: Path, sample: Sample) -> None:
     """Write the five files of ``sample`` under ``training/``; ValueError when it cannot be exported."""
     stem = file_stem(sample.sample_id)
     if sample.image_format not in IMAGE_SUFFIX:
-        raise ValueError(f"image_format {sample.image_format!r} is not one of {sorted(IMAGE_SUFFIX)}")
+        raise DataError(f"image_format {sample.image_format!r} is not one of {sorted(IMAGE_SUFFIX)}")
     camera = sample.camera  # validates K and cam_from_ground (GeometryError, GroundPlaneError)
     fine, evaluated = label_texts(sample, camera)
     (training / "image_2" / f"{stem}{IMAGE_SUFFIX[sample.image_format]}").write_bytes(sample.image)
@@ -130,17 +133,17 @@ def export_kitti(shards_path, out, *, overwrite: bool = False, progress: bool = 
     camera_ids: dict[str, str] = {}
     splits: dict[str, list[str]] = defaultdict(list)
     bar = Progress(len(shards), "ssdg export-kitti", progress)
-    with staged_output_dir(out, overwrite=overwrite) as tmp, bar:
+    with staged_output_dir(out, overwrite=overwrite, command="ssdg export-kitti") as tmp, bar:
         training = tmp / "training"
         for name in SUBDIRS:
             (training / name).mkdir(parents=True)
         for sample in shards:
             try:
                 if sample.sample_id in camera_ids:
-                    raise ValueError(f"duplicate sample id {sample.sample_id!r}")
+                    raise DataError(f"duplicate sample id {sample.sample_id!r}")
                 split = file_stem(sample.split) if sample.split is not None else None
                 write_sample_files(training, sample)
-            except ValueError as err:
+            except DataError as err:
                 rejects.add(sample.sample_id, str(shards.path), f"{type(err).__name__}: {err}")
             else:
                 camera_ids[sample.sample_id] = sample.camera_id

@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from sgv3d_data.errors import DataError
 from sgv3d_data.geometry.ground import GroundPlaneError, cam_from_ground_from_plane
 from sgv3d_data.geometry.kitti_label import (
     LabelFormatError,
@@ -28,10 +29,10 @@ from sgv3d_data.geometry.kitti_label import (
     kitti_from_ground_boxes,
     read_kitti_label_file,
 )
-from sgv3d_data.shards import MANIFEST_NAME, METADATA_COLUMNS, ShardSet, ShardSetError
+from sgv3d_data.shards import MANIFEST_NAME, METADATA_COLUMNS, ShardSet
 
 
-class EvalInputError(ValueError):
+class EvalInputError(DataError):
     """Unreadable evaluation input; the message names the file and the problem."""
 
 
@@ -156,11 +157,11 @@ def frame_from_sample(sample, *, predictions: bool, source: str | None = None) -
 
 
 def load_shard_set(root, *, predictions: bool) -> dict[str, EvalFrame]:
-    """Frames of a shard set: one per row, objects converted to KITTI camera-frame columns."""
-    try:
-        shards = ShardSet(root)
-    except ShardSetError as err:
-        raise EvalInputError(str(err)) from None
+    """Frames of a shard set: one per row, objects converted to KITTI camera-frame columns.
+
+    An incomplete or damaged set raises ShardSetError (an unreadable input set, exit 2).
+    """
+    shards = ShardSet(root)
     frames = {}
     for sample in shards.iter_samples(columns=METADATA_COLUMNS):
         source = f"{root}#{sample.sample_id}"

@@ -6,7 +6,7 @@ A label line (15 columns, or 16 with a score)::
 
 ``x y z`` is the box's **bottom centre** in the camera frame C, ``h w l`` its height,
 width and length (m), ``ry`` the rotation about camera y. As in Rope3D (verified on its
-sample frame, ``formats.md`` 3.4) the box stands on the ground: its up axis is the
+sample frame, ``docs/datasets.md``) the box stands on the ground: its up axis is the
 ground normal, and its heading is the ground projection of the camera-frame vector
 ``(cos ry, 0, -sin ry)``. This module converts exactly between that and the ground-frame
 box ``(x, y, z, l, w, h, yaw)`` with a geometric centre (``boxes.py``).
@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from sgv3d_data.errors import DataError
 from sgv3d_data.geometry.boxes import wrap_angle
 from sgv3d_data.geometry.checks import as_array
 from sgv3d_data.geometry.heading import theta_for_ground_yaw, yaw_in_ground
@@ -85,7 +86,7 @@ class KittiLabel:
         return abs(sum(self.hwl_xyz_ry[:3])) < 1e-9 and abs(sum(self.hwl_xyz_ry[3:6])) < 1e-9
 
 
-class LabelFormatError(ValueError):
+class LabelFormatError(DataError):
     """A label line that is not a KITTI line (wrong column count, not numbers, NaN).
 
     ``where`` (``"<file>:<line>"``, or None for a bare line) and ``reason`` are kept apart

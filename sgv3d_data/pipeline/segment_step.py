@@ -1,59 +1,40 @@
 """``ssdg segment``: instance masks for every row's objects with a chosen segmenter.
 
-Work item = one row. Masks are clipped to each object's 2D box, overlaps go to the
-nearer object (:func:`~sgv3d_data.pipeline.masks.instance_mask_by_depth`), and the
-stored 16-bit instance mask is the visible part of each object. Objects with visible
-pixels get their 2D box from them; every object in view gets its occlusion level from
-the share of its projected-cuboid hull that nearer objects' hulls leave visible (an
-amodal measure that does not depend on whether a segmenter returns whole or visible
-silhouettes). Objects keep their rows either way. Scores go to the provenance.
+Work item = one row, segmented by :func:`~sgv3d_data.pipeline.segment.segment_arrays`
+(against its camera's background when the segmenter needs one); the stored 16-bit
+instance mask is the visible part of each object. Scores go to the provenance.
 """
 from __future__ import annotations
 
-import numpy as np
+from dataclasses import dataclass, field
 
+from sgv3d_data.errors import DataError, Rejected
 from sgv3d_data.imageio import decode_rgb, encode_instance_mask
-from sgv3d_data.jobs import JobOptions, JobResult, Rejected, run_shard_job
-from sgv3d_data.pipeline.backgrounds import load_backgrounds
-from sgv3d_data.pipeline.common import decoded_image
-from sgv3d_data.pipeline.masks import (
-    box_rectangle_mask,
-    boxes_from_instance,
-    hull_masks,
-    instance_mask_by_depth,
-    object_depths,
-    occlusion_level,
-)
-from sgv3d_data.pipeline.rows import read_row, row_index
-from sgv3d_data.pipeline.segmenters import Segmenter, checked_segmentation
-from sgv3d_data.sample import Objects, Sample
+from sgv3d_data.jobs import ItemContext, JobOptions, JobResult, run_shard_job
+from sgv3d_data.pipeline.rows import BackgroundRows, RowLocation, decoded_image, read_row, row_index
+from sgv3d_data.pipeline.segment import segment_arrays
+from sgv3d_data.pipeline.segmenters import Segmenter, SegmenterError, SegmenterOptions, create_segmenter
+from sgv3d_data.sample import Sample
 from sgv3d_data.shards.reader import ShardSet
 
 COMMAND = "ssdg segment"
 
 
-def segment_arrays(segmenter: Segmenter, image, objects: Objects, camera, background=None):
-    """Run ``segmenter`` on one image: returns ``(instance (H, W) uint16, objects, scores (N,))``.
+@dataclass(frozen=True)
+class SegmentConfig:
+    """Which segmenter ``ssdg segment`` runs.
 
-    ``objects`` come back with 2D boxes and occlusion levels from the visible masks.
-    Raises SegmenterError when the segmenter's output has the wrong shape.
+    Attributes:
+        segmenter: a built-in (hull, bgdiff, grabcut, sam) or an installed plug-in.
+        options: what its factory may use (SAM checkpoint, device).
     """
-    h, w = image.shape[:2]
-    n = len(objects)
-    result = checked_segmentation(
-        segmenter.segment(image, objects.box2d, boxes3d=objects.boxes, camera=camera, background=background),
-        n, h, w, segmenter.name)
-    masks = result.masks & np.stack([box_rectangle_mask(b, h, w) for b in objects.box2d]) if n else result.masks
-    depths = object_depths(camera, objects.boxes)
-    instance = instance_mask_by_depth(masks, depths)
-    box2d, visible = boxes_from_instance(instance, n)
-    out = objects.select(np.arange(n))
-    out.box2d = np.where((visible > 0)[:, None], box2d, objects.box2d)
-    hulls = hull_masks(camera, objects.boxes)
-    _, hull_visible = boxes_from_instance(instance_mask_by_depth(hulls, depths), n)
-    hull_full = hulls.reshape(n, h * w).sum(axis=1)
-    out.occluded = np.where(hull_full > 0, occlusion_level(hull_visible, hull_full), objects.occluded).astype(np.int8)
-    return instance, out, result.scores
+
+    segmenter: str = "bgdiff"
+    options: SegmenterOptions = field(default_factory=SegmenterOptions)
+
+    def create(self) -> Segmenter:
+        """The segmenter (SegmenterError when it is unknown or its backend is missing)."""
+        return create_segmenter(self.segmenter, self.options)
 
 
 def segment_sample(sample: Sample, segmenter: Segmenter, background: Sample | None) -> Sample:
@@ -63,7 +44,7 @@ def segment_sample(sample: Sample, segmenter: Segmenter, background: Sample | No
     if background is not None:
         bg_image = decode_rgb(background.image)
         if bg_image.shape != image.shape:
-            raise ValueError(f"background {background.sample_id!r} is {bg_image.shape[1]}x{bg_image.shape[0]}, "
+            raise DataError(f"background {background.sample_id!r} is {bg_image.shape[1]}x{bg_image.shape[0]}, "
                              f"image is {image.shape[1]}x{image.shape[0]}")
     instance, objects, scores = segment_arrays(segmenter, image, sample.objects, sample.camera, bg_image)
     provenance = dict(sample.provenance)
@@ -73,23 +54,42 @@ def segment_sample(sample: Sample, segmenter: Segmenter, background: Sample | No
     return sample.with_changes(objects=objects, instance_mask=encode_instance_mask(instance), provenance=provenance)
 
 
-def segment_shards(shards, out, segmenter: Segmenter, options: JobOptions, backgrounds_path=None) -> JobResult:
-    """Segment every row of ``shards`` into the shard set ``out``."""
-    backgrounds = load_backgrounds(backgrounds_path) if backgrounds_path else {}
-    if segmenter.needs_background and not backgrounds:
-        raise ValueError(f"segmenter {segmenter.name!r} needs --backgrounds (a shard set from `ssdg extract-bg`)")
-    items = row_index(ShardSet(shards))
+@dataclass(frozen=True)
+class SegmentWork:
+    """The per-item work of ``ssdg segment``: one row with its instance mask.
 
-    def process(loc, ctx) -> list[Sample]:
-        background = backgrounds.get(loc.camera_id)
-        if segmenter.needs_background and background is None:
-            raise Rejected(loc.sample_id, f"no background for camera {loc.camera_id!r} in {backgrounds_path}")
+    Attributes:
+        segmenter: the mask maker (picklable: built-ins hold only their settings).
+        backgrounds: the cameras' background rows, or None when none were given.
+    """
+
+    segmenter: Segmenter
+    backgrounds: BackgroundRows | None = None
+
+    def __call__(self, loc: RowLocation, ctx: ItemContext) -> list[Sample]:
+        background = None
+        if self.backgrounds is not None and loc.camera_id in self.backgrounds:
+            background = self.backgrounds.row(loc.camera_id)
+        elif self.segmenter.needs_background:
+            where = None if self.backgrounds is None else self.backgrounds.path
+            raise Rejected(loc.sample_id, f"no background for camera {loc.camera_id!r} in {where}")
         try:
-            return [segment_sample(read_row(loc), segmenter, background)]
-        except ValueError as err:
+            return [segment_sample(read_row(loc), self.segmenter, background)]
+        except DataError as err:
             raise Rejected(loc.sample_id, str(err)) from None
 
+    def describe(self, loc: RowLocation) -> str:
+        return loc.sample_id
+
+
+def segment_shards(shards, out, segmenter: Segmenter, options: JobOptions, backgrounds_path=None) -> JobResult:
+    """Segment every row of ``shards`` into the shard set ``out``."""
+    backgrounds = BackgroundRows.open(backgrounds_path) if backgrounds_path else None
+    if segmenter.needs_background and not backgrounds:
+        raise SegmenterError(f"segmenter {segmenter.name!r} needs --backgrounds (a shard set from `ssdg extract-bg`)")
+    items = row_index(ShardSet(shards))
+    work = SegmentWork(segmenter, backgrounds)
     arguments = {"shards": str(shards), "segmenter": segmenter.name,
                  "backgrounds": None if backgrounds_path is None else str(backgrounds_path)}
-    return run_shard_job(out, items, process, options=options, command=COMMAND, arguments=arguments,
-                         describe=lambda loc: loc.sample_id)
+    return run_shard_job(out, items, work, options=options, command=COMMAND, arguments=arguments,
+                         describe=work.describe)

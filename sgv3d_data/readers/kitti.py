@@ -6,7 +6,7 @@ write; also MonoUNI's flat Rope3D copy without ``training/``)::
     ROOT/[training/]{image_2/<id>.jpg|png, calib/<id>.txt, denorm/<id>.txt, label_2/<id>.txt}
     ROOT/ImageSets/*.txt   ROOT/camera_ids.json (optional: sample id -> camera id)
 
-Rope3D raw (``formats.md`` 3.1)::
+Rope3D raw (``docs/datasets.md``)::
 
     ROOT/training/{calib,denorm,label_2}/<token>.txt   ROOT/training-image_2{a,b,c,d}/<token>.jpg
     ROOT/validation/{calib,denorm,label_2}/<token>.txt ROOT/validation-image_2/<token>.jpg
@@ -56,7 +56,8 @@ def _refs(images: dict[str, Path], base: Path, split_of, overrides, fmt: str, la
     if labeled and label_dir.is_dir():
         for label in sorted(label_dir.glob("*.txt")):
             if label.stem not in images:
-                problems.append((str(label), "label for an image that does not exist"))
+                problems.append((str(label), f"label without an image (no {label.stem}.jpg, .jpeg or .png "
+                                             "among the dataset's images)"))
     return frames, problems
 
 

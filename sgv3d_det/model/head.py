@@ -114,7 +114,6 @@ class CenterHead(nn.Module):
         return {"heatmap": heat.mean() * self.config.heatmap_weight,
                 "regression": l1.mean() * self.config.regression_weight}
 
-    @torch.no_grad()
     def decode(self, out: dict, score_threshold: float | None = None) -> list[Detections]:
         """Boxes in G per image; ``score_threshold`` defaults to the config's."""
         return decode_head_outputs(out["heatmap"], out["regression"], self.grid, self.config, score_threshold)

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import json
 
+import cv2
 import numpy as np
 import pytest
 from click.testing import CliRunner
@@ -11,7 +12,9 @@ from sgv3d_cli.ssdg import ssdg
 from sgv3d_data.geometry.boxes import box_corners
 from sgv3d_data.geometry.camera import Camera
 from sgv3d_data.imageio import decode_instance_mask, decode_rgb, decode_valid_mask
-from sgv3d_data.pipeline.rectify import RectifyConfig, dst_pix_from_src_pix, rectify_arrays, shift_boxes_to_camera
+from sgv3d_data.pipeline.rectify import (
+    RectifyConfig, dst_pix_from_src_pix, rectify_arrays, shift_boxes_to_camera, source_pixel_boxes,
+)
 from sgv3d_data.pipeline.rectify_step import EncodedValidMasks, rectify_sample
 from sgv3d_data.sample import Objects
 from sgv3d_data.shards.reader import ShardSet
@@ -129,10 +132,11 @@ def test_rectify_command(tmp_path):
 def test_cached_valid_masks_equal_freshly_encoded_ones():
     background = toy_sample("background@other", OTHER, [], [], camera_id="other", kind="background")
     cache = EncodedValidMasks(capacity=1)
+    config = RectifyConfig(content="full")  # the valid mask of a whole warped image depends on the cameras only
     for i in range(3):
         source = toy_sample(f"s{i}", CAM, BOXES[:1 + i % 2], COLOURS[:1 + i % 2], with_instance_mask=True)
-        fresh = rectify_sample(source, background, RectifyConfig())
-        cached = rectify_sample(source, background, RectifyConfig(), cache)
+        fresh = rectify_sample(source, background, config)
+        cached = rectify_sample(source, background, config, cache)
         assert np.array_equal(decode_valid_mask(fresh.valid_mask), decode_valid_mask(cached.valid_mask))
     assert len(cache.entries) == 1
 
@@ -147,15 +151,19 @@ def test_rectify_command_takes_several_source_sets(tmp_path):
         toy_sample("background@new", new, [], [], camera_id="new", kind="background")])
     out = tmp_path / "rect"
     res = CliRunner().invoke(ssdg, ["rectify", str(labeled), str(pseudo), str(backgrounds), str(out),
-                                    "--include-own-camera", "--json", "--quiet"])
+                                    "--include-own-camera", "--image-format", "png", "--json", "--quiet"])
     assert res.exit_code == 0, res.output
     rows = {s.sample_id: s for s in ShardSet(out)}
     assert sorted(rows) == ["l0@new", "p0@new"]
-    # Into its own camera the pseudo frame is unchanged: same boxes, same pixels.
+    # Into its own camera the pseudo frame is unchanged: same boxes, same object pixels, nothing else stored.
     own = rows["p0@new"]
     assert np.allclose(own.objects.boxes, BOXES[:1]) and own.provenance["height_shift_m"] == 0.0
     src = next(iter(ShardSet(pseudo)))
-    assert np.array_equal(decode_rgb(own.image), decode_rgb(src.image))
+    objects = decode_instance_mask(src.instance_mask) > 0
+    assert np.array_equal(decode_instance_mask(own.instance_mask), decode_instance_mask(src.instance_mask))
+    assert np.array_equal(decode_valid_mask(own.valid_mask), objects)
+    assert np.array_equal(decode_rgb(own.image)[objects], decode_rgb(src.image)[objects])
+    assert not decode_rgb(own.image)[~objects].any()
     assert np.allclose(rows["l0@new"].objects.boxes[:, 2], BOXES[:, 2] + 0.1)
 
 
@@ -166,3 +174,44 @@ def test_rectify_refuses_a_sample_id_in_two_source_sets(tmp_path):
         toy_sample("background@other", OTHER, [], [], camera_id="other", kind="background")])
     res = CliRunner().invoke(ssdg, ["rectify", str(a), str(b), str(backgrounds), str(tmp_path / "out"), "--quiet"])
     assert res.exit_code == 2 and "s0" in res.output
+
+
+def test_source_pixel_boxes_use_the_stored_boxes_only_when_they_hold_every_pixel():
+    instance = np.zeros((20, 30), np.uint16)
+    instance[2:6, 3:9] = 1
+    instance[10:15, 20:28] = 2
+    tight = np.array([[3, 2, 8, 5], [20, 10, 27, 14]], float)
+    loose = tight + [[-2, -1, 2, 1], [0, 0, 1, 1]]
+    assert np.array_equal(source_pixel_boxes(instance, loose), loose)  # they hold every pixel: kept as stored
+    wrong = np.array([[3, 2, 8, 5], [20, 10, 24, 14]], float)          # misses columns 25-27 of object 2
+    assert np.array_equal(source_pixel_boxes(instance, wrong), tight)
+    assert np.array_equal(source_pixel_boxes(instance, np.full((2, 4), np.nan)), tight)
+
+
+def test_rectified_objects_stored_as_jpeg_stay_within_45_db_of_the_lossless_ones():
+    source = toy_sample("s0", CAM, BOXES, COLOURS, with_instance_mask=True)
+    background = toy_sample("background@other", OTHER, [], [], camera_id="other", kind="background")
+    png = rectify_sample(source, background, RectifyConfig(image_format="png"))
+    jpeg = rectify_sample(source, background, RectifyConfig())  # the default
+    assert (png.image_format, jpeg.image_format) == ("png", "jpeg")
+    objects = decode_instance_mask(png.instance_mask) > 0
+    assert np.array_equal(decode_instance_mask(jpeg.instance_mask) > 0, objects)
+    assert psnr(decode_rgb(jpeg.image), decode_rgb(png.image), objects) > 45
+
+
+def test_objects_only_valid_mask_equals_the_warped_valid_mask_on_the_objects():
+    # One object well inside the source, one cut by its left edge (bilinear taps off the image there),
+    # into a camera with its principal point moved, so both stay in view.
+    near = ToyCamera(**{**CAM.__dict__, "cx": 120.6})  # shifted by 3.3 px: edge pixels sample x = -0.3
+    boxes = np.vstack([BOXES[:1], [[14.0, 9.5, 0.75, 4.2, 1.8, 1.5, 0.2]]])
+    source = toy_sample("s0", CAM, boxes, COLOURS, with_instance_mask=True)
+    img, inst = decode_rgb(source.image), decode_instance_mask(source.instance_mask)
+    assert (inst[:, 0] > 0).any()  # the second object touches the border
+    rect = rectify_arrays(img, np.ones(inst.shape, bool), inst, source.objects, cam(CAM), cam(near),
+                          content="instances")
+    assert rect.kept.tolist() == [0, 1]
+    full = np.full(inst.shape, 255, np.uint8)
+    warped_valid = cv2.warpPerspective(full, dst_pix_from_src_pix(cam(CAM), cam(near)), (near.width, near.height),
+                                       flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0) == 255
+    assert np.array_equal(rect.valid, warped_valid & (rect.instance > 0))
+    assert (rect.instance > 0).sum() > rect.valid.sum()  # some border pixels of the cut object are not valid

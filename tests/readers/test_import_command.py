@@ -29,7 +29,7 @@ def test_clean_import_and_plain_pyarrow_reads_it(tmp_path):
     fake.make_kitti(tmp_path / "src")
     result = run("import", tmp_path / "src", tmp_path / "out", "--json")
     assert result.exit_code == 0, result.output
-    summary = json.loads(result.output)
+    summary = json.loads(result.stdout)
     assert summary["rows"] == 3 and summary["rejected"] == 0
     table = pq.read_table(tmp_path / "out")  # no project code: plain pyarrow on the folder
     assert table.num_rows == 3 and table.column("objects")[0].as_py()[0]["category"] == "car"
@@ -83,18 +83,23 @@ def test_label_without_image_is_reported(tmp_path):
     (tmp_path / "src/training/label_2/999999.txt").write_text(fake.ROPE3D_LABELS[0] + "\n")
     result = run("import", tmp_path / "src", tmp_path / "out")
     assert result.exit_code == 1
-    assert rejected(tmp_path / "out")["999999"]["reason"] == "label for an image that does not exist"
+    reason = rejected(tmp_path / "out")["999999"]["reason"]
+    assert reason == "label without an image (no 999999.jpg, .jpeg or .png among the dataset's images)"
     assert len(ShardSet(tmp_path / "out")) == 3
 
 
-def test_existing_output_is_refused_without_overwrite(tmp_path):
+def test_existing_output_is_refused_without_overwrite_and_a_foreign_one_even_with_it(tmp_path):
     fake.make_kitti(tmp_path / "src")
     (tmp_path / "out").mkdir()
     (tmp_path / "out" / "precious.txt").write_text("keep me")
     result = run("import", tmp_path / "src", tmp_path / "out")
     assert result.exit_code == 2 and "--overwrite" in result.output
+    forced = run("import", tmp_path / "src", tmp_path / "out", "--overwrite")
+    assert forced.exit_code == 2 and "not written by sgv3d" in forced.output
     assert (tmp_path / "out" / "precious.txt").exists()
-    assert run("import", tmp_path / "src", tmp_path / "out", "--overwrite").exit_code == 0
+    assert run("import", tmp_path / "src", tmp_path / "mine").exit_code == 0
+    assert run("import", tmp_path / "src", tmp_path / "mine", "--kind", "unlabeled").exit_code == 2
+    assert run("import", tmp_path / "src", tmp_path / "mine", "--kind", "unlabeled", "--overwrite").exit_code == 0
 
 
 def test_killed_import_rerun_completes_with_the_same_result(tmp_path, monkeypatch):
