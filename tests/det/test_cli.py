@@ -100,3 +100,16 @@ def test_from_scratch_and_ablation_options_reach_the_config():
     assert not cfg.backbone.expects_pretrained
     assert (cfg.bsm.seg_loss, cfg.bsm.seg_loss_weight, cfg.bsm.seg_scales) == ("focal", 500.0, 2)
     assert cfg.augment.pose.p == 0 and cfg.augment.pose.brightness_p == 0
+
+
+def test_selftrain_refuses_a_paper_preset_without_weights_and_passes_them_on(tmp_path):
+    from sgv3d_cli.selftrain import selftrain_config
+    from tests.det.train.test_pretrained import torchvision_file
+    shards = synthetic_shards(tmp_path / "s", n_images=1, size=(160, 90))
+    res = CliRunner().invoke(sgv3d, ["selftrain", "--labeled", str(shards), "--unlabeled", str(shards), "--val",
+                                     str(shards), "--out", str(tmp_path / "st"), "--preset", "r50"])
+    assert res.exit_code == 2 and "--backbone-weights" in res.output and not (tmp_path / "st").exists()
+    torchvision_file(tmp_path / "resnet50.pth", 50)
+    config = selftrain_config(preset="r50", backbone_weights=tmp_path / "resnet50.pth")
+    assert config.teacher.backbone.weights_sha256 == config.student.backbone.weights_sha256 is not None
+    assert not selftrain_config(preset="r50", from_scratch=True).teacher.backbone.expects_pretrained
