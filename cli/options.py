@@ -21,7 +21,7 @@ from sgv3d_data.jobs import JobOptions, OutputExistsError
 from sgv3d_data.output_guard import UnsafeOutputError, refuse_overlap
 from sgv3d_data.pipeline.compose import ComposeConfig
 from sgv3d_data.pipeline.pseudo_label import PseudoLabelConfig
-from sgv3d_data.pipeline.rectify import RectifyConfig
+from sgv3d_data.pipeline.rectify import HEIGHT_MODES, RectifyConfig
 from sgv3d_data.shards.reader import ShardSetError
 
 JOB_OPTION_NAMES = ("overwrite", "workers", "num_shards", "shard_index", "engine", "ray_address", "quiet", "json_mode")
@@ -63,7 +63,16 @@ t_iou_option = click.option(
     help="Compose: accept an instance only when its 2D IoU with every placed box is below this.")
 max_height_diff_option = click.option(
     "--max-height-diff", type=click.FloatRange(min=0.0), default=RectifyConfig().max_height_diff, show_default=True,
-    help="Rectify: skip sources whose camera height differs from the target's by more (m).")
+    help="Rectify, --height-mode shift: skip sources whose camera height differs from the target's by more (m).")
+
+
+def height_mode_option(default: str):
+    """``--height-mode shift|ray`` with ``default`` (the rectify command keeps Eq. 11's ``shift``,
+    `sgv3d selftrain` the measured better ``ray``)."""
+    return click.option(
+        "--height-mode", type=click.Choice(HEIGHT_MODES), default=default, show_default=True,
+        help="Rectify: shift = z += H_bg - H_src (Eq. 11, gated by --max-height-diff); ray = slide each object "
+             "along its viewing ray onto the new camera's ground (every source usable).")
 images_per_background_option = click.option(
     "--images-per-background", type=click.IntRange(min=1), default=ComposeConfig().images_per_background,
     show_default=True, help="Compose: images per background camera.")
@@ -85,6 +94,22 @@ def detector_options(func):
         click.option("--no-bsm", is_flag=True, help="BEVHeight baseline: no Background-Suppressed Module."),
         click.option("--fg-threshold", type=click.FloatRange(0, 1, min_open=True, max_open=True),
                      help="BSM foreground threshold T_fg [default: the preset's, 0.55]."),
+    ]
+    for decorator in reversed(decorators):
+        func = decorator(func)
+    return func
+
+
+def backbone_weights_options(func):
+    """Decorate a command with ``--backbone-weights PATH`` (a torchvision ImageNet ResNet
+    ``.pth``, loaded strictly, its sha256 recorded) and ``--from-scratch`` (train a preset
+    that expects pretrained weights without them); used by `sgv3d train` and `sgv3d selftrain`."""
+    decorators = [
+        click.option("--backbone-weights", type=click.Path(exists=True, dir_okay=False),
+                     help="torchvision ImageNet ResNet .pth (e.g. resnet50-0676ba61.pth); required by r50 / r101 "
+                          "[default: none]."),
+        click.option("--from-scratch", is_flag=True,
+                     help="Train a preset that expects pretrained weights without them."),
     ]
     for decorator in reversed(decorators):
         func = decorator(func)

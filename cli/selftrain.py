@@ -6,12 +6,13 @@ it, called with the matching part of :class:`SelfTrainConfig`::
     backgrounds/labeled        extract_backgrounds(L)          ssdg extract-bg (masked by the labels)
     labeled-masked             segment_shards(L, backgrounds/labeled)        ssdg segment
     round-0/teacher            train(labeled-masked, teacher)  sgv3d train   (the first teacher)
-    round-k/predictions        predict_kitti(teacher, U)       sgv3d predict --format kitti
+    round-k/predictions        predict_pseudo_labels(teacher, U)  sgv3d predict --format kitti --fine-classes
     round-k/pseudo             pseudo_label_shards(U, predictions)           ssdg pseudo-label
     backgrounds/unlabeled      extract_backgrounds(pseudo)     (masked by pseudo boxes; round 1 only)
     round-k/pseudo-masked      segment_shards(pseudo, backgrounds/unlabeled)
     round-k/rectified          rectify_shards([labeled-masked, pseudo-masked], backgrounds/unlabeled)
-                                   (own cameras included: pseudo instances stay where they were seen)
+                                   (--height-mode ray: every labelled camera feeds the new one; own
+                                   cameras included: pseudo instances stay where they were seen)
     round-k/composed           compose_shards(rectified, backgrounds/unlabeled)  ssdg compose
     round-k/student            train(labeled-masked + composed, student)     (the next teacher)
     round-k/eval.json          evaluate(V, val-predictions)    sgv3d eval    (every model, round 0 too)
@@ -50,6 +51,8 @@ from sgv3d_data.pipeline.rectify import RectifyConfig
 from sgv3d_data.pipeline.rectify_step import rectify_shards
 from sgv3d_data.pipeline.segment_step import SegmentConfig, segment_shards
 from sgv3d_det.config import DetectorConfig
+from sgv3d_det.model import pretrained
+from sgv3d_det.model.pretrained import with_backbone_weights
 from sgv3d_det.presets import PRESETS, tiny
 from sgv3d_det.train.loop import train
 
@@ -71,8 +74,9 @@ class SelfTrainConfig:
         pseudo_label: pseudo-label threshold (paper T_conf).
         background: background extraction (labelled and new cameras).
         segment: mask maker for every training set and the pasted instances.
-        rectify: rectification into the new cameras (``max_height_diff``: largest
-            |H_bg - H_src| in metres; own cameras included).
+        rectify: rectification into the new cameras: ``height_mode="ray"`` (measured better on
+            the synthetic world, docs/ssdg.md: every labelled camera feeds the new one; ``shift``
+            only sources within ``max_height_diff`` metres); own cameras included.
         compose: composition (paper T_iou, images per new-camera background and round).
         seed: seed of every SSDG step.
         pseudo_frames: also train each student on the pseudo-labelled frames themselves.
@@ -86,7 +90,7 @@ class SelfTrainConfig:
     pseudo_label: PseudoLabelConfig = field(default_factory=PseudoLabelConfig)
     background: BackgroundConfig = field(default_factory=BackgroundConfig)
     segment: SegmentConfig = field(default_factory=SegmentConfig)
-    rectify: RectifyConfig = field(default_factory=lambda: RectifyConfig(include_own_camera=True))
+    rectify: RectifyConfig = field(default_factory=lambda: RectifyConfig(height_mode="ray", include_own_camera=True))
     compose: ComposeConfig = field(default_factory=ComposeConfig)
     seed: int = 0
     pseudo_frames: bool = False
@@ -95,8 +99,9 @@ class SelfTrainConfig:
 
 
 def detector_config(preset: str, *, epochs: int | None = None, seed: int = 0, bsm: bool = True,
-                    t_fg: float | None = None) -> DetectorConfig:
-    """The preset's config with the loop's overrides; ``t_fg`` applies only with the BSM.
+                    t_fg: float | None = None, backbone_weights=None, from_scratch: bool = False) -> DetectorConfig:
+    """The preset's config with the loop's overrides; ``t_fg`` applies only with the BSM;
+    ``backbone_weights`` / ``from_scratch`` as ``sgv3d train --backbone-weights / --from-scratch``.
 
     >>> cfg = detector_config("tiny", epochs=3, bsm=False, t_fg=0.4)
     >>> cfg.train.epochs, cfg.bsm.enabled, cfg.bsm.fg_threshold == detector_config("tiny").bsm.fg_threshold
@@ -104,6 +109,10 @@ def detector_config(preset: str, *, epochs: int | None = None, seed: int = 0, bs
     """
     cfg = PRESETS[preset]()
     cfg = replace(cfg, train=replace(cfg.train, seed=seed, **({} if epochs is None else {"epochs": epochs})))
+    if backbone_weights is not None:
+        cfg = with_backbone_weights(cfg, backbone_weights)
+    if from_scratch:
+        cfg = pretrained.from_scratch(cfg)
     if not bsm:
         return replace(cfg, bsm=replace(cfg.bsm, enabled=False))
     return cfg if t_fg is None else replace(cfg, bsm=replace(cfg.bsm, fg_threshold=t_fg))
@@ -111,18 +120,20 @@ def detector_config(preset: str, *, epochs: int | None = None, seed: int = 0, bs
 
 def selftrain_config(*, rounds: int = 5, preset: str = "tiny", epochs: int | None = None,
                      student_epochs: int | None = None, t_conf: float = PseudoLabelConfig().t_conf,
-                     t_iou: float = ComposeConfig().t_iou, segmenter: str = "bgdiff",
+                     t_iou: float = ComposeConfig().t_iou, segmenter: str = "bgdiff", height_mode: str = "ray",
                      max_height_diff: float = RectifyConfig().max_height_diff,
                      images_per_background: int = ComposeConfig().images_per_background,
                      seed: int = 0, bsm: bool = True, pseudo_frames: bool = False, t_fg: float | None = None,
-                     workers: int = 1, device: str | None = None) -> SelfTrainConfig:
+                     workers: int = 1, device: str | None = None, backbone_weights=None,
+                     from_scratch: bool = False) -> SelfTrainConfig:
     """A :class:`SelfTrainConfig` from the loop's command-line knobs (``sgv3d selftrain``).
 
     ``epochs`` (None: the preset's) trains the teacher, ``student_epochs`` (None: as
     ``epochs``) each student; ``bsm=False`` trains the BEVHeight baseline.
     """
     def model(n_epochs):
-        return detector_config(preset, epochs=n_epochs, seed=seed, bsm=bsm, t_fg=t_fg)
+        return detector_config(preset, epochs=n_epochs, seed=seed, bsm=bsm, t_fg=t_fg,
+                               backbone_weights=backbone_weights, from_scratch=from_scratch)
 
     return SelfTrainConfig(
         rounds=rounds,
@@ -130,7 +141,7 @@ def selftrain_config(*, rounds: int = 5, preset: str = "tiny", epochs: int | Non
         student=model(epochs if student_epochs is None else student_epochs),
         pseudo_label=PseudoLabelConfig(t_conf=t_conf),
         segment=SegmentConfig(segmenter=segmenter),
-        rectify=RectifyConfig(max_height_diff=max_height_diff, include_own_camera=True),
+        rectify=RectifyConfig(height_mode=height_mode, max_height_diff=max_height_diff, include_own_camera=True),
         compose=ComposeConfig(t_iou=t_iou, images_per_background=images_per_background),
         seed=seed,
         pseudo_frames=pseudo_frames,
@@ -155,17 +166,27 @@ def read_ap(eval_json: Path, metric: str = "AP3D", thresholds: str = "loose", di
     return {c: float(result[metric][c][thresholds][difficulty]) for c in EVAL_CLASSES if c in result[metric]}
 
 
-def predict_kitti(checkpoint: Path, shards: Path, out: Path, device: str | None = None) -> int:
+def predict_kitti(checkpoint: Path, shards: Path, out: Path, device: str | None = None, *,
+                  fine_classes: bool = False) -> int:
     """KITTI label files (``sgv3d predict --format kitti``) of ``checkpoint`` for every row of ``shards``.
 
     The loop's one call into prediction, the library function behind the command
-    (:func:`sgv3d_cli.predictions.predict_rows`): an interrupted step resumes. Returns
-    the job's exit code (1 when rows were rejected).
+    (:func:`sgv3d_cli.predictions.predict_rows`): an interrupted step resumes.
+    ``fine_classes`` writes canonical names (van, truck, bus stay what they are: the
+    pseudo-labels, composed images and their BSM classes keep them) instead of evaluation
+    classes. Returns the job's exit code (1 when rows were rejected).
     """
     config = PredictConfig(model=str(checkpoint), format="kitti", score_threshold=PREDICTION_SCORE_THRESHOLD,
-                           device=device)
+                           device=device, fine_classes=fine_classes)
     result, _ = predict_rows(shards, out, config, JobOptions(progress=False))
     return result.exit_code
+
+
+def predict_pseudo_labels(checkpoint: Path, unlabeled: Path, out: Path, device: str | None = None) -> int:
+    """The teacher's predictions on the new camera, for the pseudo-labels: with fine classes, so
+    vans, trucks and buses stay what they are in the pseudo-labels, the composed images and
+    their BSM classes (predictions on the validation set keep the evaluation classes)."""
+    return predict_kitti(checkpoint, unlabeled, out, device, fine_classes=True)
 
 
 def evaluate_to_file(gt: Path, pred: Path, out_json: Path) -> int:
@@ -227,7 +248,8 @@ def self_train(labeled: Path, unlabeled: Path, val: Path, out: Path, config: Sel
         rd = out / f"round-{k}"
         rd.mkdir(exist_ok=True)
         pred, pseudo, pseudo_masked = rd / "predictions", rd / "pseudo", rd / "pseudo-masked"
-        steps.run("predict", pred, lambda _: predict_kitti(checkpoint_of(teacher), unlabeled, pred, config.device))
+        steps.run("predict", pred, lambda _: predict_pseudo_labels(checkpoint_of(teacher), unlabeled, pred,
+                                                                   config.device))
         steps.run("pseudo-label", pseudo, lambda _: pseudo_label_shards(unlabeled, pred, pseudo, config.pseudo_label,
                                                                         jobs)[0].exit_code)
         extract_bg(pseudo, bg_new)
@@ -236,7 +258,7 @@ def self_train(labeled: Path, unlabeled: Path, val: Path, out: Path, config: Sel
         steps.run("rectify", rectified, lambda _: rectify_shards([masked, pseudo_masked], bg_new, rectified,
                                                                  config.rectify, jobs)[0].exit_code)
         steps.run("compose", composed, lambda _: compose_shards(rectified, bg_new, composed, config.compose,
-                                                                jobs).exit_code)
+                                                                jobs)[0].exit_code)
         student = rd / "student"
         steps.run("train student", student, train_step(student_sources(masked, composed, pseudo_masked, config),
                                                        student, config.student, config.device))

@@ -8,9 +8,11 @@ import click
 
 from sgv3d_cli.options import (
     DEFAULT_PRESET,
+    backbone_weights_options,
     detector_options,
     device_option,
     guarded,
+    height_mode_option,
     images_per_background_option,
     json_option,
     max_height_diff_option,
@@ -23,10 +25,12 @@ from sgv3d_cli.options import (
     t_conf_option,
     t_iou_option,
 )
-from sgv3d_cli.selftrain import LOOP_MARKERS, format_ap_table, self_train, selftrain_config
+from sgv3d_cli.selftrain import LOOP_MARKERS, SelfTrainConfig, format_ap_table, self_train, selftrain_config
 from sgv3d_cli.steps import StepFailed
 from sgv3d_data.output_guard import check_removable
 from sgv3d_data.pipeline.segmenters import SegmenterError
+from sgv3d_det.model.backbones.resnet import WeightsError
+from sgv3d_det.model.pretrained import MissingWeightsError, check_backbone_weights
 
 _shards = click.Path(exists=True, file_okay=False, path_type=Path)
 
@@ -40,11 +44,13 @@ _shards = click.Path(exists=True, file_okay=False, path_type=Path)
 @click.option("--rounds", type=click.IntRange(min=0), default=5, show_default=True,
               help="Student rounds after the teacher.")
 @detector_options
+@backbone_weights_options
 @click.option("--epochs", type=click.IntRange(min=1), default=None, help="Teacher epochs [default: the preset's].")
 @click.option("--student-epochs", type=click.IntRange(min=1), default=None, help="Student epochs [default: --epochs].")
 @t_conf_option
 @t_iou_option
 @segmenter_option
+@height_mode_option(SelfTrainConfig().rectify.height_mode)
 @max_height_diff_option
 @images_per_background_option
 @click.option("--pseudo-frames", is_flag=True,
@@ -57,9 +63,9 @@ _shards = click.Path(exists=True, file_okay=False, path_type=Path)
 @quiet_option
 @json_option
 @guarded(out="out", inputs=("labeled", "unlabeled", "val"))
-def command(labeled, unlabeled, val, out, rounds, preset, no_bsm, fg_threshold, epochs, student_epochs, t_conf, t_iou,
-            segmenter, max_height_diff, images_per_background, pseudo_frames, seed, workers, device, overwrite, quiet,
-            json_mode):
+def command(labeled, unlabeled, val, out, rounds, preset, no_bsm, fg_threshold, backbone_weights, from_scratch, epochs,
+            student_epochs, t_conf, t_iou, segmenter, height_mode, max_height_diff, images_per_background, pseudo_frames,
+            seed, workers, device, overwrite, quiet, json_mode):
     """Self-train a detector for new cameras: teacher, SSDG, student (paper section 3.2).
 
     Round 0 trains the teacher on LABELED; each round predicts UNLABELED, keeps
@@ -68,12 +74,18 @@ def command(labeled, unlabeled, val, out, rounds, preset, no_bsm, fg_threshold, 
     a student on labelled + composed data, which becomes the next teacher. Every
     model is scored on VAL. Rerunning with the same --out resumes; --overwrite starts over.
     """
-    config = selftrain_config(rounds=rounds, preset=preset or DEFAULT_PRESET, epochs=epochs,
-                              student_epochs=student_epochs, t_conf=t_conf, t_iou=t_iou,
-                              segmenter=segmenter_name(segmenter, has_backgrounds=True),
-                              max_height_diff=max_height_diff, images_per_background=images_per_background,
-                              seed=seed, bsm=not no_bsm, pseudo_frames=pseudo_frames, t_fg=fg_threshold,
-                              workers=workers, device=device)
+    try:
+        config = selftrain_config(rounds=rounds, preset=preset or DEFAULT_PRESET, epochs=epochs,
+                                  student_epochs=student_epochs, t_conf=t_conf, t_iou=t_iou,
+                                  segmenter=segmenter_name(segmenter, has_backgrounds=True),
+                                  height_mode=height_mode, max_height_diff=max_height_diff,
+                                  images_per_background=images_per_background,
+                                  seed=seed, bsm=not no_bsm, pseudo_frames=pseudo_frames, t_fg=fg_threshold,
+                                  workers=workers, device=device, backbone_weights=backbone_weights,
+                                  from_scratch=from_scratch)
+        check_backbone_weights(config.teacher.backbone)
+    except (MissingWeightsError, WeightsError) as err:
+        raise click.UsageError(str(err)) from None
     try:
         config.segment.create()
     except SegmenterError as err:

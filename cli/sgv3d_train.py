@@ -9,6 +9,7 @@ import click
 
 from sgv3d_cli.options import (
     DEFAULT_PRESET,
+    backbone_weights_options,
     detector_options,
     device_option,
     guarded,
@@ -19,22 +20,39 @@ from sgv3d_cli.options import (
 )
 from sgv3d_data.output_guard import check_removable
 from sgv3d_det.data.shards import ShardReader, ShardSetError
+from sgv3d_det.model.backbones.resnet import WeightsError
 from sgv3d_det.model.lift import CalibrationError
+from sgv3d_det.model.pretrained import MissingWeightsError, check_backbone_weights, from_scratch, with_backbone_weights
 from sgv3d_det.presets import PRESETS
-from sgv3d_det.train.checkpoint import CheckpointError, read_checkpoint
+from sgv3d_det.train.checkpoint import CheckpointError, last_checkpoint, read_checkpoint
 from sgv3d_det.train.loop import RunExistsError, train
 
 #: Files that say a folder is a run of `sgv3d train` (what --overwrite may replace).
 RUN_MARKERS = ("metrics.jsonl", "checkpoints")
 
 
-def build_config(preset: str, epochs, seed, batch_size, lr, no_bsm: bool, fg_threshold=None):
-    """The preset's config with the command-line overrides applied."""
+#: ``--seg-loss`` choices: our cross-entropy, or the official focal loss with its weight and two scales.
+SEG_LOSSES = {"cross_entropy": dict(seg_loss="cross_entropy", seg_loss_weight=1.0, seg_scales=1),
+              "focal": dict(seg_loss="focal", seg_loss_weight=500.0, seg_scales=2)}
+
+
+def build_config(preset: str, epochs, seed, batch_size, lr, no_bsm: bool, fg_threshold=None, *,
+                 backbone_weights=None, scratch: bool = False, seg_loss=None, pose_aug: bool = True):
+    """The preset's config with the command-line overrides applied (``backbone_weights``
+    is checked by a strict load and its sha256 recorded)."""
     cfg = PRESETS[preset]()
     overrides = {k: v for k, v in dict(epochs=epochs, seed=seed, batch_size=batch_size, lr=lr).items() if v is not None}
     cfg = replace(cfg, train=replace(cfg.train, **overrides))
     if fg_threshold is not None:
         cfg = replace(cfg, bsm=replace(cfg.bsm, fg_threshold=fg_threshold))
+    if seg_loss is not None:
+        cfg = replace(cfg, bsm=replace(cfg.bsm, **SEG_LOSSES[seg_loss]))
+    if not pose_aug:
+        cfg = replace(cfg, augment=replace(cfg.augment, pose=replace(cfg.augment.pose, p=0.0, brightness_p=0.0)))
+    if backbone_weights is not None:
+        cfg = with_backbone_weights(cfg, backbone_weights)
+    if scratch:
+        cfg = from_scratch(cfg)
     return replace(cfg, bsm=replace(cfg.bsm, enabled=False)) if no_bsm else cfg
 
 
@@ -49,22 +67,35 @@ def build_config(preset: str, epochs, seed, batch_size, lr, no_bsm: bool, fg_thr
 @click.option("--batch-size", type=click.IntRange(min=1), help="Images per step and process [default: the preset's].")
 @click.option("--lr", type=click.FloatRange(min=0, min_open=True),
               help="Peak AdamW learning rate [default: the preset's].")
+@backbone_weights_options
+@click.option("--seg-loss", type=click.Choice(sorted(SEG_LOSSES)),
+              help="BSM segmentation loss: cross_entropy (x 1, one scale) or focal (the official: "
+                   "alpha 0.25, gamma 2, x 500, two scales) [default: the preset's, cross_entropy].")
+@click.option("--no-pose-aug", is_flag=True, help="No camera-pose / brightness augmentation [default: the preset's].")
 @device_option
 @overwrite_option
 @quiet_option
 @json_option
-@guarded(out="run", inputs=("shards",), input_errors=(ShardSetError, CheckpointError, CalibrationError))
-def command(shards, run, preset, epochs, seed, resume, batch_size, lr, no_bsm, fg_threshold, device, overwrite, quiet,
-            json_mode):
+@guarded(out="run", inputs=("shards",), input_errors=(ShardSetError, CheckpointError, CalibrationError, WeightsError))
+def command(shards, run, preset, epochs, seed, resume, batch_size, lr, no_bsm, fg_threshold, backbone_weights,
+            from_scratch, seg_loss, no_pose_aug, device, overwrite, quiet, json_mode):
     """Train on the shard sets SHARDS (multi-process: launch with torchrun)."""
-    if resume and any(v not in (None, False) for v in (seed, batch_size, lr, no_bsm, fg_threshold)):
+    given = (seed, batch_size, lr, no_bsm, fg_threshold, backbone_weights, from_scratch, seg_loss, no_pose_aug)
+    if resume and any(v not in (None, False) for v in given):
         raise click.UsageError("--resume continues the run's stored config; only --epochs may be given with it")
     ShardReader(list(shards))  # a missing or damaged input stops here, before RUN is made
     if overwrite and not resume and os.path.isdir(run) and os.listdir(run):
         check_removable(run, RUN_MARKERS)
     if resume and preset is not None:
-        read_checkpoint(f"{run}/checkpoints/last.pt", preset=preset)
-    cfg = build_config(preset or DEFAULT_PRESET, epochs, seed, batch_size, lr, no_bsm, fg_threshold)
+        read_checkpoint(last_checkpoint(run), preset=preset)
+    cfg = build_config(preset or DEFAULT_PRESET, epochs, seed, batch_size, lr, no_bsm, fg_threshold,
+                       backbone_weights=backbone_weights, scratch=from_scratch, seg_loss=seg_loss,
+                       pose_aug=not no_pose_aug)
+    if not resume:
+        try:
+            check_backbone_weights(cfg.backbone)
+        except MissingWeightsError as err:
+            raise click.UsageError(str(err)) from None
     if resume and epochs is None:
         cfg = replace(cfg, train=replace(cfg.train, epochs=_stored_epochs(run)))
     try:
@@ -75,15 +106,15 @@ def command(shards, run, preset, epochs, seed, resume, batch_size, lr, no_bsm, f
     summary = {"command": "sgv3d train", "out": run, "steps": result.step, "epochs": result.epoch,
                "loss": result.loss, "seconds": round(result.seconds, 2),
                "images_per_second": round(result.images_per_second, 3),
-               "checkpoint": f"{run}/checkpoints/last.pt"}
+               "checkpoint": str(last_checkpoint(run))}
     if int(os.environ.get("RANK", "0")) != 0:  # torchrun: only rank 0 reports
         sys.exit(0 if finite else 1)
     if json_mode:
         report(summary, 0 if finite else 1, True)
     click.echo(f"sgv3d train: {result.epoch} epochs, {result.step} steps, loss {result.loss:.4f}, "
-               f"{result.images_per_second:.2f} img/s -> {run}/checkpoints/last.pt")
+               f"{result.images_per_second:.2f} img/s -> {last_checkpoint(run)}")
     sys.exit(0 if finite else 1)
 
 
 def _stored_epochs(run) -> int:
-    return int(read_checkpoint(f"{run}/checkpoints/last.pt")["config"]["train"]["epochs"])
+    return int(read_checkpoint(last_checkpoint(run))["config"]["train"]["epochs"])

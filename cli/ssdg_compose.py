@@ -40,11 +40,15 @@ def command(rectified, backgrounds, out, t_iou, sources_per_image, images_per_ba
 
     Instances are accepted when their 2D IoU with every placed box is below --t-iou
     and their BEV footprint overlaps no placed object; they are pasted far to near.
+    Rectified rows without objects are left out (counted in the summary).
     Deterministic from --seed and each image's index.
     """
     options, json_mode = job_options_from(kwargs, seed=seed)
     config = ComposeConfig(t_iou=t_iou, sources_per_image=sources_per_image,
                            images_per_background=images_per_background, feather_px=feather_px,
                            harmonise=harmonise, image_format=image_format)
-    result = compose_shards(rectified, backgrounds, out, config, options)
-    report(result.summary, result.exit_code, json_mode)
+    result, plan = compose_shards(rectified, backgrounds, out, config, options)
+    summary = dict(result.summary, sources_without_objects=plan.sources_without_objects)
+    if plan.sources_without_objects:
+        summary["extra"] = f"{plan.sources_without_objects} sources without objects left out"
+    report(summary, result.exit_code, json_mode)

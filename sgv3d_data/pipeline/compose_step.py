@@ -3,8 +3,10 @@
 Work items, in order: one per unusable rectified source (no instance mask, or a size
 other than its camera's background: each is rejected with the reason), one per
 background camera without sources (rejected), then ``images_per_background`` images per
-camera with sources. Image j of a camera draws its sources and shuffles its candidates
-with the item's generator, so it depends only on ``--seed`` and its index.
+camera with sources. Sources without objects (a frame where the teacher found nothing)
+would fill source slots with nothing: they are left out of the pools and counted. Image j
+of a camera draws its sources and shuffles its candidates with the item's generator, so
+it depends only on ``--seed`` and its index.
 """
 from __future__ import annotations
 
@@ -46,10 +48,25 @@ class ComposeItem:
     pool: tuple[RowLocation, ...] = ()
 
 
-def plan_items(sources: list[RowLocation], backgrounds: BackgroundRows, config: ComposeConfig) -> list[ComposeItem]:
+@dataclass(frozen=True)
+class ComposePlan:
+    """What ``ssdg compose`` makes.
+
+    Attributes:
+        items: the work items, in order (see the module docstring); each image carries
+            its camera's pool of usable sources.
+        sources_without_objects: rectified rows left out because they hold no object.
+    """
+
+    items: list[ComposeItem]
+    sources_without_objects: int
+
+
+def plan_items(sources: list[RowLocation], backgrounds: BackgroundRows, config: ComposeConfig) -> ComposePlan:
     """The work items, each image with its camera's usable sources (see the module docstring)."""
     items: list[ComposeItem] = []
     pools: dict[str, list[RowLocation]] = defaultdict(list)
+    without_objects = 0
     for loc in sources:
         bg = backgrounds.get(loc.camera_id)
         if bg is None:
@@ -62,17 +79,19 @@ def plan_items(sources: list[RowLocation], backgrounds: BackgroundRows, config: 
             items.append(ComposeItem(loc.camera_id, where=loc.sample_id,
                                      problem=f"source is {loc.width}x{loc.height} but the background of camera "
                                              f"{loc.camera_id!r} is {bg.width}x{bg.height}"))
+        elif loc.num_objects == 0:
+            without_objects += 1
         else:
             pools[loc.camera_id].append(loc)
     for cam in sorted(backgrounds):
         if not pools[cam]:
             items.append(ComposeItem(cam, where=backgrounds[cam].sample_id,
-                                     problem=f"no usable rectified sources for camera {cam!r}"))
+                                     problem=f"no usable rectified sources with objects for camera {cam!r}"))
             continue
         n = config.images_per_background or -(-len(pools[cam]) // config.sources_per_image)
         pool = tuple(pools[cam])
         items += [ComposeItem(cam, index=j, pool=pool) for j in range(n)]
-    return items
+    return ComposePlan(items, without_objects)
 
 
 def layer_of(sample: Sample) -> SourceLayer:
@@ -92,6 +111,9 @@ def compose_image(background: Sample, sources: list[Sample], config: ComposeConf
     """
     layers = []
     for s in sources:
+        if config.harmonise and s.provenance.get("content") == "instances":
+            raise Rejected(s.sample_id, "--harmonise matches whole images, but this rectified row holds only its "
+                                        "objects; rectify with --content full")
         try:
             layers.append(layer_of(s))
         except DataError as err:
@@ -151,14 +173,16 @@ class ComposeWork:
         return item.where or f"{item.camera_id} image {item.index}"
 
 
-def compose_shards(rectified, backgrounds_path, out, config: ComposeConfig, options: JobOptions) -> JobResult:
+def compose_shards(rectified, backgrounds_path, out, config: ComposeConfig,
+                   options: JobOptions) -> tuple[JobResult, ComposePlan]:
     """Compose images from the rectified shard set onto each background; write ``out``."""
     backgrounds = BackgroundRows.open(backgrounds_path)
-    items = plan_items(row_index(ShardSet(rectified)), backgrounds, config)
+    plan = plan_items(row_index(ShardSet(rectified)), backgrounds, config)
     work = ComposeWork(backgrounds, config)
     arguments = {"rectified": str(rectified), "backgrounds": str(backgrounds_path), "t_iou": config.t_iou,
                  "sources_per_image": config.sources_per_image,
                  "images_per_background": config.images_per_background, "feather_px": config.feather_px,
                  "harmonise": config.harmonise, "image_format": config.image_format}
-    return run_shard_job(out, items, work, options=options, command=COMMAND, arguments=arguments,
-                         describe=work.describe)
+    result = run_shard_job(out, plan.items, work, options=options, command=COMMAND, arguments=arguments,
+                           describe=work.describe)
+    return result, plan

@@ -15,6 +15,7 @@ import torch
 from sgv3d_det.errors import InputError
 from sgv3d_det import __version__
 from sgv3d_det.config import config_from_dict, config_to_dict
+from sgv3d_det.model.state_dict import load_strict
 
 CHECKPOINT_FORMAT = "sgv3d_det.checkpoint/1"
 
@@ -23,11 +24,17 @@ class CheckpointError(InputError):
     """A file that is not a usable detector checkpoint for the request."""
 
 
-def save_checkpoint(path, model, optimizer, scheduler, step: int, epoch: int) -> None:
-    """Atomically write a checkpoint of ``model`` (unwrapped) and its training state."""
+def last_checkpoint(run) -> Path:
+    """``RUN/checkpoints/last.pt``: the checkpoint training writes after every epoch."""
+    return Path(run) / "checkpoints" / "last.pt"
+
+
+def save_checkpoint(path, config, model, optimizer, scheduler, step: int, epoch: int) -> None:
+    """Atomically write a checkpoint of ``model`` (unwrapped, built from ``config``) and its
+    training state."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    state = {"format": CHECKPOINT_FORMAT, "version": __version__, "config": config_to_dict(model.config),
+    state = {"format": CHECKPOINT_FORMAT, "version": __version__, "config": config_to_dict(config),
              "model": model.state_dict(), "optimizer": optimizer.state_dict(),
              "scheduler": scheduler.state_dict(), "step": step, "epoch": epoch}
     tmp = path.with_name(f".{path.name}.tmp")  # hidden: a Ctrl-C while saving leaves nothing visible
@@ -91,22 +98,24 @@ def read_checkpoint(path, preset: str | None = None) -> dict:
 
 def load_model_state(model, state: dict, path) -> None:
     """Load ``state["model"]`` into ``model``; a mismatch raises CheckpointError naming keys."""
-    own = model.state_dict()
-    theirs = state["model"]
-    missing = sorted(set(own) - set(theirs))
-    unexpected = sorted(set(theirs) - set(own))
-    shapes = [k for k in own if k in theirs and own[k].shape != theirs[k].shape]
-    if missing or unexpected or shapes:
-        raise CheckpointError(f"{path} does not match its stored config: missing {missing[:3]}, "
-                              f"unexpected {unexpected[:3]}, shape mismatch {shapes[:3]}")
-    model.load_state_dict(theirs)
+    load_strict(model, state["model"], f"{path} does not match its stored config", CheckpointError)
+
+
+def stored_config(state: dict, path):
+    """The :class:`~sgv3d_det.config.DetectorConfig` of a checkpoint; CheckpointError when it
+    does not fit this version's config (e.g. a checkpoint from before a field was renamed)."""
+    try:
+        return config_from_dict(state["config"])
+    except (TypeError, KeyError, ValueError) as exc:
+        raise CheckpointError(f"{path}: its stored config does not fit this version of sgv3d_det ({exc}); "
+                              "retrain with this version") from None
 
 
 def load_detector(path, device=None, preset: str | None = None):
     """A :class:`~sgv3d_det.model.detector.Detector` in eval mode from a checkpoint."""
     from sgv3d_det.model.build import build_detector
     state = read_checkpoint(path, preset)
-    model = build_detector(config=config_from_dict(state["config"]), load_weights=False)
+    model = build_detector(config=stored_config(state, path), load_weights=False)
     load_model_state(model, state, path)
     if device is None:
         device = "cuda" if torch.cuda.is_available() else "cpu"

@@ -51,7 +51,7 @@ def works(root: Path, frames: Path, backgrounds: Path, predictions: Path):
 
 
 def test_a_pickled_copy_of_each_steps_work_gives_the_same_rows(sets):
-    (sets[0] / "bg-out" / "previews").mkdir(parents=True)
+    (sets[0] / "bg-out" / "_previews").mkdir(parents=True)
     for name, work, item in works(*sets):
         copy = pickle.loads(pickle.dumps(work))
         mine, theirs = work(item, ItemContext.create(3, 0)), copy(item, ItemContext.create(3, 0))

@@ -63,10 +63,11 @@ def test_every_reader_names_the_damaged_part_in_one_line_with_exit_2(tmp_path, n
 
 
 def test_predict_names_the_damaged_part_and_what_a_bad_checkpoint_is(tmp_path):
-    model = build_detector(config=PRESETS["tiny"](), load_weights=False)
+    config = PRESETS["tiny"]()
+    model = build_detector(config=config, load_weights=False)
     optimizer = torch.optim.AdamW(model.parameters())
     ckpt = tmp_path / "last.pt"
-    save_checkpoint(ckpt, model, optimizer, torch.optim.lr_scheduler.LambdaLR(optimizer, lambda s: 1.0), 0, 0)
+    save_checkpoint(ckpt, config, model, optimizer, torch.optim.lr_scheduler.LambdaLR(optimizer, lambda s: 1.0), 0, 0)
     shards = write_shard_set(tmp_path / "s", mixed_samples()[:2])
     part = _damage(shards, "truncated")
     result = CliRunner().invoke(sgv3d, ["predict", str(ckpt), str(shards), str(tmp_path / "out")])
