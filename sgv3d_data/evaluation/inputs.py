@@ -32,6 +32,8 @@ from sgv3d_data.geometry.kitti_label import (
     kitti_from_ground_boxes,
     read_kitti_label_file,
 )
+from sgv3d_data.readers.frames import FrameError
+from sgv3d_data.readers.labels import read_p2_matrix
 from sgv3d_data.shards import MANIFEST_NAME, METADATA_COLUMNS, ShardSet
 
 
@@ -148,17 +150,10 @@ def _no_labels_message(root: Path) -> str:
 
 def read_calib_K(path: Path) -> np.ndarray:
     """K (3, 3): the left 3x3 block of the ``P2:`` line of a KITTI calib file."""
-    for line in Path(path).read_text().splitlines():
-        key, _, rest = line.partition(":")
-        if key.strip() == "P2":
-            try:
-                values = np.array([float(v) for v in rest.split()])
-            except ValueError:
-                values = np.zeros(0)
-            if values.size != 12 or not np.all(np.isfinite(values)):
-                raise EvalInputError(f"{path}: P2 must hold 12 finite numbers")
-            return values.reshape(3, 4)[:, :3]
-    raise EvalInputError(f"{path}: no P2 line")
+    try:
+        return read_p2_matrix(path)[:, :3]
+    except FrameError as err:
+        raise EvalInputError(str(err)) from None
 
 
 def load_kitti_dir(root, *, predictions: bool, intrinsics: bool = False) -> dict[str, EvalFrame]:

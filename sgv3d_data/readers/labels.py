@@ -42,8 +42,8 @@ def read_numbers(path: Path, what: str) -> list[float]:
     return values
 
 
-def read_p2(path: Path) -> np.ndarray:
-    """K (3, 3) from the ``P2:`` line of a KITTI calib file."""
+def read_p2_matrix(path: Path) -> np.ndarray:
+    """P2 (3, 4) from the ``P2:`` line of a KITTI calib file; FrameError naming the file otherwise."""
     if not Path(path).exists():
         raise FrameError(path, "missing calibration (calib file not found)")
     for line in Path(path).read_text().splitlines():
@@ -55,11 +55,16 @@ def read_p2(path: Path) -> np.ndarray:
                 raise FrameError(path, "P2 has non-numeric values") from None
             if values.size != 12 or not np.all(np.isfinite(values)):
                 raise FrameError(path, f"P2 must hold 12 finite numbers, got {values.size}")
-            P = values.reshape(3, 4)
-            if np.abs(P[:, 3]).max() > 1e-6 * max(abs(P[0, 0]), 1.0):
-                raise FrameError(path, "P2 has a non-zero 4th column; only single rectified cameras are supported")
-            return P[:, :3]
+            return values.reshape(3, 4)
     raise FrameError(path, "no P2 line")
+
+
+def read_p2(path: Path) -> np.ndarray:
+    """K (3, 3) from the ``P2:`` line of a KITTI calib file (a single rectified camera: last column zero)."""
+    P = read_p2_matrix(path)
+    if np.abs(P[:, 3]).max() > 1e-6 * max(abs(P[0, 0]), 1.0):
+        raise FrameError(path, "P2 has a non-zero 4th column; only single rectified cameras are supported")
+    return P[:, :3]
 
 
 def camera_from_files(calib: Path, denorm: Path, width: int, height: int) -> Camera:
