@@ -8,7 +8,8 @@ it, called with the matching part of :class:`SelfTrainConfig`::
     round-0/teacher            train(labeled-masked, teacher)  sgv3d train   (the first teacher)
     round-k/predictions        predict_pseudo_labels(teacher, U)  sgv3d predict --format kitti --fine-classes
     round-k/pseudo             pseudo_label_shards(U, predictions)           ssdg pseudo-label
-    backgrounds/unlabeled      extract_backgrounds(pseudo)     (masked by pseudo boxes; round 1 only)
+    round-1/background-boxes   pseudo_label_shards(U, predictions, background_t_conf)  (a looser threshold)
+    backgrounds/unlabeled      extract_backgrounds(background-boxes)  (round 1 only)
     round-k/pseudo-masked      segment_shards(pseudo, backgrounds/unlabeled)
     round-k/rectified          rectify_shards([labeled-masked, pseudo-masked], backgrounds/unlabeled)
                                    (--height-mode ray: every labelled camera feeds the new one; own
@@ -72,6 +73,10 @@ class SelfTrainConfig:
         student: detector and training config of every student; its set is larger
             (labelled + composed), so fewer epochs give it as many steps as the teacher.
         pseudo_label: pseudo-label threshold (paper T_conf).
+        background_t_conf: teacher detections scoring above this are left out of the new
+            camera's background median (and filled where never free). Lower than T_conf on
+            purpose: a missed road user stays in every composed image as unlabelled
+            background, a false box only removes a few frames from a pixel's median.
         background: background extraction (labelled and new cameras).
         segment: mask maker for every training set and the pasted instances.
         rectify: rectification into the new cameras: ``height_mode="ray"`` (measured better on
@@ -88,6 +93,7 @@ class SelfTrainConfig:
     teacher: DetectorConfig = field(default_factory=tiny)
     student: DetectorConfig = field(default_factory=tiny)
     pseudo_label: PseudoLabelConfig = field(default_factory=PseudoLabelConfig)
+    background_t_conf: float = 0.3
     background: BackgroundConfig = field(default_factory=BackgroundConfig)
     segment: SegmentConfig = field(default_factory=SegmentConfig)
     rectify: RectifyConfig = field(default_factory=lambda: RectifyConfig(height_mode="ray", include_own_camera=True))
@@ -120,6 +126,7 @@ def detector_config(preset: str, *, epochs: int | None = None, seed: int = 0, bs
 
 def selftrain_config(*, rounds: int = 5, preset: str = "tiny", epochs: int | None = None,
                      student_epochs: int | None = None, t_conf: float = PseudoLabelConfig().t_conf,
+                     background_t_conf: float = SelfTrainConfig.background_t_conf,
                      t_iou: float = ComposeConfig().t_iou, segmenter: str = "bgdiff", height_mode: str = "ray",
                      max_height_diff: float = RectifyConfig().max_height_diff,
                      images_per_background: int = ComposeConfig().images_per_background,
@@ -140,6 +147,7 @@ def selftrain_config(*, rounds: int = 5, preset: str = "tiny", epochs: int | Non
         teacher=model(epochs),
         student=model(epochs if student_epochs is None else student_epochs),
         pseudo_label=PseudoLabelConfig(t_conf=t_conf),
+        background_t_conf=background_t_conf,
         segment=SegmentConfig(segmenter=segmenter),
         rectify=RectifyConfig(height_mode=height_mode, max_height_diff=max_height_diff, include_own_camera=True),
         compose=ComposeConfig(t_iou=t_iou, images_per_background=images_per_background),
@@ -252,7 +260,11 @@ def self_train(labeled: Path, unlabeled: Path, val: Path, out: Path, config: Sel
                                                                    config.device))
         steps.run("pseudo-label", pseudo, lambda _: pseudo_label_shards(unlabeled, pred, pseudo, config.pseudo_label,
                                                                         jobs)[0].exit_code)
-        extract_bg(pseudo, bg_new)
+        if k == 1:  # the new camera's background is made once, from the first teacher's detections
+            boxes = rd / "background-boxes"
+            steps.run("background boxes", boxes, lambda _: pseudo_label_shards(
+                unlabeled, pred, boxes, PseudoLabelConfig(t_conf=config.background_t_conf), jobs)[0].exit_code)
+            extract_bg(boxes, bg_new)
         segment(pseudo, bg_new, pseudo_masked)
         rectified, composed = rd / "rectified", rd / "composed"
         steps.run("rectify", rectified, lambda _: rectify_shards([masked, pseudo_masked], bg_new, rectified,

@@ -48,6 +48,9 @@ _shards = click.Path(exists=True, file_okay=False, path_type=Path)
 @click.option("--epochs", type=click.IntRange(min=1), default=None, help="Teacher epochs [default: the preset's].")
 @click.option("--student-epochs", type=click.IntRange(min=1), default=None, help="Student epochs [default: --epochs].")
 @t_conf_option
+@click.option("--background-t-conf", type=click.FloatRange(0.0, 1.0), default=SelfTrainConfig.background_t_conf,
+              show_default=True, help="Teacher detections above this score are left out of the new cameras' "
+              "background median (looser than --t-conf: a missed road user stays in every composed image).")
 @t_iou_option
 @segmenter_option
 @height_mode_option(SelfTrainConfig().rectify.height_mode)
@@ -64,19 +67,21 @@ _shards = click.Path(exists=True, file_okay=False, path_type=Path)
 @json_option
 @guarded(out="out", inputs=("labeled", "unlabeled", "val"))
 def command(labeled, unlabeled, val, out, rounds, preset, no_bsm, fg_threshold, backbone_weights, from_scratch, epochs,
-            student_epochs, t_conf, t_iou, segmenter, height_mode, max_height_diff, images_per_background, pseudo_frames,
-            seed, workers, device, overwrite, quiet, json_mode):
+            student_epochs, t_conf, background_t_conf, t_iou, segmenter, height_mode, max_height_diff,
+            images_per_background, pseudo_frames, seed, workers, device, overwrite, quiet, json_mode):
     """Self-train a detector for new cameras: teacher, SSDG, student (paper section 3.2).
 
     Round 0 trains the teacher on LABELED; each round predicts UNLABELED, keeps
-    predictions above --t-conf, extracts the new cameras' backgrounds, pastes the
+    predictions above --t-conf, extracts the new cameras' backgrounds (leaving out
+    detections above --background-t-conf), pastes the
     labelled and pseudo-labelled instances into them (rectified, IoU-gated) and trains
     a student on labelled + composed data, which becomes the next teacher. Every
     model is scored on VAL. Rerunning with the same --out resumes; --overwrite starts over.
     """
     try:
         config = selftrain_config(rounds=rounds, preset=preset or DEFAULT_PRESET, epochs=epochs,
-                                  student_epochs=student_epochs, t_conf=t_conf, t_iou=t_iou,
+                                  student_epochs=student_epochs, t_conf=t_conf,
+                                  background_t_conf=background_t_conf, t_iou=t_iou,
                                   segmenter=segmenter_name(segmenter, has_backgrounds=True),
                                   height_mode=height_mode, max_height_diff=max_height_diff,
                                   images_per_background=images_per_background,

@@ -33,9 +33,17 @@ def test_one_round_runs_as_library_calls_and_resumes_from_its_markers(tmp_path, 
     table = self_train(world["train"], world["unlabeled"], world["val"], out, config, quiet=True)
     assert [(row["round"], row["model"]) for row in table] == [(0, "teacher"), (1, "student")]
     assert set(table[0]) >= {"Car", "Pedestrian", "Cyclist"}
-    for step in ("labeled-masked", "round-0/teacher", "round-1/pseudo", "round-1/rectified", "round-1/composed",
-                 "round-1/student", "round-1/eval.json"):
+    for step in ("labeled-masked", "round-0/teacher", "round-1/pseudo", "round-1/background-boxes",
+                 "round-1/rectified", "round-1/composed", "round-1/student", "round-1/eval.json"):
         assert (out / f"{step}.done").exists(), step
+    # The new camera's background leaves out every teacher detection above background_t_conf
+    # (looser than T_conf), counted here from the teacher's own prediction files.
+    scores = [float(line.split()[-1]) for f in sorted((out / "round-1" / "predictions").glob("*.txt"))
+              for line in f.read_text().splitlines() if line.strip()]
+    boxes = [o for s in ShardSet(out / "round-1" / "background-boxes") for o in s.objects.score]
+    pseudo = [o for s in ShardSet(out / "round-1" / "pseudo") for o in s.objects.score]
+    assert len(boxes) == sum(v > config.background_t_conf for v in scores)
+    assert len(pseudo) == sum(v > config.pseudo_label.t_conf for v in scores) <= len(boxes)
     composed = ShardSet(out / "round-1" / "composed")
     assert len(composed) == 2 and {s.kind for s in composed} == {"composed"}
     assert checkpoint_of(out / "round-1" / "student").exists() and (out / "ap_per_round.png").exists()
