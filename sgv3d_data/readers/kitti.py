@@ -17,7 +17,7 @@ from pathlib import Path
 
 
 from sgv3d_data.readers.camera_ids import camera_id_overrides, rope3d_camera_name
-from sgv3d_data.readers.frames import DatasetListing, FrameError, FrameRef
+from sgv3d_data.readers.frames import DatasetListing, FrameRef
 from sgv3d_data.readers.splits import splits_from_imagesets
 
 IMAGE_SUFFIXES = (".jpg", ".jpeg", ".png")

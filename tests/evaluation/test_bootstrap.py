@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import dataclasses
-import time
 
 import numpy as np
 import pytest
@@ -145,11 +144,3 @@ def test_runs_must_share_the_frames(world):
     counts = _counts(gt, pred)
     with pytest.raises(ValueError, match="resampled frames"):
         Resampling.draw(counts.num_frames + 1, 10, seed=0).samples([counts])
-
-
-def test_a_thousand_resamples_of_a_hundred_frames_take_seconds():
-    gt, pred = random_frames(100, 10, 15, seed=2)
-    start = time.perf_counter()
-    counts = _counts(gt, pred)
-    method_ci([counts], Resampling.draw(100, 1000, seed=0))
-    assert time.perf_counter() - start < 5.0

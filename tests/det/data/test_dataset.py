@@ -9,7 +9,7 @@ from sgv3d_det.data.dataset import ShardDataset, collate, head_labels
 from sgv3d_det.data.targets import semantic_map, seg_labels_at_stride
 from sgv3d_det.model.lift import CalibrationError
 from sgv3d_det.presets import tiny
-from tests.det.fixtures import camera, make_row, random_boxes, render, synthetic_shards, write_shards
+from tests.det.fixtures import camera, make_row, random_boxes, synthetic_shards, write_shards
 
 
 def small_config(**train):
