@@ -50,7 +50,7 @@ def stage_latency(preset: str, h: int, w: int, bsm: bool, iters: int) -> dict:
     cfg = replace(cfg, image=replace(cfg.image, height=h, width=w), bsm=replace(cfg.bsm, enabled=bsm))
     model = build_detector(config=cfg).eval()
     if model.bsm is not None:
-        model.bsm.supervised_steps.fill_(1)  # as after training with masks
+        model.bsm.count_supervised_step()  # as after training with masks
     K, T = _camera(w, h)
     A = torch.tensor(resize_matrix((h, w), (h, w))).float()[None]
     image = torch.rand(1, 3, h, w)

@@ -52,7 +52,7 @@ def _model(preset: str):
         cfg = replace(cfg, image=SIZES[preset])
     torch.manual_seed(0)
     model = build_detector(config=cfg).eval()
-    model.bsm.supervised_steps.fill_(1)  # as after training on masks: the mask gates the lift
+    model.bsm.count_supervised_step()  # as after training on masks: the mask gates the lift
     return model
 
 

@@ -113,18 +113,8 @@ def random_inputs(rng: np.random.Generator, size: ImageSize, batch: int) -> dict
 
 
 def _export_copy(model):
-    """The model on the CPU in eval mode, ready for tracing.
-
-    The BSM keeps a step counter buffer that its forward reads with ``int()`` (data the
-    exporter cannot branch on); the copy holds its current value as a plain int, so the
-    graph bakes the mode the trained model is in.
-    """
-    net = copy.deepcopy(model).cpu().eval()
-    bsm = getattr(net, "bsm", None)
-    if bsm is not None and "supervised_steps" in bsm._buffers:
-        steps = int(bsm._buffers.pop("supervised_steps"))
-        bsm.supervised_steps = steps
-    return net
+    """The model on the CPU in eval mode, ready for tracing (the trained model is left as it is)."""
+    return copy.deepcopy(model).cpu().eval()
 
 
 def _metadata(model, size: ImageSize, check: dict) -> dict[str, str]:

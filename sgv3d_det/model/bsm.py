@@ -74,6 +74,9 @@ class BSM(nn.Module):
         self.fuse = nn.Sequential(nn.Conv2d(channels + num_classes, channels, 3, 1, 1), nn.ReLU(inplace=True))
         self.phi = nn.Linear(channels, channels)
         self.register_buffer("supervised_steps", torch.zeros((), dtype=torch.long))
+        #: ``supervised_steps > 0`` as a plain bool, kept in step with the buffer (counting and
+        #: loading), so that forward branches on no tensor: no device sync, and export traces it.
+        self.segmentation_trained = False
 
     def foreground(self, seg_logits: torch.Tensor) -> torch.Tensor:
         """Eq. 7 with this module's T_fg (see :func:`foreground_mask`)."""
@@ -83,6 +86,11 @@ class BSM(nn.Module):
     def count_supervised_step(self) -> None:
         """Record one optimisation step in which the segmentation branch was supervised."""
         self.supervised_steps += 1
+        self.segmentation_trained = True
+
+    def _load_from_state_dict(self, state_dict, prefix, *args, **kwargs):
+        super()._load_from_state_dict(state_dict, prefix, *args, **kwargs)
+        self.segmentation_trained = bool(self.supervised_steps)
 
     def forward(self, context: torch.Tensor) -> BsmOutput:
         """context (B, C, h, w) -> :class:`BsmOutput` (the same rule in train and eval mode)."""
@@ -96,7 +104,7 @@ class BSM(nn.Module):
         gate = torch.sigmoid(self.phi(fused.mean(dim=(2, 3))))  # (B, C) channel attention
         attended = fused * gate[:, :, None, None]
         mask = self.foreground(seg)
-        if int(self.supervised_steps) == 0:
+        if not self.segmentation_trained:
             if not self.training:
                 warnings.warn("BSM segmentation branch was never trained on instance masks: background "
                               "suppression is off (train on shards with instance_mask, e.g. after `ssdg segment`)",

@@ -69,6 +69,17 @@ def test_untrained_segmentation_branch_passes_features_in_training_and_warns_at_
     assert bsm(torch.randn(1, 8, 4, 4)).fg_mask.sum() == 0
 
 
+
+def test_trained_state_travels_with_the_state_dict():
+    trained, fresh = BSM(8), BSM(8)
+    with torch.no_grad():  # a segmentation branch that calls every pixel background
+        trained.seg_branch[-1].bias.copy_(torch.tensor([10.0, 0, 0, 0, 0, 0, 0]))
+    trained.count_supervised_step()
+    fresh.load_state_dict(trained.state_dict())
+    assert fresh.segmentation_trained and fresh(torch.randn(1, 8, 4, 4)).fg_mask.sum() == 0
+    fresh.load_state_dict(BSM(8).state_dict())  # and back to an untrained branch
+    assert not fresh.segmentation_trained and fresh(torch.randn(1, 8, 4, 4)).fg_mask.min() == 1
+
 def test_two_scale_head_gives_a_coarse_prediction_at_the_fine_size():
     bsm = BSM(8, coarse_head=True)
     out = bsm(torch.randn(2, 8, 5, 7))
