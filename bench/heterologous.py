@@ -47,35 +47,51 @@ from sgv3d_data.import_dataset import import_dataset
 from sgv3d_data.jobs import JobOptions
 from sgv3d_data.readers import ImportConfig
 from sgv3d_data.synth import SynthConfig, generate
+from sgv3d_data.synth.traffic import TrafficConfig
 
 CLASSES = {"vehicle": "Car", "pedestrian": "Pedestrian", "cyclist": "Cyclist"}
 
 
-def make_world(out: Path, frames: int, size: str, log: Path, unlabeled_share: float = 1.0) -> dict[str, Path]:
+def subset_split(world: Path, split: str, ids: list[str]) -> str:
+    """Write ``ImageSets/<split>.txt`` holding ``ids`` (frame ids, in order); returns ``split``."""
+    (world / "ImageSets" / f"{split}.txt").write_text("\n".join(ids) + "\n")
+    return split
+
+
+def make_world(out: Path, frames: int, val_frames: int, size: str, frame_interval: float, log: Path,
+               unlabeled_share: float = 1.0) -> dict[str, Path]:
     """Synthesise the world and import its splits; returns shard sets by role.
 
-    ``unlabeled_share`` < 1 keeps that leading share of the new scene's unlabelled frames
-    for SSDG (split file ``ImageSets/unlabeled_<percent>.txt``); the homologous reference
-    always trains on all of them.
+    Every scene is rendered with ``max(frames, 3 * val_frames)`` frames ``frame_interval``
+    simulated seconds apart, so the new scene's ``val`` split (its last third) holds at least
+    ``val_frames`` frames; the known scenes' first ``frames`` frames are the labelled set and
+    the new scene's first ``2 * frames // 3`` frames its unlabelled set (as a world of
+    ``frames`` frames per scene would split them). ``unlabeled_share`` < 1 keeps that
+    leading share of the unlabelled frames for SSDG; the homologous reference trains on
+    all of them.
     """
     world = out / "world"
     steps = Steps(log, quiet=True)
     width, height = (int(v) for v in size.lower().split("x"))
-    synth = SynthConfig(scenes=3, heldout_scenes=1, frames=frames, width=width, height=height, seed=0)
+    rendered = max(frames, 3 * val_frames)
+    synth = SynthConfig(scenes=3, heldout_scenes=1, frames=rendered, width=width, height=height, seed=0,
+                        traffic=TrafficConfig(frame_interval_s=frame_interval))
 
     def render(resuming: bool) -> int:
         generate(world, synth, overwrite=resuming)
         return 0
 
     steps.run("synth", world, render)
-    unlabeled_split = "unlabeled"
-    if unlabeled_share < 1.0:
-        ids = (world / "ImageSets" / "unlabeled.txt").read_text().split()
-        unlabeled_split = f"unlabeled_{round(100 * unlabeled_share)}"
-        keep = ids[:max(1, round(unlabeled_share * len(ids)))]
-        (world / "ImageSets" / f"{unlabeled_split}.txt").write_text("\n".join(keep) + "\n")
-    roles = {"labeled": ("train", "labeled"), unlabeled_split: (unlabeled_split, "unlabeled"),
-             "val": ("val", "labeled"), "homologous": ("unlabeled", "labeled")}
+    new_scene = synth.scenes - 1
+    labeled = subset_split(world, f"train_first{frames}",
+                           [synth.frame_id(i, t) for i in range(new_scene) for t in range(frames)])
+    unlabeled_ids = [synth.frame_id(new_scene, t) for t in range((2 * frames) // 3)]
+    all_unlabeled = subset_split(world, f"unlabeled_first{len(unlabeled_ids)}", unlabeled_ids)
+    kept = unlabeled_ids[:max(1, round(unlabeled_share * len(unlabeled_ids)))]
+    unlabeled = subset_split(world, f"unlabeled_first{len(kept)}", kept) if len(kept) < len(unlabeled_ids) \
+        else all_unlabeled
+    roles = {"labeled": (labeled, "labeled"), "unlabeled": (unlabeled, "unlabeled"),
+             "val": ("val", "labeled"), "homologous": (all_unlabeled, "labeled")}
     shards = {}
     (out / "shards").mkdir(parents=True, exist_ok=True)
     for role, (split, kind) in roles.items():
@@ -83,7 +99,6 @@ def make_world(out: Path, frames: int, size: str, log: Path, unlabeled_share: fl
         config = ImportConfig(split=split, kind=kind, allow_empty_labels=True)
         steps.run("import", shards[role], lambda _: import_dataset(world, shards[role], config,
                                                                    JobOptions(progress=False))[0].exit_code)
-    shards["unlabeled"] = shards.pop(unlabeled_split)
     return shards
 
 
@@ -183,6 +198,10 @@ def main(argv=None) -> None:
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1])
     parser.add_argument("--rounds", type=int, default=2)
     parser.add_argument("--frames", type=int, default=30)
+    parser.add_argument("--val-frames", type=int, default=110,
+                        help="the new camera's validation frames (at least; the world renders 3x as many per scene)")
+    parser.add_argument("--frame-interval", type=float, default=10.0,
+                        help="simulated seconds between frames: 10 s spreads 20 frames over about 5 signal cycles")
     parser.add_argument("--size", default="640x360")
     parser.add_argument("--epochs", type=int, default=18, help="teacher and baseline epochs")
     parser.add_argument("--student-epochs", type=int, default=11, help="student epochs")
@@ -205,7 +224,8 @@ def main(argv=None) -> None:
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     start = time.monotonic()
-    shards = make_world(args.out, args.frames, args.size, args.out / "steps.log", args.unlabeled_share)
+    shards = make_world(args.out, args.frames, args.val_frames, args.size, args.frame_interval,
+                        args.out / "steps.log", args.unlabeled_share)
     epochs = {"teacher": args.epochs, "student": args.student_epochs or args.epochs,
               "homologous": args.homologous_epochs or args.epochs}
     ssdg_options = {"t_conf": args.t_conf, "t_iou": args.t_iou, "t_fg": args.t_fg, "pseudo_frames": args.pseudo_frames}
@@ -217,7 +237,8 @@ def main(argv=None) -> None:
         per_seed = run_seeds_in_processes(sys.argv[1:] if argv is None else list(argv), args)
     else:
         per_seed = [run_seed(args.out, shards, seed, args.rounds, epochs, ssdg_options) for seed in args.seeds]
-    settings = {"frames_per_scene": args.frames, "size": args.size, "rounds": args.rounds, "epochs": epochs,
+    settings = {"frames_per_scene": args.frames, "val_frames_requested": args.val_frames,
+                "frame_interval_s": args.frame_interval, "size": args.size, "rounds": args.rounds, "epochs": epochs,
                 "preset": "tiny", "unlabeled_share": args.unlabeled_share, **ssdg_options}
     result = results_with_intervals(args, shards, settings)
     result.update(per_seed_steps=dict(zip(map(str, args.seeds), per_seed)),
