@@ -14,12 +14,14 @@ method and for the paired differences (BSM - baseline, SSDG - BSM, round k - rou
 to ``docs/results/heterologous.json`` (layout: ``sgv3d_data.evaluation.comparison``) and
 a table on stdout.
 
-Usage: python bench/heterologous.py [--seeds 0 1] [--rounds 2] [--frames 30] [--epochs 18] [--student-epochs 11]
-                                    [--homologous-epochs 54] [--t-conf 0.7] [--t-iou 0.25] [--t-fg 0.55]
+Usage: python bench/heterologous.py [--seeds 0 1 2] [--rounds 2] [--frames 30] [--val-frames 110]
+                                    [--frame-interval 10] [--epochs 8] [--student-epochs 5]
+                                    [--homologous-epochs 24] [--t-conf 0.7] [--t-iou 0.25] [--t-fg 0.55]
                                     [--unlabeled-share 1.0] [--pseudo-frames]
                                     [--parallel 2] [--bootstrap 1000] [--out bench_out/heterologous]
 
-The defaults are the run recorded in docs/results.md (about 75 minutes on 2 CPU cores).
+The defaults are the run recorded in docs/results.md. ``bench/heterologous_ablations.py``
+varies one setting at a time against this run's own teachers and students.
 
 ``--parallel N`` trains N seeds at once, each in its own process with ``cores / N``
 threads (on a 2-core CPU two single-threaded trainings get more done than one
@@ -29,14 +31,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import subprocess
 import sys
 import time
 from pathlib import Path
 
 import cv2
 
+from _processes import run_in_processes
 from sgv3d_cli.compare import prediction_sheet
 from sgv3d_cli.selftrain import checkpoint_of, self_train, selftrain_config
 from sgv3d_cli.steps import Steps
@@ -138,26 +139,11 @@ def run_seeds_in_processes(argv: list, args) -> list[dict]:
     --seed-result PATH`` (argparse keeps the last value of a repeated option), so every
     option reaches it without being listed twice.
     """
-    threads = str(max(1, (os.cpu_count() or 1) // args.parallel))
-    env = dict(os.environ, OMP_NUM_THREADS=threads, MKL_NUM_THREADS=threads)
-    results, running, pending = {}, [], list(args.seeds)
-    while pending or running:
-        while pending and len(running) < args.parallel:
-            seed = pending.pop(0)
-            (args.out / f"seed{seed}").mkdir(parents=True, exist_ok=True)
-            path, log = args.out / f"seed{seed}" / "result.json", args.out / f"seed{seed}" / "bench.log"
-            with open(log, "w") as stream:
-                cmd = [sys.executable, __file__, *argv, "--seeds", str(seed), "--parallel", "1",
-                       "--seed-result", str(path)]
-                proc = subprocess.Popen(cmd, env=env, stdout=stream, stderr=subprocess.STDOUT)
-            running.append((seed, path, log, proc))
-        time.sleep(5)
-        for item in [r for r in running if r[3].poll() is not None]:
-            running.remove(item)
-            seed, path, log, proc = item
-            if proc.returncode != 0:
-                raise SystemExit(f"seed {seed} failed (exit {proc.returncode}); see {log}")
-            results[seed] = json.loads(path.read_text())
+    def command_of(seed):
+        path, log = args.out / f"seed{seed}" / "result.json", args.out / f"seed{seed}" / "bench.log"
+        return [__file__, *argv, "--seeds", str(seed), "--parallel", "1", "--seed-result", str(path)], path, log
+
+    results = run_in_processes(list(args.seeds), command_of, args.parallel)
     return [results[seed] for seed in args.seeds]
 
 
@@ -193,20 +179,22 @@ def results_with_intervals(args, shards: dict, settings: dict) -> dict:
         rounds=[[load(d["rounds"][k]) for d in dirs] for k in range(args.rounds + 1)], resamples=args.bootstrap)
 
 
-def main(argv=None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1])
-    parser.add_argument("--rounds", type=int, default=2)
-    parser.add_argument("--frames", type=int, default=30)
+def add_run_options(parser: argparse.ArgumentParser) -> None:
+    """The options that fix the world, the training and SSDG (shared with the ablations, so
+    that an ablation runs with exactly the settings of the run it is compared with)."""
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    parser.add_argument("--frames", type=int, default=30,
+                        help="labelled frames per known scene (the new scene's first 2/3 of this are unlabelled)")
     parser.add_argument("--val-frames", type=int, default=110,
                         help="the new camera's validation frames (at least; the world renders 3x as many per scene)")
     parser.add_argument("--frame-interval", type=float, default=10.0,
                         help="simulated seconds between frames: 10 s spreads 20 frames over about 5 signal cycles")
     parser.add_argument("--size", default="640x360")
-    parser.add_argument("--epochs", type=int, default=18, help="teacher and baseline epochs")
-    parser.add_argument("--student-epochs", type=int, default=11, help="student epochs")
-    parser.add_argument("--homologous-epochs", type=int, default=54,
-                        help="epochs of the reference trained on the new scene's 20 frames (as many steps as 18 of 60)")
+    parser.add_argument("--epochs", type=int, default=8, help="teacher and baseline epochs")
+    parser.add_argument("--student-epochs", type=int, default=5,
+                        help="student epochs (its set is about 100 images to the teacher's 60)")
+    parser.add_argument("--homologous-epochs", type=int, default=24,
+                        help="epochs of the reference trained on the new scene's 20 frames (as many steps as 8 of 60)")
     parser.add_argument("--t-conf", type=float, default=0.7, help="pseudo-label confidence threshold")
     parser.add_argument("--t-iou", type=float, default=0.25, help="compose 2D-IoU gate")
     parser.add_argument("--t-fg", type=float, default=None, help="BSM foreground threshold (default: the preset's)")
@@ -214,21 +202,48 @@ def main(argv=None) -> None:
                         help="share of the new scene's unlabelled frames that SSDG sees")
     parser.add_argument("--pseudo-frames", action="store_true",
                         help="students also train on the pseudo-labelled frames themselves")
-    parser.add_argument("--parallel", type=int, default=2, help="seeds trained at once, one process each")
+    parser.add_argument("--parallel", type=int, default=2, help="trainings at once, one process each")
     parser.add_argument("--bootstrap", type=int, default=1000, help="bootstrap resamples of the 95 %% intervals")
     parser.add_argument("--out", type=Path, default=Path("bench_out/heterologous"))
+
+
+def world_of(args) -> dict[str, Path]:
+    """The world and shard sets of ``args`` (made once; later calls reuse them)."""
+    args.out.mkdir(parents=True, exist_ok=True)
+    return make_world(args.out, args.frames, args.val_frames, args.size, args.frame_interval,
+                      args.out / "steps.log", args.unlabeled_share)
+
+
+def epochs_of(args) -> dict:
+    """Teacher, student and homologous-reference epochs of ``args``."""
+    return {"teacher": args.epochs, "student": args.student_epochs or args.epochs,
+            "homologous": args.homologous_epochs or args.epochs}
+
+
+def ssdg_options_of(args) -> dict:
+    """The :func:`~sgv3d_cli.selftrain.selftrain_config` knobs of the SSDG rounds in ``args``."""
+    return {"t_conf": args.t_conf, "t_iou": args.t_iou, "t_fg": args.t_fg, "pseudo_frames": args.pseudo_frames}
+
+
+def settings_of(args) -> dict:
+    """The settings stored in a results file."""
+    return {"frames_per_scene": args.frames, "val_frames_requested": args.val_frames,
+            "frame_interval_s": args.frame_interval, "size": args.size, "epochs": epochs_of(args),
+            "preset": "tiny", "unlabeled_share": args.unlabeled_share, **ssdg_options_of(args)}
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    add_run_options(parser)
+    parser.add_argument("--rounds", type=int, default=2)
     parser.add_argument("--json", type=Path, default=Path("docs/results/heterologous.json"))
     parser.add_argument("--figures", type=Path, default=Path("docs/images"),
                         help="where heterologous_ap_per_round.png and heterologous_predictions.png go")
     parser.add_argument("--seed-result", type=Path, help=argparse.SUPPRESS)  # child process of --parallel
     args = parser.parse_args(argv)
-    args.out.mkdir(parents=True, exist_ok=True)
     start = time.monotonic()
-    shards = make_world(args.out, args.frames, args.val_frames, args.size, args.frame_interval,
-                        args.out / "steps.log", args.unlabeled_share)
-    epochs = {"teacher": args.epochs, "student": args.student_epochs or args.epochs,
-              "homologous": args.homologous_epochs or args.epochs}
-    ssdg_options = {"t_conf": args.t_conf, "t_iou": args.t_iou, "t_fg": args.t_fg, "pseudo_frames": args.pseudo_frames}
+    shards = world_of(args)
+    epochs, ssdg_options = epochs_of(args), ssdg_options_of(args)
     if args.seed_result:
         result = run_seed(args.out, shards, args.seeds[0], args.rounds, epochs, ssdg_options)
         args.seed_result.write_text(json.dumps(result, indent=2) + "\n")
@@ -237,9 +252,7 @@ def main(argv=None) -> None:
         per_seed = run_seeds_in_processes(sys.argv[1:] if argv is None else list(argv), args)
     else:
         per_seed = [run_seed(args.out, shards, seed, args.rounds, epochs, ssdg_options) for seed in args.seeds]
-    settings = {"frames_per_scene": args.frames, "val_frames_requested": args.val_frames,
-                "frame_interval_s": args.frame_interval, "size": args.size, "rounds": args.rounds, "epochs": epochs,
-                "preset": "tiny", "unlabeled_share": args.unlabeled_share, **ssdg_options}
+    settings = {**settings_of(args), "rounds": args.rounds}
     result = results_with_intervals(args, shards, settings)
     result.update(per_seed_steps=dict(zip(map(str, args.seeds), per_seed)),
                   commands=["python bench/heterologous.py " + " ".join(sys.argv[1:] if argv is None else argv)],

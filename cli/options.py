@@ -85,7 +85,7 @@ segmenter_option = click.option(
 def detector_options(func):
     """Decorate a command with the model options of `sgv3d train` and `sgv3d selftrain`:
     ``--preset`` (None: :data:`DEFAULT_PRESET`, or a resumed run's own), ``--no-bsm``,
-    ``--fg-threshold``. Imports the detector (torch) only when such a command is built."""
+    ``--fg-threshold``, ``--no-pose-aug``. Imports the detector (torch) only when such a command is built."""
     from sgv3d_det.presets import PRESETS
 
     decorators = [
@@ -94,6 +94,8 @@ def detector_options(func):
         click.option("--no-bsm", is_flag=True, help="BEVHeight baseline: no Background-Suppressed Module."),
         click.option("--fg-threshold", type=click.FloatRange(0, 1, min_open=True, max_open=True),
                      help="BSM foreground threshold T_fg [default: the preset's, 0.55]."),
+        click.option("--no-pose-aug", is_flag=True,
+                     help="No camera-pose / brightness augmentation [default: the preset's, on]."),
     ]
     for decorator in reversed(decorators):
         func = decorator(func)

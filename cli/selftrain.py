@@ -15,7 +15,8 @@ it, called with the matching part of :class:`SelfTrainConfig`::
                                    (--height-mode ray: every labelled camera feeds the new one; own
                                    cameras included: pseudo instances stay where they were seen)
     round-k/composed           compose_shards(rectified, backgrounds/unlabeled)  ssdg compose
-    round-k/student            train(labeled-masked + composed, student)     (the next teacher)
+    round-k/student            train(labeled-masked + composed, student)     (the next teacher;
+                                   student_init="teacher" starts it from the teacher's weights)
     round-k/eval.json          evaluate(V, val-predictions)    sgv3d eval    (every model, round 0 too)
 
 The student learns the new camera from composed images only: clean backgrounds with
@@ -51,11 +52,11 @@ from sgv3d_data.pipeline.pseudo_label_step import pseudo_label_shards
 from sgv3d_data.pipeline.rectify import RectifyConfig
 from sgv3d_data.pipeline.rectify_step import rectify_shards
 from sgv3d_data.pipeline.segment_step import SegmentConfig, segment_shards
-from sgv3d_det.config import DetectorConfig
+from sgv3d_det.config import DetectorConfig, without_pose_augment
 from sgv3d_det.model import pretrained
 from sgv3d_det.model.pretrained import with_backbone_weights
 from sgv3d_det.presets import PRESETS, tiny
-from sgv3d_det.train.loop import train
+from sgv3d_det.train.loop import initialised_from, train
 
 #: Score threshold of the predictions the loop writes (that of ``sgv3d predict``).
 PREDICTION_SCORE_THRESHOLD = 0.1
@@ -85,6 +86,8 @@ class SelfTrainConfig:
         compose: composition (paper T_iou, images per new-camera background and round).
         seed: seed of every SSDG step.
         pseudo_frames: also train each student on the pseudo-labelled frames themselves.
+        student_init: ``"imagenet"``: every student starts from the preset's initialisation (the
+            paper's self-training); ``"teacher"``: from its teacher's weights (fine-tuning).
         workers: local worker processes of every SSDG step.
         device: torch device of training and prediction (None: CUDA when available).
     """
@@ -100,14 +103,26 @@ class SelfTrainConfig:
     compose: ComposeConfig = field(default_factory=ComposeConfig)
     seed: int = 0
     pseudo_frames: bool = False
+    student_init: str = "imagenet"
     workers: int = 1
     device: str | None = None
 
+    def __post_init__(self):
+        if self.student_init not in STUDENT_INITS:
+            raise ValueError(f"student_init must be one of {STUDENT_INITS}, got {self.student_init!r}")
+
+
+#: Where each student's weights start (:attr:`SelfTrainConfig.student_init`).
+STUDENT_INITS = ("imagenet", "teacher")
+
 
 def detector_config(preset: str, *, epochs: int | None = None, seed: int = 0, bsm: bool = True,
-                    t_fg: float | None = None, backbone_weights=None, from_scratch: bool = False) -> DetectorConfig:
-    """The preset's config with the loop's overrides; ``t_fg`` applies only with the BSM;
-    ``backbone_weights`` / ``from_scratch`` as ``sgv3d train --backbone-weights / --from-scratch``.
+                    t_fg: float | None = None, backbone_weights=None, from_scratch: bool = False,
+                    pose_aug: bool = True, bsm_rule: str = "predicted") -> DetectorConfig:
+    """The preset's config with the loop's overrides; ``t_fg`` and ``bsm_rule`` apply only with
+    the BSM; ``backbone_weights`` / ``from_scratch`` as ``sgv3d train --backbone-weights /
+    --from-scratch``; ``pose_aug=False`` switches the camera-pose augmentation (and its
+    brightness shift) off.
 
     >>> cfg = detector_config("tiny", epochs=3, bsm=False, t_fg=0.4)
     >>> cfg.train.epochs, cfg.bsm.enabled, cfg.bsm.fg_threshold == detector_config("tiny").bsm.fg_threshold
@@ -119,9 +134,12 @@ def detector_config(preset: str, *, epochs: int | None = None, seed: int = 0, bs
         cfg = with_backbone_weights(cfg, backbone_weights)
     if from_scratch:
         cfg = pretrained.from_scratch(cfg)
+    if not pose_aug:
+        cfg = without_pose_augment(cfg)
     if not bsm:
         return replace(cfg, bsm=replace(cfg.bsm, enabled=False))
-    return cfg if t_fg is None else replace(cfg, bsm=replace(cfg.bsm, fg_threshold=t_fg))
+    return replace(cfg, bsm=replace(cfg.bsm, rule=bsm_rule,
+                                    **({} if t_fg is None else {"fg_threshold": t_fg})))
 
 
 def selftrain_config(*, rounds: int = 5, preset: str = "tiny", epochs: int | None = None,
@@ -132,7 +150,8 @@ def selftrain_config(*, rounds: int = 5, preset: str = "tiny", epochs: int | Non
                      images_per_background: int = ComposeConfig().images_per_background,
                      seed: int = 0, bsm: bool = True, pseudo_frames: bool = False, t_fg: float | None = None,
                      workers: int = 1, device: str | None = None, backbone_weights=None,
-                     from_scratch: bool = False) -> SelfTrainConfig:
+                     from_scratch: bool = False, pose_aug: bool = True, bsm_rule: str = "predicted",
+                     student_init: str = "imagenet") -> SelfTrainConfig:
     """A :class:`SelfTrainConfig` from the loop's command-line knobs (``sgv3d selftrain``).
 
     ``epochs`` (None: the preset's) trains the teacher, ``student_epochs`` (None: as
@@ -140,7 +159,8 @@ def selftrain_config(*, rounds: int = 5, preset: str = "tiny", epochs: int | Non
     """
     def model(n_epochs):
         return detector_config(preset, epochs=n_epochs, seed=seed, bsm=bsm, t_fg=t_fg,
-                               backbone_weights=backbone_weights, from_scratch=from_scratch)
+                               backbone_weights=backbone_weights, from_scratch=from_scratch,
+                               pose_aug=pose_aug, bsm_rule=bsm_rule)
 
     return SelfTrainConfig(
         rounds=rounds,
@@ -153,6 +173,7 @@ def selftrain_config(*, rounds: int = 5, preset: str = "tiny", epochs: int | Non
         compose=ComposeConfig(t_iou=t_iou, images_per_background=images_per_background),
         seed=seed,
         pseudo_frames=pseudo_frames,
+        student_init=student_init,
         workers=workers,
         device=device,
     )
@@ -272,8 +293,10 @@ def self_train(labeled: Path, unlabeled: Path, val: Path, out: Path, config: Sel
         steps.run("compose", composed, lambda _: compose_shards(rectified, bg_new, composed, config.compose,
                                                                 jobs)[0].exit_code)
         student = rd / "student"
+        student_config = (initialised_from(config.student, checkpoint_of(teacher))
+                          if config.student_init == "teacher" else config.student)
         steps.run("train student", student, train_step(student_sources(masked, composed, pseudo_masked, config),
-                                                       student, config.student, config.device))
+                                                       student, student_config, config.device))
         table.append({"round": k, "model": "student", **evaluate_model(steps, student, val, rd, config.device)})
         teacher = student
     (out / "ap_per_round.json").write_text(json.dumps(table, indent=2) + "\n")

@@ -25,7 +25,7 @@ from sgv3d_cli.options import (
     t_conf_option,
     t_iou_option,
 )
-from sgv3d_cli.selftrain import LOOP_MARKERS, SelfTrainConfig, format_ap_table, self_train, selftrain_config
+from sgv3d_cli.selftrain import LOOP_MARKERS, STUDENT_INITS, SelfTrainConfig, format_ap_table, self_train, selftrain_config
 from sgv3d_cli.steps import StepFailed
 from sgv3d_data.output_guard import check_removable
 from sgv3d_data.pipeline.segmenters import SegmenterError
@@ -56,6 +56,9 @@ _shards = click.Path(exists=True, file_okay=False, path_type=Path)
 @height_mode_option(SelfTrainConfig().rectify.height_mode)
 @max_height_diff_option
 @images_per_background_option
+@click.option("--student-init", type=click.Choice(STUDENT_INITS), default=SelfTrainConfig.student_init,
+              show_default=True, help="Where each student starts: the preset's (ImageNet) weights, as in the paper, "
+              "or its teacher's.")
 @click.option("--pseudo-frames", is_flag=True,
               help="Also train students on the pseudo-labelled frames (their missed road users count as background).")
 @seed_option
@@ -66,9 +69,9 @@ _shards = click.Path(exists=True, file_okay=False, path_type=Path)
 @quiet_option
 @json_option
 @guarded(out="out", inputs=("labeled", "unlabeled", "val"))
-def command(labeled, unlabeled, val, out, rounds, preset, no_bsm, fg_threshold, backbone_weights, from_scratch, epochs,
-            student_epochs, t_conf, background_t_conf, t_iou, segmenter, height_mode, max_height_diff,
-            images_per_background, pseudo_frames, seed, workers, device, overwrite, quiet, json_mode):
+def command(labeled, unlabeled, val, out, rounds, preset, no_bsm, fg_threshold, no_pose_aug, backbone_weights,
+            from_scratch, epochs, student_epochs, t_conf, background_t_conf, t_iou, segmenter, height_mode,
+            max_height_diff, images_per_background, student_init, pseudo_frames, seed, workers, device, overwrite, quiet, json_mode):
     """Self-train a detector for new cameras: teacher, SSDG, student (paper section 3.2).
 
     Round 0 trains the teacher on LABELED; each round predicts UNLABELED, keeps
@@ -87,7 +90,8 @@ def command(labeled, unlabeled, val, out, rounds, preset, no_bsm, fg_threshold, 
                                   images_per_background=images_per_background,
                                   seed=seed, bsm=not no_bsm, pseudo_frames=pseudo_frames, t_fg=fg_threshold,
                                   workers=workers, device=device, backbone_weights=backbone_weights,
-                                  from_scratch=from_scratch)
+                                  from_scratch=from_scratch, pose_aug=not no_pose_aug,
+                                  student_init=student_init)
         check_backbone_weights(config.teacher.backbone)
     except (MissingWeightsError, WeightsError) as err:
         raise click.UsageError(str(err)) from None

@@ -23,6 +23,7 @@ from sgv3d_det.data.shards import ShardReader, ShardSetError
 from sgv3d_det.model.backbones.resnet import WeightsError
 from sgv3d_det.model.lift import CalibrationError
 from sgv3d_det.model.pretrained import MissingWeightsError, check_backbone_weights, from_scratch, with_backbone_weights
+from sgv3d_det.config import without_pose_augment
 from sgv3d_det.presets import PRESETS
 from sgv3d_det.train.checkpoint import CheckpointError, last_checkpoint, read_checkpoint
 from sgv3d_det.train.loop import RunExistsError, train
@@ -48,7 +49,7 @@ def build_config(preset: str, epochs, seed, batch_size, lr, no_bsm: bool, fg_thr
     if seg_loss is not None:
         cfg = replace(cfg, bsm=replace(cfg.bsm, **SEG_LOSSES[seg_loss]))
     if not pose_aug:
-        cfg = replace(cfg, augment=replace(cfg.augment, pose=replace(cfg.augment.pose, p=0.0, brightness_p=0.0)))
+        cfg = without_pose_augment(cfg)
     if backbone_weights is not None:
         cfg = with_backbone_weights(cfg, backbone_weights)
     if scratch:
@@ -71,14 +72,13 @@ def build_config(preset: str, epochs, seed, batch_size, lr, no_bsm: bool, fg_thr
 @click.option("--seg-loss", type=click.Choice(sorted(SEG_LOSSES)),
               help="BSM segmentation loss: cross_entropy (x 1, one scale) or focal (the official: "
                    "alpha 0.25, gamma 2, x 500, two scales) [default: the preset's, cross_entropy].")
-@click.option("--no-pose-aug", is_flag=True, help="No camera-pose / brightness augmentation [default: the preset's].")
 @device_option
 @overwrite_option
 @quiet_option
 @json_option
 @guarded(out="run", inputs=("shards",), input_errors=(ShardSetError, CheckpointError, CalibrationError, WeightsError))
-def command(shards, run, preset, epochs, seed, resume, batch_size, lr, no_bsm, fg_threshold, backbone_weights,
-            from_scratch, seg_loss, no_pose_aug, device, overwrite, quiet, json_mode):
+def command(shards, run, preset, epochs, seed, resume, batch_size, lr, no_bsm, fg_threshold, no_pose_aug,
+            backbone_weights, from_scratch, seg_loss, device, overwrite, quiet, json_mode):
     """Train on the shard sets SHARDS (multi-process: launch with torchrun)."""
     given = (seed, batch_size, lr, no_bsm, fg_threshold, backbone_weights, from_scratch, seg_loss, no_pose_aug)
     if resume and any(v not in (None, False) for v in given):

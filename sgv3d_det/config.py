@@ -104,6 +104,12 @@ class EfficientNetLite0Backbone:
     """Load the ImageNet weights shipped in the PyPI package."""
 
 
+#: BSM gate and labelling rules (:attr:`BsmConfig.rule`).
+BSM_RULES = ("predicted", "teacher_forced")
+#: Foreground share of a stride cell above which ``"teacher_forced"`` labels it foreground.
+TEACHER_FORCED_MIN_FG_FRACTION = 0.25
+
+
 @dataclass(frozen=True)
 class BsmConfig:
     """Background-Suppressed Module (paper Sec. 3.3, Eq. 4-8)."""
@@ -127,8 +133,17 @@ class BsmConfig:
     """Focal loss alpha (weight of the positive term)."""
     focal_gamma: float = 2.0
     """Focal loss gamma."""
+    rule: str = "predicted"
+    """What gates the lift and how stride cells are labelled. ``"predicted"`` (the default, the
+    official rule): the predicted mask gates the lift in training and inference, and a cell is
+    foreground when any of its pixels is. ``"teacher_forced"``: this project's earlier rule,
+    kept for the benchmark's ablation only: in training the gate is max(predicted, any-pixel
+    truth mask), at inference the predicted mask alone, and a cell is labelled foreground only
+    when >= 25 % of it is (so training and inference differ, by design of the ablation)."""
 
     def __post_init__(self):
+        if self.rule not in BSM_RULES:
+            raise ValueError(f"bsm rule must be one of {BSM_RULES}, got {self.rule!r}")
         if self.seg_loss not in ("cross_entropy", "focal"):
             raise ValueError(f"seg_loss must be 'cross_entropy' or 'focal', got {self.seg_loss!r}")
         if self.seg_scales not in (1, 2):
@@ -249,6 +264,12 @@ class TrainConfig:
     """DataLoader worker processes."""
     mixed_precision: bool = True
     """Use autocast (bfloat16) when training on CUDA; ignored on CPU."""
+    init_from: str | None = None
+    """A detector checkpoint whose weights start this training (fine-tuning: the whole model,
+    strict load, the optimiser starts afresh); None: the backbone's own initialisation
+    (ImageNet for the presets). Set with :func:`sgv3d_det.train.loop.initialised_from`."""
+    init_from_sha256: str | None = None
+    """sha256 of ``init_from`` when it was set, so every checkpoint names where it started."""
 
     def peak_lr(self, world_size: int = 1) -> float:
         """The learning rate at the global batch ``batch_size * world_size``.
@@ -287,6 +308,12 @@ class DetectorConfig:
     """Optimisation."""
     preset: str = "custom"
     """Name of the preset this config came from (informational; checked on load)."""
+
+
+def without_pose_augment(config: DetectorConfig) -> DetectorConfig:
+    """``config`` with the camera-pose augmentation and its brightness shift switched off."""
+    pose = dataclasses.replace(config.augment.pose, p=0.0, brightness_p=0.0)
+    return dataclasses.replace(config, augment=dataclasses.replace(config.augment, pose=pose))
 
 
 _NESTED = {

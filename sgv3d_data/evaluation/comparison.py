@@ -37,7 +37,8 @@ def run_counts(gt_frames: dict, pred_frames: dict, rules: EvalRules) -> dict:
             for key, cls in CLASS_KEYS.items()}
 
 
-def _method_entry(runs: list[dict], resampling: Resampling) -> dict:
+def method_entry(runs: list[dict], resampling: Resampling) -> dict:
+    """One method's results entry from its per-seed :func:`run_counts` (same frame draws for all)."""
     cis = {key: method_ci([run[key] for run in runs], resampling) for key in CLASS_KEYS}
     entry = {f"{key}_ap3d_moderate": cis[key]["ap"] for key in CLASS_KEYS}
     entry["ci95"] = cis["vehicle"]["ci95"]
@@ -46,10 +47,20 @@ def _method_entry(runs: list[dict], resampling: Resampling) -> dict:
     return entry
 
 
-def _difference(runs_a: list[dict], runs_b: list[dict], resampling: Resampling) -> dict:
+def difference_entry(runs_a: list[dict], runs_b: list[dict], resampling: Resampling) -> dict:
+    """Paired difference A - B (Vehicle, every class under ``by_class``) with its 95 % interval."""
     by_class = {key: difference_ci([r[key] for r in runs_a], [r[key] for r in runs_b], resampling)
                 for key in CLASS_KEYS}
     return {**by_class["vehicle"], "by_class": by_class}
+
+
+def evaluation_stamp(rules: EvalRules, resampling: Resampling) -> dict:
+    """What produced the figures: protocol, rules, metric and bootstrap (stored in every results file)."""
+    return {
+        "protocol": PROTOCOL, "frame": "camera", "rules": rules.stamp(),
+        "metric": f"{METRIC}|R40 x 100, {THRESHOLD_SET} IoU (vehicle 0.5, pedestrian 0.25, cyclist 0.25), {LEVEL}",
+        "ci95": "Vehicle; every class under ci95_by_class", "bootstrap": describe(resampling),
+    }
 
 
 def heterologous_results(gt_frames: dict, *, baseline: list, rounds: list, homologous: list, seeds: list,
@@ -75,24 +86,20 @@ def heterologous_results(gt_frames: dict, *, baseline: list, rounds: list, homol
     counts = {name: [run_counts(gt_frames, pred, rules) for pred in per_seed] for name, per_seed in lists.items()}
     resampling = Resampling.draw(len(gt_frames), resamples, seed)
     round_runs = [counts[f"round {k}"] for k in range(len(rounds))]
-    differences = {"bsm_minus_baseline": _difference(round_runs[0], counts["baseline"], resampling),
-                   "bsm_ssdg_minus_bsm": _difference(round_runs[-1], round_runs[0], resampling)}
+    differences = {"bsm_minus_baseline": difference_entry(round_runs[0], counts["baseline"], resampling),
+                   "bsm_ssdg_minus_bsm": difference_entry(round_runs[-1], round_runs[0], resampling)}
     for k in range(1, len(rounds)):
-        differences[f"round_{k}_minus_round_{k - 1}"] = _difference(round_runs[k], round_runs[k - 1], resampling)
+        differences[f"round_{k}_minus_round_{k - 1}"] = difference_entry(round_runs[k], round_runs[k - 1], resampling)
     return {
         "seeds": list(seeds),
         "val_frames": len(gt_frames),
         "settings": settings,
-        "evaluation": {
-            "protocol": PROTOCOL, "frame": "camera", "rules": rules.stamp(),
-            "metric": f"{METRIC}|R40 x 100, {THRESHOLD_SET} IoU (vehicle 0.5, pedestrian 0.25, cyclist 0.25), {LEVEL}",
-            "ci95": "Vehicle; every class under ci95_by_class", "bootstrap": describe(resampling),
-        },
-        "baseline": _method_entry(counts["baseline"], resampling),
-        "bsm": _method_entry(round_runs[0], resampling),
-        "bsm_ssdg": _method_entry(round_runs[-1], resampling),
-        "homologous": _method_entry(counts["homologous"], resampling),
-        "rounds": [{"round": k, "model": "teacher" if k == 0 else "student", **_method_entry(runs, resampling)}
+        "evaluation": evaluation_stamp(rules, resampling),
+        "baseline": method_entry(counts["baseline"], resampling),
+        "bsm": method_entry(round_runs[0], resampling),
+        "bsm_ssdg": method_entry(round_runs[-1], resampling),
+        "homologous": method_entry(counts["homologous"], resampling),
+        "rounds": [{"round": k, "model": "teacher" if k == 0 else "student", **method_entry(runs, resampling)}
                    for k, runs in enumerate(round_runs)],
         "differences": differences,
     }

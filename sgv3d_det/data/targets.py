@@ -101,7 +101,8 @@ def semantic_map(instance_mask: np.ndarray, object_classes: np.ndarray) -> np.nd
     return lut[instance_mask.astype(np.int64)]
 
 
-def seg_labels_at_stride(semantic: torch.Tensor, stride: int, num_classes: int) -> torch.Tensor:
+def seg_labels_at_stride(semantic: torch.Tensor, stride: int, num_classes: int,
+                         min_fg_fraction: float = 0.0) -> torch.Tensor:
     """Segmentation labels of the stride-``stride`` feature cells from input-resolution maps.
 
     semantic (B, H, W) int64 BSM class ids, -1 where unknown (rows without a mask).
@@ -109,6 +110,8 @@ def seg_labels_at_stride(semantic: torch.Tensor, stride: int, num_classes: int) 
     labels take the max over the cell), labelled with its most frequent foreground class;
     0 when all its pixels are background; -1 when any pixel is unknown. Under this rule a
     cell the lift sees an object in is a cell the segmentation branch is taught to keep.
+    ``min_fg_fraction`` > 0 labels a cell foreground only when at least that share of its
+    pixels is (the ``"teacher_forced"`` ablation rule of :class:`~sgv3d_det.config.BsmConfig`).
 
     >>> sem = torch.zeros(1, 4, 8, dtype=torch.long)
     >>> sem[0, 0, 0] = 5  # one pedestrian pixel of 16 in the left cell
@@ -118,7 +121,20 @@ def seg_labels_at_stride(semantic: torch.Tensor, stride: int, num_classes: int) 
     unknown = semantic < 0
     onehot = F.one_hot(semantic.clamp(min=0), num_classes).permute(0, 3, 1, 2).float()  # (B, C_s, H, W)
     counts = F.avg_pool2d(onehot, stride)[:, 1:]  # (B, C_s - 1, h, w) foreground fractions per class
-    foreground = counts.sum(dim=1) > 0  # (B, h, w)
+    fg_fraction = counts.sum(dim=1)  # (B, h, w)
+    foreground = fg_fraction > 0 if min_fg_fraction <= 0 else fg_fraction >= min_fg_fraction
     labels = torch.where(foreground, counts.argmax(dim=1) + 1, torch.zeros_like(foreground, dtype=torch.long))
     unknown_cells = F.max_pool2d(unknown[:, None].float(), stride)[:, 0] > 0
     return torch.where(unknown_cells, torch.full_like(labels, -1), labels)
+
+
+def truth_foreground_at_stride(semantic: torch.Tensor, stride: int) -> torch.Tensor:
+    """(B, H, W) semantic ids (-1 unknown) -> (B, 1, h, w) float: 1 where any pixel of the
+    stride cell is a known foreground pixel (the ``"teacher_forced"`` training gate).
+
+    >>> sem = torch.zeros(1, 4, 8, dtype=torch.long)
+    >>> sem[0, 3, 7] = 1
+    >>> truth_foreground_at_stride(sem, 4).tolist()
+    [[[[0.0, 1.0]]]]
+    """
+    return F.max_pool2d((semantic > 0).float()[:, None], stride)

@@ -12,7 +12,10 @@ Eq. 7 is computed as the official code does (pixels with P(background) > 1 - T_f
 zeroed), so a vehicle whose probability is split over car / van / truck is kept.
 
 One rule in training and inference: the predicted ``M_bin`` gates the lift in both (the
-official ``bsm_lss_fpn.py`` gates with the prediction). At initialisation the softmax is
+official ``bsm_lss_fpn.py`` gates with the prediction). The ``"teacher_forced"`` rule of
+:class:`~sgv3d_det.config.BsmConfig` (this project's earlier one) exists only for the
+benchmark's ablation: ``forward(context, truth_fg)`` then opens the gate where the truth has
+foreground, in training only. At initialisation the softmax is
 near uniform over the C_s = 7 classes, P(background) ~ 1/7, so the gate starts open and
 closes where the segmentation branch learns background.
 
@@ -65,9 +68,13 @@ def foreground_mask(seg_logits: torch.Tensor, fg_threshold: float) -> torch.Tens
 class BSM(nn.Module):
     """Background suppression on the context features (B, C, h, w)."""
 
-    def __init__(self, channels: int, num_classes: int = 7, fg_threshold: float = 0.55, coarse_head: bool = False):
+    def __init__(self, channels: int, num_classes: int = 7, fg_threshold: float = 0.55, coarse_head: bool = False,
+                 teacher_forced: bool = False):
         super().__init__()
         self.fg_threshold = fg_threshold
+        #: The ``"teacher_forced"`` ablation rule (:class:`~sgv3d_det.config.BsmConfig`): in
+        #: training the detector passes the truth mask and the gate is max(predicted, truth).
+        self.teacher_forced = teacher_forced
         self.seg_branch = nn.Sequential(ResBlock(channels), ResBlock(channels), ResBlock(channels),
                                         DeformConv2d(channels, num_classes, 3))
         self.coarse_seg = nn.Conv2d(channels, num_classes, 1) if coarse_head else None
@@ -92,8 +99,11 @@ class BSM(nn.Module):
         super()._load_from_state_dict(state_dict, prefix, *args, **kwargs)
         self.segmentation_trained = bool(self.supervised_steps)
 
-    def forward(self, context: torch.Tensor) -> BsmOutput:
-        """context (B, C, h, w) -> :class:`BsmOutput` (the same rule in train and eval mode)."""
+    def forward(self, context: torch.Tensor, truth_fg: torch.Tensor | None = None) -> BsmOutput:
+        """context (B, C, h, w) -> :class:`BsmOutput` (the same rule in train and eval mode).
+
+        ``truth_fg`` (B, 1, h, w), given only in training under the ``"teacher_forced"``
+        ablation rule, opens the gate where the truth has foreground."""
         trunk = self.seg_branch[:-1](context)
         seg = self.seg_branch[-1](trunk)
         coarse = None
@@ -110,4 +120,6 @@ class BSM(nn.Module):
                               "suppression is off (train on shards with instance_mask, e.g. after `ssdg segment`)",
                               stacklevel=2)
             mask = torch.ones_like(mask)
+        if truth_fg is not None:
+            mask = torch.maximum(mask, truth_fg.to(mask.dtype))
         return BsmOutput(attended * mask, seg, mask, coarse)

@@ -1,7 +1,7 @@
 """Keyword-only builder: a :class:`DetectorConfig` (e.g. a preset) -> :class:`Detector`."""
 from __future__ import annotations
 
-from sgv3d_det.config import DetectorConfig, EfficientNetLite0Backbone, ResNetBackbone
+from sgv3d_det.config import TEACHER_FORCED_MIN_FG_FRACTION, DetectorConfig, EfficientNetLite0Backbone, ResNetBackbone
 from sgv3d_det.model.backbones.efficientnet_lite import EfficientNetLite0
 from sgv3d_det.model.backbones.resnet import ResNet, load_torchvision_weights
 from sgv3d_det.model.bev_encoder import BevEncoder
@@ -32,7 +32,8 @@ def build_detector(*, config: DetectorConfig, load_weights: bool = True) -> Dete
     """All parts of ``config``; the BSM is omitted when ``config.bsm.enabled`` is False."""
     backbone = build_backbone(config.backbone, load_weights)
     ctx = config.context_channels
-    bsm = (BSM(ctx, config.bsm.num_classes, config.bsm.fg_threshold, coarse_head=config.bsm.seg_scales == 2)
+    bsm = (BSM(ctx, config.bsm.num_classes, config.bsm.fg_threshold, coarse_head=config.bsm.seg_scales == 2,
+               teacher_forced=config.bsm.rule == "teacher_forced")
            if config.bsm.enabled else None)
     return Detector(
         backbone=backbone,
@@ -52,4 +53,5 @@ def seg_loss_of(config: DetectorConfig) -> SegLoss:
     """The segmentation loss term of ``config.bsm``."""
     b = config.bsm
     return SegLoss(num_classes=b.num_classes, kind=b.seg_loss, weight=b.seg_loss_weight, alpha=b.focal_alpha,
-                   gamma=b.focal_gamma)
+                   gamma=b.focal_gamma,
+                   min_fg_fraction=TEACHER_FORCED_MIN_FG_FRACTION if b.rule == "teacher_forced" else 0.0)

@@ -20,6 +20,7 @@ import torch
 from torch import nn
 
 from sgv3d_det.config import BevGrid
+from sgv3d_det.data.targets import truth_foreground_at_stride
 from sgv3d_det.model.bsm import BSM
 from sgv3d_det.model.head import CenterHead, Detections
 from sgv3d_det.model.height_net import HeightNet, camera_params
@@ -58,8 +59,9 @@ class Detector(nn.Module):
         self.register_buffer("pixel_mean", torch.tensor(backbone.mean).reshape(1, 3, 1, 1), persistent=False)
         self.register_buffer("pixel_std", torch.tensor(backbone.std).reshape(1, 3, 1, 1), persistent=False)
 
-    def get_cam_feats(self, image, K, cam_from_ground, input_from_image):
-        """-> height logits (B, D, h, w), lifted features (B, C, h, w) and the BSM output (or None)."""
+    def get_cam_feats(self, image, K, cam_from_ground, input_from_image, truth_fg=None):
+        """-> height logits (B, D, h, w), lifted features (B, C, h, w) and the BSM output (or None);
+        ``truth_fg``: see :meth:`BSM.forward` (the teacher-forced ablation rule only)."""
         c16, c32 = self.backbone((image - self.pixel_mean) / self.pixel_std)
         feats = self.fpn(c16, c32)
         K_input = input_from_image @ K  # intrinsics of the network input (rotation/flip folded in)
@@ -67,7 +69,7 @@ class Detector(nn.Module):
         height_logits, context = self.height_net(feats, cam)
         if self.bsm is None:
             return height_logits, context, None
-        out = self.bsm(context)
+        out = self.bsm(context, truth_fg)
         return height_logits, out.features, out
 
     def bev_cell_indices(self, feat_hw, K, cam_from_ground, input_from_image) -> torch.Tensor:
@@ -85,10 +87,11 @@ class Detector(nn.Module):
         return self.head(self.bev_encoder(bev))
 
     def forward(self, image: torch.Tensor, K: torch.Tensor, cam_from_ground: torch.Tensor,
-                input_from_image: torch.Tensor) -> DetectorOutput:
+                input_from_image: torch.Tensor, truth_fg: torch.Tensor | None = None) -> DetectorOutput:
         """image (B, 3, H, W) in [0, 1]; K (B, 3, 3); cam_from_ground (B, 4, 4);
-        input_from_image (B, 3, 3). The same computation in train and eval mode."""
-        height_logits, feats, bsm = self.get_cam_feats(image, K, cam_from_ground, input_from_image)
+        input_from_image (B, 3, 3). The same computation in train and eval mode (``truth_fg``,
+        the teacher-forced ablation's training gate, aside: :meth:`training_inputs`)."""
+        height_logits, feats, bsm = self.get_cam_feats(image, K, cam_from_ground, input_from_image, truth_fg)
         index = self.bev_cell_indices(feats.shape[-2:], K, cam_from_ground, input_from_image)
         head = self.bev_encode(self.voxel_pooling(height_logits, feats, index))
         if bsm is None:
@@ -96,8 +99,12 @@ class Detector(nn.Module):
         return DetectorOutput(head, bsm.seg_logits, bsm.fg_mask, bsm.coarse_logits)
 
     def training_inputs(self, batch: dict) -> dict:
-        """Forward keyword arguments from a collated batch (the same inputs as at inference)."""
-        return {k: batch[k] for k in ("image", "K", "cam_from_ground", "input_from_image")}
+        """Forward keyword arguments from a collated batch: the inputs of inference, plus the
+        truth gate (B, 1, h, w) under the BSM's ``"teacher_forced"`` ablation rule."""
+        inputs = {k: batch[k] for k in ("image", "K", "cam_from_ground", "input_from_image")}
+        if self.bsm is not None and self.bsm.teacher_forced:
+            inputs["truth_fg"] = truth_foreground_at_stride(batch["semantic"], self.lift.stride)
+        return inputs
 
     def loss(self, out: DetectorOutput, batch: dict) -> dict[str, torch.Tensor]:
         """Losses (each a scalar) and their sum under ``"total"``.

@@ -70,8 +70,9 @@ class SegLoss:
     weight: float = 1.0
     alpha: float = 0.25
     gamma: float = 2.0
+    min_fg_fraction: float = 0.0
 
     def __call__(self, logits: list[torch.Tensor], semantic: torch.Tensor, stride: int) -> torch.Tensor:
         """logits: (B, C_s, h, w) per scale; semantic (B, H, W) int64 (-1 unknown) -> scalar."""
-        labels = seg_labels_at_stride(semantic, stride, self.num_classes)  # (B, h, w), computed once
+        labels = seg_labels_at_stride(semantic, stride, self.num_classes, self.min_fg_fraction)  # (B, h, w)
         return segmentation_loss(logits, labels, self.kind, self.alpha, self.gamma) * self.weight

@@ -22,7 +22,7 @@ from sgv3d_det.config import DetectorConfig
 from sgv3d_det.data.dataset import ShardDataset, collate
 from sgv3d_det.data.pose_augment import apply_pose_augment
 from sgv3d_det.model.build import build_detector
-from sgv3d_det.model.pretrained import check_backbone_weights
+from sgv3d_det.model.pretrained import check_backbone_weights, file_sha256
 from sgv3d_det.train.checkpoint import (last_checkpoint, load_model_state, read_checkpoint, save_checkpoint,
                                        stored_config)
 from sgv3d_det.train.curves import write_loss_png
@@ -85,6 +85,15 @@ class _Progress:
             sys.stderr.write("\n")
 
 
+def initialised_from(config: DetectorConfig, checkpoint) -> DetectorConfig:
+    """``config`` training from the weights of ``checkpoint`` (a ``last.pt`` of the same preset),
+    its sha256 recorded (:attr:`~sgv3d_det.config.TrainConfig.init_from`). Raises CheckpointError
+    for a file that is not such a checkpoint."""
+    read_checkpoint(checkpoint, preset=config.preset)
+    return replace(config, train=replace(config.train, init_from=str(Path(checkpoint).resolve()),
+                                         init_from_sha256=file_sha256(checkpoint)))
+
+
 def _prepare_run(out: Path, resume: bool, overwrite: bool, is_main: bool) -> None:
     if resume:
         if not last_checkpoint(out).is_file():
@@ -115,7 +124,7 @@ def train(shards, out, config: DetectorConfig, *, resume: bool = False, overwrit
     :class:`~sgv3d_det.model.pretrained.MissingWeightsError` before anything is written.
     """
     out = Path(out)
-    if not resume:
+    if not resume and not config.train.init_from:
         check_backbone_weights(config.backbone)
     info = setup_distributed()
     try:
@@ -164,6 +173,8 @@ def _build(shards, config: DetectorConfig, state: dict | None, info: DistInfo, d
     optimizer = torch.optim.AdamW(model.parameters(), lr=tc.peak_lr(info.world_size), weight_decay=tc.weight_decay)
     scheduler = torch.optim.lr_scheduler.LambdaLR(optimizer, lr_lambda(total, tc.warmup_fraction))
     step, start_epoch = 0, 0
+    if state is None and tc.init_from:
+        load_model_state(model, read_checkpoint(tc.init_from, preset=config.preset), tc.init_from)
     if state is not None:
         load_model_state(model, state, source)
         optimizer.load_state_dict(state["optimizer"])

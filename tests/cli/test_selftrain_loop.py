@@ -1,6 +1,7 @@
 """The self-training loop end to end on a tiny synthetic world: library calls, done markers, resume."""
 from __future__ import annotations
 
+import shutil
 from dataclasses import replace
 
 import pytest
@@ -11,6 +12,7 @@ from sgv3d_data.jobs import JobOptions
 from sgv3d_data.readers import ImportConfig
 from sgv3d_data.shards import ShardSet
 from sgv3d_data.synth import SynthConfig, generate
+from sgv3d_det.train.checkpoint import read_checkpoint
 from tests.det.train.helpers import micro_config
 
 
@@ -57,3 +59,11 @@ def test_one_round_runs_as_library_calls_and_resumes_from_its_markers(tmp_path, 
     rerun = [line.split("\t")[2] for line in (out / "steps.log").read_text().splitlines()[len(log):]]
     assert [line.split(" -> ")[0] for line in rerun] == ["compose", "train student"]
     assert again == table
+
+    # student_init="teacher": the student starts from the teacher's checkpoint (named in its config).
+    shutil.rmtree(out / "round-1" / "student")
+    (out / "round-1" / "student.done").unlink()
+    self_train(world["train"], world["unlabeled"], world["val"], out, replace(config, student_init="teacher"),
+               quiet=True)
+    stored = read_checkpoint(checkpoint_of(out / "round-1" / "student"))["config"]["train"]
+    assert stored["init_from"] == str(checkpoint_of(out / "round-0" / "teacher").resolve())

@@ -96,3 +96,16 @@ def test_selftrain_config_gives_each_step_its_typed_config():
     assert config.rectify.max_height_diff == 0.4 and config.rectify.include_own_camera
     assert (config.compose.t_iou, config.compose.images_per_background) == (0.3, 5)
     assert selftrain_config(epochs=6).student.train.epochs == 6  # students default to the teacher's epochs
+
+
+def test_ablation_knobs_reach_teacher_and_students():
+    config = selftrain_config(pose_aug=False, bsm_rule="teacher_forced", student_init="teacher")
+    for model in (config.teacher, config.student):
+        assert model.augment.pose.p == 0.0 and model.augment.pose.brightness_p == 0.0
+        assert model.bsm.rule == "teacher_forced"
+    assert config.student_init == "teacher"
+    default = selftrain_config()
+    assert default.teacher.augment.pose == tiny().augment.pose and default.teacher.bsm.rule == "predicted"
+    assert default.student_init == "imagenet"
+    with pytest.raises(ValueError, match="student_init"):
+        SelfTrainConfig(student_init="random")

@@ -103,7 +103,7 @@ def test_every_seed_needs_its_runs(benchmark):
                              homologous=methods["homologous"], seeds=SEEDS, settings={}, resamples=10)
 
 
-def test_the_benchmark_writes_this_layout_from_its_prediction_folders(tmp_path):
+def test_the_benchmark_writes_this_layout_from_its_prediction_folders(tmp_path, monkeypatch):
     """bench/heterologous.py finds every method's val predictions where self_train writes them."""
     import argparse
     import importlib.util
@@ -112,6 +112,7 @@ def test_the_benchmark_writes_this_layout_from_its_prediction_folders(tmp_path):
     from tests.evaluation.test_cli import N_FRAMES, write_kitti, write_shards
 
     path = Path(__file__).parents[2] / "bench" / "heterologous.py"
+    monkeypatch.syspath_prepend(str(path.parent))  # the bench scripts import their helpers
     spec = importlib.util.spec_from_file_location("heterologous", path)
     bench = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(bench)

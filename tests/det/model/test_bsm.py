@@ -1,7 +1,7 @@
 import pytest
 import torch
 
-from sgv3d_det.data.targets import seg_labels_at_stride
+from sgv3d_det.data.targets import seg_labels_at_stride, truth_foreground_at_stride
 from sgv3d_det.model.bsm import BSM, foreground_mask
 
 
@@ -84,3 +84,23 @@ def test_two_scale_head_gives_a_coarse_prediction_at_the_fine_size():
     bsm = BSM(8, coarse_head=True)
     out = bsm(torch.randn(2, 8, 5, 7))
     assert out.coarse_logits.shape == out.seg_logits.shape == (2, 7, 5, 7)
+
+
+def test_teacher_forced_ablation_rule_labels_at_25_percent_and_opens_the_gate_on_truth_in_training():
+    # The earlier rule, kept for the benchmark's ablation: the 20 % cell is labelled
+    # background (below 25 %), a 25 % cell foreground, and the truth opens the gate in training.
+    semantic = torch.zeros(1, 16, 32, dtype=torch.long)
+    semantic[0, :3, :16] = 5
+    semantic[0, 3, :3] = 5  # 51 of 256 pixels: 20 %
+    semantic[0, :4, 16:] = 1  # 64 of 256 pixels: 25 %
+    assert seg_labels_at_stride(semantic, 16, 7, min_fg_fraction=0.25).tolist() == [[[0, 1]]]
+    truth = truth_foreground_at_stride(semantic, 16)
+    assert truth.tolist() == [[[[1.0, 1.0]]]]
+    torch.manual_seed(0)
+    bsm = BSM(8, teacher_forced=True)
+    bsm.count_supervised_step()
+    with torch.no_grad():
+        bsm.seg_branch[-1].bias.copy_(torch.tensor([10.0, 0, 0, 0, 0, 0, 0]))  # predicts background
+        forced = bsm.train()(torch.randn(1, 8, 1, 2), truth)
+        plain = bsm.eval()(torch.randn(1, 8, 1, 2))
+    assert forced.fg_mask.tolist() == [[[[1.0, 1.0]]]] and plain.fg_mask.sum() == 0

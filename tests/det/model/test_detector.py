@@ -65,3 +65,16 @@ def test_focal_two_scale_segmentation_loss_trains_the_coarse_head(tmp_path):
     losses["total"].backward()
     assert torch.isfinite(losses["segmentation"]) and model.bsm.coarse_seg.weight.grad.abs().sum() > 0
     assert int(model.bsm.supervised_steps) == 1  # the detector counts its own supervised steps
+
+
+def test_teacher_forced_rule_passes_the_truth_gate_in_training_only(tmp_path):
+    cfg = small()
+    forced = replace(cfg, bsm=replace(cfg.bsm, rule="teacher_forced"))
+    batch = collate([ShardDataset(synthetic_shards(tmp_path / "s", 1, (160, 96)), cfg, train=True)[0]])
+    assert "truth_fg" not in build_detector(config=cfg).training_inputs(batch)
+    model = build_detector(config=forced)
+    inputs = model.training_inputs(batch)
+    assert inputs["truth_fg"].shape == (1, 1, 6, 10) and inputs["truth_fg"].sum() > 0
+    assert model.seg_loss.min_fg_fraction == 0.25 and build_detector(config=cfg).seg_loss.min_fg_fraction == 0.0
+    with pytest.raises(ValueError, match="bsm rule"):
+        replace(cfg.bsm, rule="always")

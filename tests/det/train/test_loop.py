@@ -1,13 +1,16 @@
 import json
 import os
 import socket
+from dataclasses import replace
 
 import cv2
 import pytest
 import torch
 import torch.multiprocessing as mp
 
-from sgv3d_det.train.loop import RunExistsError, epoch_batches, train
+from sgv3d_det.model.pretrained import file_sha256
+from sgv3d_det.train.checkpoint import CheckpointError
+from sgv3d_det.train.loop import RunExistsError, epoch_batches, initialised_from, train
 from tests.det.fixtures import synthetic_shards
 from tests.det.train.helpers import micro_config
 
@@ -84,3 +87,23 @@ def test_two_process_ddp_matches_one_process_with_the_same_global_batch(shards, 
     lr = micro_config().train.lr
     for key in a["model"]:
         torch.testing.assert_close(a["model"][key], b["model"][key], atol=lr / 2, rtol=0, msg=key)
+
+
+def test_init_from_starts_training_from_a_checkpoints_weights(shards, tmp_path):
+    train([shards], tmp_path / "teacher", micro_config(epochs=1, seed=1), progress=False)
+    teacher = tmp_path / "teacher" / "checkpoints" / "last.pt"
+    frozen = micro_config(epochs=1, lr=1e-30)  # steps that cannot move the weights
+    cfg = initialised_from(frozen, teacher)
+    assert cfg.train.init_from == str(teacher.resolve()) and cfg.train.init_from_sha256 == file_sha256(teacher)
+    train([shards], tmp_path / "student", cfg, progress=False)
+    train([shards], tmp_path / "fresh", frozen, progress=False)
+    t, s, f = (_state(tmp_path / r)["model"] for r in ("teacher", "student", "fresh"))
+    weights = [k for k in t if t[k].is_floating_point() and "running" not in k]
+    assert all(torch.allclose(t[k], s[k]) for k in weights)
+    assert not all(torch.allclose(t[k], f[k]) for k in weights)
+    assert _state(tmp_path / "student")["config"]["train"]["init_from_sha256"] == file_sha256(teacher)
+    with pytest.raises(CheckpointError, match="not a detector checkpoint"):
+        (tmp_path / "junk.pt").write_text("x")
+        initialised_from(frozen, tmp_path / "junk.pt")
+    with pytest.raises(CheckpointError, match="preset"):
+        initialised_from(replace(frozen, preset="r50"), teacher)
