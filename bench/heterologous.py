@@ -38,69 +38,15 @@ from pathlib import Path
 import cv2
 
 from _processes import run_in_processes
+from sgv3d_cli.benchmark_world import WorldConfig, benchmark_world
 from sgv3d_cli.compare import prediction_sheet
 from sgv3d_cli.selftrain import checkpoint_of, self_train, selftrain_config
 from sgv3d_cli.steps import Steps
 from sgv3d_cli.viz import draw_ap_per_round
 from sgv3d_data.evaluation import load_frames
 from sgv3d_data.evaluation.comparison import heterologous_results
-from sgv3d_data.import_dataset import import_dataset
-from sgv3d_data.jobs import JobOptions
-from sgv3d_data.readers import ImportConfig
-from sgv3d_data.synth import SynthConfig, generate
-from sgv3d_data.synth.traffic import TrafficConfig
 
 CLASSES = {"vehicle": "Car", "pedestrian": "Pedestrian", "cyclist": "Cyclist"}
-
-
-def subset_split(world: Path, split: str, ids: list[str]) -> str:
-    """Write ``ImageSets/<split>.txt`` holding ``ids`` (frame ids, in order); returns ``split``."""
-    (world / "ImageSets" / f"{split}.txt").write_text("\n".join(ids) + "\n")
-    return split
-
-
-def make_world(out: Path, frames: int, val_frames: int, size: str, frame_interval: float, log: Path,
-               unlabeled_share: float = 1.0) -> dict[str, Path]:
-    """Synthesise the world and import its splits; returns shard sets by role.
-
-    Every scene is rendered with ``max(frames, 3 * val_frames)`` frames ``frame_interval``
-    simulated seconds apart, so the new scene's ``val`` split (its last third) holds at least
-    ``val_frames`` frames; the known scenes' first ``frames`` frames are the labelled set and
-    the new scene's first ``2 * frames // 3`` frames its unlabelled set (as a world of
-    ``frames`` frames per scene would split them). ``unlabeled_share`` < 1 keeps that
-    leading share of the unlabelled frames for SSDG; the homologous reference trains on
-    all of them.
-    """
-    world = out / "world"
-    steps = Steps(log, quiet=True)
-    width, height = (int(v) for v in size.lower().split("x"))
-    rendered = max(frames, 3 * val_frames)
-    synth = SynthConfig(scenes=3, heldout_scenes=1, frames=rendered, width=width, height=height, seed=0,
-                        traffic=TrafficConfig(frame_interval_s=frame_interval))
-
-    def render(resuming: bool) -> int:
-        generate(world, synth, overwrite=resuming)
-        return 0
-
-    steps.run("synth", world, render)
-    new_scene = synth.scenes - 1
-    labeled = subset_split(world, f"train_first{frames}",
-                           [synth.frame_id(i, t) for i in range(new_scene) for t in range(frames)])
-    unlabeled_ids = [synth.frame_id(new_scene, t) for t in range((2 * frames) // 3)]
-    all_unlabeled = subset_split(world, f"unlabeled_first{len(unlabeled_ids)}", unlabeled_ids)
-    kept = unlabeled_ids[:max(1, round(unlabeled_share * len(unlabeled_ids)))]
-    unlabeled = subset_split(world, f"unlabeled_first{len(kept)}", kept) if len(kept) < len(unlabeled_ids) \
-        else all_unlabeled
-    roles = {"labeled": (labeled, "labeled"), "unlabeled": (unlabeled, "unlabeled"),
-             "val": ("val", "labeled"), "homologous": (all_unlabeled, "labeled")}
-    shards = {}
-    (out / "shards").mkdir(parents=True, exist_ok=True)
-    for role, (split, kind) in roles.items():
-        shards[role] = out / "shards" / role
-        config = ImportConfig(split=split, kind=kind, allow_empty_labels=True)
-        steps.run("import", shards[role], lambda _: import_dataset(world, shards[role], config,
-                                                                   JobOptions(progress=False))[0].exit_code)
-    return shards
 
 
 def scores(row: dict) -> dict:
@@ -210,8 +156,9 @@ def add_run_options(parser: argparse.ArgumentParser) -> None:
 def world_of(args) -> dict[str, Path]:
     """The world and shard sets of ``args`` (made once; later calls reuse them)."""
     args.out.mkdir(parents=True, exist_ok=True)
-    return make_world(args.out, args.frames, args.val_frames, args.size, args.frame_interval,
-                      args.out / "steps.log", args.unlabeled_share)
+    config = WorldConfig(frames=args.frames, val_frames=args.val_frames, size=args.size,
+                         frame_interval=args.frame_interval, unlabeled_share=args.unlabeled_share)
+    return benchmark_world(args.out, config, Steps(args.out / "steps.log", quiet=True))
 
 
 def epochs_of(args) -> dict:
