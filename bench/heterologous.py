@@ -97,7 +97,9 @@ def write_figures(args, shards: dict, rounds: list[dict]) -> None:
     """AP per round (means over seeds) and baseline vs the last student on val frames (first seed)."""
     args.figures.mkdir(parents=True, exist_ok=True)
     table = [{"round": k, "model": "teacher" if k == 0 else "student",
-              **{cls: row[f"{name}_ap3d_moderate"] for name, cls in CLASSES.items()}} for k, row in enumerate(rounds)]
+              **{cls: row[f"{name}_ap3d_moderate"] for name, cls in CLASSES.items()},
+              **{f"{cls}_ci95": row["ci95_by_class"][name] for name, cls in CLASSES.items()}}
+             for k, row in enumerate(rounds)]
     cv2.imwrite(str(args.figures / "heterologous_ap_per_round.png"), draw_ap_per_round(table))
     seed_dir = args.out / f"seed{args.seeds[0]}"
     last = seed_dir / "bsm_ssdg" / f"round-{args.rounds}" / ("student" if args.rounds else "teacher")

@@ -12,7 +12,10 @@ EVAL_CLASSES = ("Car", "Pedestrian", "Cyclist")
 
 
 def draw_ap_per_round(table: list[dict], size=(720, 420)) -> np.ndarray:
-    """(H, W, 3) BGR line chart of AP3D per round and class (linear axes, 0-100)."""
+    """(H, W, 3) BGR line chart of AP3D per round and class (linear axes, 0-100).
+
+    ``table``: one row per round, ``{"round": k, class: AP, ...}``; a row may also hold
+    ``f"{class}_ci95": [lo, hi]``, drawn as an interval bar at that point."""
     w, h = size
     left, right, top, bottom = 60, 150, 30, 50
     img = np.full((h, w, 3), 255, np.uint8)
@@ -37,6 +40,13 @@ def draw_ap_per_round(table: list[dict], size=(720, 420)) -> np.ndarray:
     colours = {"Car": (40, 40, 200), "Pedestrian": (40, 160, 40), "Cyclist": (200, 90, 30)}
     for n, cls in enumerate(EVAL_CLASSES):
         pts = [px(r["round"], r[cls]) for r in table if np.isfinite(r.get(cls, np.nan))]
+        for r in table:
+            if f"{cls}_ci95" in r:
+                x = px(r["round"], 0)[0] + 4 * (n - 1)  # side by side, so the classes' bars do not hide each other
+                (_, y_lo), (_, y_hi) = (px(r["round"], v) for v in r[f"{cls}_ci95"])
+                cv2.line(img, (x, y_lo), (x, y_hi), colours[cls], 1, cv2.LINE_AA)
+                for y in (y_lo, y_hi):
+                    cv2.line(img, (x - 4, y), (x + 4, y), colours[cls], 1, cv2.LINE_AA)
         for p in pts:
             cv2.circle(img, p, 4, colours[cls], -1, cv2.LINE_AA)
         if len(pts) > 1:

@@ -109,3 +109,15 @@ def test_ablation_knobs_reach_teacher_and_students():
     assert default.student_init == "imagenet"
     with pytest.raises(ValueError, match="student_init"):
         SelfTrainConfig(student_init="random")
+
+
+def test_ap_plot_draws_interval_bars_where_given():
+    table = [{"round": 0, "Car": 40.0, "Pedestrian": 0.0, "Cyclist": 0.0},
+             {"round": 1, "Car": 50.0, "Pedestrian": 0.0, "Cyclist": 0.0, "Car_ci95": [20.0, 80.0]}]
+    plain, with_bar = draw_ap_per_round(table[:1] + [{k: v for k, v in table[1].items() if k != "Car_ci95"}]), \
+        draw_ap_per_round(table)
+    red = (with_bar[..., 2] > 150) & (with_bar[..., 0] < 80) & (with_bar[..., 1] < 80)
+    added = red & ~((plain[..., 2] > 150) & (plain[..., 0] < 80) & (plain[..., 1] < 80))
+    ys = np.nonzero(added)[0]
+    # The bar spans AP 20..80 on the 0-100 axis between y = 370 (0) and y = 30 (100).
+    assert ys.min() == pytest.approx(370 - 0.8 * 340, abs=3) and ys.max() == pytest.approx(370 - 0.2 * 340, abs=3)
