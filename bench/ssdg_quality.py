@@ -33,6 +33,7 @@ import numpy as np
 from click.testing import CliRunner
 
 from sgv3d_cli.ssdg import ssdg
+from sgv3d_data.evaluation.ssdg_diagnostics import GHOST_LEVELS, background_ghost_share, load_rgb, truth_background_path
 from sgv3d_data.geometry.boxes import bev_footprints, box_corners
 from sgv3d_data.geometry.projection import project_boxes
 from sgv3d_data.imageio import decode_instance_mask, decode_rgb
@@ -49,7 +50,6 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the repository r
 from tests.pipeline.synth_frames import frame_sample, moved_view, turned_view  # noqa: E402
 from tests.pipeline.toy_world import iou, psnr  # noqa: E402
 
-GHOST_LEVELS = 30
 NEW_CAMERA = "scene2"
 BACKGROUND_METHODS = {"plain": ["--no-mask-objects"], "masked": ["--no-fill"], "filled": []}
 
@@ -59,11 +59,6 @@ def ssdg_run(*args) -> dict:
     if res.exit_code != 0:
         raise SystemExit(f"ssdg {args[0]} failed ({res.exit_code}): {res.output}")
     return json.loads(res.output)
-
-
-def ghost_share(image: np.ndarray, truth: np.ndarray, where: np.ndarray | None = None) -> float:
-    off = np.abs(image.astype(int) - truth.astype(int)).max(axis=-1) > GHOST_LEVELS
-    return float(off.mean() if where is None else off[where].mean())
 
 
 def make_world(root: Path, width: int, height: int, frames: int, seed: int) -> dict[str, Path]:
@@ -82,12 +77,8 @@ def make_world(root: Path, width: int, height: int, frames: int, seed: int) -> d
     return paths
 
 
-def truth_background(world: Path, camera: str) -> np.ndarray:
-    return cv2.cvtColor(cv2.imread(str(world / "truth" / "background" / f"{camera}.png")), cv2.COLOR_BGR2RGB)
-
-
 def background_report(paths: dict[str, Path], root: Path) -> dict[str, np.ndarray]:
-    truth = truth_background(paths["world"], NEW_CAMERA)
+    truth = load_rgb(truth_background_path(paths["world"], NEW_CAMERA))
     images = {}
     print(f"[background] new camera {NEW_CAMERA}, ghost = more than {GHOST_LEVELS} levels off the empty road")
     for method, flags in BACKGROUND_METHODS.items():
@@ -96,14 +87,15 @@ def background_report(paths: dict[str, Path], root: Path) -> dict[str, np.ndarra
         (row,) = [s for s in ShardSet(out) if s.camera_id == NEW_CAMERA]
         images[method] = decode_rgb(row.image)
         p = row.provenance
+        ghost = background_ghost_share(images[method], truth)
         print(f"  truth as pseudo-labels (0.9), {method:7s}: PSNR {psnr(images[method], truth):5.1f} dB, ghost "
-              f"{100 * ghost_share(images[method], truth):.3f} %  (never free {100 * p['never_free_fraction']:.2f} %, "
+              f"{100 * ghost:.3f} %  (never free {100 * p['never_free_fraction']:.2f} %, "
               f"filled {100 * p.get('filled_fraction', 0.0):.2f} %)")
     ssdg_run("extract-bg", paths["unlabeled"], root / "bg-nolabel")
     (row,) = [s for s in ShardSet(root / "bg-nolabel") if s.camera_id == NEW_CAMERA]
     image = decode_rgb(row.image)
     print(f"  no labels (every method is the plain median): PSNR {psnr(image, truth):5.1f} dB, ghost "
-          f"{100 * ghost_share(image, truth):.3f} %")
+          f"{100 * background_ghost_share(image, truth):.3f} %")
     images["truth"] = truth
     return images
 
@@ -230,7 +222,7 @@ def compose_report(paths: dict[str, Path], root: Path, truth: np.ndarray):
         bad_bev = bad_iou = outside = outside_polygon = 0
         for row in ShardSet(out):
             image, inst = decode_rgb(row.image), decode_instance_mask(row.instance_mask)
-            residue.append(ghost_share(image, truth, inst == 0))
+            residue.append(background_ghost_share(image, truth, where=inst == 0))
             pasted.append((inst > 0).mean())
             objects += len(row.objects)
             feet = bev_footprints(row.objects.boxes)

@@ -6,6 +6,8 @@ from dataclasses import replace
 import pytest
 
 from sgv3d_cli.selftrain import checkpoint_of, self_train, selftrain_config
+from sgv3d_cli.selftrain_diagnostics import round_diagnostics
+from sgv3d_data.categories import EVAL_CLASS
 from sgv3d_data.import_dataset import import_dataset
 from sgv3d_data.jobs import JobOptions
 from sgv3d_data.readers import ImportConfig
@@ -19,10 +21,12 @@ def world(tmp_path_factory):
     root = tmp_path_factory.mktemp("selftrain")
     generate(root / "world", SynthConfig(scenes=3, heldout_scenes=1, frames=6, width=192, height=128, seed=0))
     shards = {}
-    for split, kind in (("train", "labeled"), ("unlabeled", "unlabeled"), ("val", "labeled")):
-        shards[split] = root / split
-        import_dataset(root / "world", shards[split], ImportConfig(split=split, kind=kind, allow_empty_labels=True),
+    for name, split, kind in (("train", "train", "labeled"), ("unlabeled", "unlabeled", "unlabeled"),
+                              ("val", "val", "labeled"), ("truth", "unlabeled", "labeled")):
+        shards[name] = root / name
+        import_dataset(root / "world", shards[name], ImportConfig(split=split, kind=kind, allow_empty_labels=True),
                        JobOptions(progress=False))
+    shards["world"] = root / "world"
     return shards
 
 
@@ -47,6 +51,15 @@ def test_one_round_runs_as_library_calls_and_resumes_from_its_markers(tmp_path, 
     composed = ShardSet(out / "round-1" / "composed")
     assert len(composed) == 2 and {s.kind for s in composed} == {"composed"}
     assert checkpoint_of(out / "round-1" / "student").exists() and (out / "ap_per_round.png").exists()
+    # The diagnostics read this very layout (the new camera is the held-out scene2).
+    diag = round_diagnostics(out, world["truth"], world["world"], "scene2")
+    assert [r["round"] for r in diag["rounds"]] == [1] and 0.0 <= diag["background_ghost_share"] <= 1.0
+    assert diag["rounds"][0]["pseudo_labels"]["frames"] == len(ShardSet(world["unlabeled"]))
+    for scored, folder in ((diag["rounds"][0]["pseudo_labels"], "pseudo"),
+                           (diag["background_boxes"], "background-boxes")):
+        counted = sum(c in EVAL_CLASS for s in ShardSet(out / "round-1" / folder) for c in s.objects.category)
+        assert scored["overall"]["pseudo_labels"] == counted
+    assert diag["rounds"][0]["objects_per_image"]["images"] == 2
     log = (out / "steps.log").read_text().splitlines()
     assert all(line.split("\t")[0] in ("0", "1") for line in log)
 

@@ -8,7 +8,7 @@ import pytest
 
 MODULES = ["sgv3d_data.evaluation.evaluate", "sgv3d_data.evaluation.bootstrap", "sgv3d_data.evaluation.roi",
            "sgv3d_data.evaluation.rules", "sgv3d_data.evaluation.protocols", "sgv3d_data.evaluation.difficulty",
-           "sgv3d_data.evaluation.kitti_ap"]
+           "sgv3d_data.evaluation.kitti_ap", "sgv3d_data.evaluation.ssdg_diagnostics"]
 
 
 @pytest.mark.parametrize("name", MODULES)

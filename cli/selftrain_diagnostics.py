@@ -1,0 +1,66 @@
+"""Per-round data quality of a self-training run, scored against the synthetic world's truth.
+
+Reads the folders :func:`sgv3d_cli.selftrain.self_train` writes under ``DIR`` (its module
+docstring has the whole layout)::
+
+    backgrounds/unlabeled          the new camera's background (one row per camera)
+    round-1/background-boxes       the teacher's boxes that masked it (round 1 only)
+    round-k/pseudo                 round k's pseudo-labels, k >= 1
+    round-k/composed               round k's composed images
+
+and scores them with :mod:`sgv3d_data.evaluation.ssdg_diagnostics`.
+"""
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+from sgv3d_data.evaluation.ssdg_diagnostics import (
+    GHOST_LEVELS,
+    background_ghost_share,
+    load_background,
+    objects_per_image,
+    pseudo_label_quality,
+    truth_background_path,
+)
+from sgv3d_data.shards import ShardSet
+
+_ROUND_DIR = re.compile(r"round-(\d+)")
+
+
+def student_rounds(run_dir) -> list[int]:
+    """The rounds k >= 1 that ``run_dir`` has a folder for, ascending."""
+    found = (_ROUND_DIR.fullmatch(p.name) for p in Path(run_dir).iterdir() if p.is_dir())
+    return sorted(k for k in (int(m.group(1)) for m in found if m) if k >= 1)
+
+
+def round_diagnostics(run_dir, truth_shards, world_dir, camera_id: str) -> dict:
+    """Pseudo-label quality and objects per composed image per round, and the new camera's background ghosts.
+
+    Args:
+        run_dir: a ``self_train`` output folder (rounds run so far; every listed round's
+            ``pseudo`` and ``composed`` must be complete shard sets).
+        truth_shards: the unlabelled frames imported with their true labels (``kind=labeled``).
+        world_dir: the ``ssdg synth`` world the frames come from (its rendered empty roads).
+        camera_id: the new camera (a scene name of the world).
+
+    Returns:
+        JSON-serialisable ``{"camera_id", "ghost_levels", "background_ghost_share",
+        "background_boxes", "rounds": [{"round": k, "pseudo_labels": ..., "objects_per_image": ...}]}``
+        (layouts of :func:`pseudo_label_quality` and :func:`objects_per_image`);
+        ``background_ghost_share`` and ``background_boxes`` (the quality of the boxes that
+        masked the background) are None before round 1 ran.
+    """
+    run_dir = Path(run_dir)
+    truth = ShardSet(truth_shards)
+    background, boxes = run_dir / "backgrounds" / "unlabeled", run_dir / "round-1" / "background-boxes"
+    ghost = None
+    if background.is_dir():
+        ghost = background_ghost_share(load_background(background, camera_id),
+                                       truth_background_path(world_dir, camera_id))
+    rounds = [{"round": k, "pseudo_labels": pseudo_label_quality(truth, run_dir / f"round-{k}" / "pseudo"),
+               "objects_per_image": objects_per_image(run_dir / f"round-{k}" / "composed")}
+              for k in student_rounds(run_dir)]
+    return {"camera_id": camera_id, "ghost_levels": GHOST_LEVELS, "background_ghost_share": ghost,
+            "background_boxes": pseudo_label_quality(truth, boxes) if boxes.is_dir() else None,
+            "rounds": rounds}
