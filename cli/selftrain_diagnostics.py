@@ -12,29 +12,32 @@ and scores them with :mod:`sgv3d_data.evaluation.ssdg_diagnostics`.
 """
 from __future__ import annotations
 
+import os
 import re
 from pathlib import Path
 
 from sgv3d_data.evaluation.ssdg_diagnostics import (
     GHOST_LEVELS,
+    ShardsLike,
+    as_shard_set,
     background_ghost_share,
     load_background,
     objects_per_image,
     pseudo_label_quality,
     truth_background_path,
 )
-from sgv3d_data.shards import ShardSet
 
 _ROUND_DIR = re.compile(r"round-(\d+)")
 
 
-def student_rounds(run_dir) -> list[int]:
+def student_rounds(run_dir: str | os.PathLike) -> list[int]:
     """The rounds k >= 1 that ``run_dir`` has a folder for, ascending."""
     found = (_ROUND_DIR.fullmatch(p.name) for p in Path(run_dir).iterdir() if p.is_dir())
     return sorted(k for k in (int(m.group(1)) for m in found if m) if k >= 1)
 
 
-def round_diagnostics(run_dir, truth_shards, world_dir, camera_id: str) -> dict:
+def round_diagnostics(run_dir: str | os.PathLike, truth_shards: ShardsLike, world_dir: str | os.PathLike,
+                      camera_id: str) -> dict:
     """Pseudo-label quality and objects per composed image per round, and the new camera's background ghosts.
 
     Args:
@@ -52,7 +55,7 @@ def round_diagnostics(run_dir, truth_shards, world_dir, camera_id: str) -> dict:
         masked the background) are None before round 1 ran.
     """
     run_dir = Path(run_dir)
-    truth = ShardSet(truth_shards)
+    truth = as_shard_set(truth_shards)
     background, boxes = run_dir / "backgrounds" / "unlabeled", run_dir / "round-1" / "background-boxes"
     ghost = None
     if background.is_dir():

@@ -30,6 +30,7 @@ tricyclist). Objects of other categories (traffic cones, ``other``) are not coun
 """
 from __future__ import annotations
 
+import os
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -53,6 +54,11 @@ MIN_BEV_IOU = {"vehicle": 0.5, "pedestrian": 0.25, "cyclist": 0.25}
 GHOST_LEVELS = 30
 #: Index of KITTI's "moderate" level in ``difficulty.DIFFICULTIES``.
 _MODERATE = 1
+
+#: A shard set, opened or as its folder.
+ShardsLike = ShardSet | str | os.PathLike
+#: An (H, W, 3) uint8 RGB image, or a PNG / JPEG file holding it.
+ImageLike = np.ndarray | str | os.PathLike
 
 
 def class_groups(objects: Objects) -> np.ndarray:
@@ -105,11 +111,29 @@ def greedy_matches(scores: np.ndarray, iou: np.ndarray, min_iou: float) -> np.nd
     return match
 
 
-def _shard_set(shards) -> ShardSet:
+def _count_frame(pseudo: Objects, truth: Objects, min_bev_iou: Mapping[str, float], counts: dict) -> None:
+    """Add one frame's pseudo-labels, true positives and truth boxes (all, moderate) to ``counts[group]``."""
+    p_group, t_group = class_groups(pseudo), class_groups(truth)
+    moderate = ignored_gt(np.ones(len(truth), bool), truth.box2d[:, 3] - truth.box2d[:, 1], truth.occluded,
+                          truth.truncated, _MODERATE) == 0  # (T,)
+    for g in GROUPS:
+        p, t = np.flatnonzero(p_group == g), np.flatnonzero(t_group == g)
+        match = greedy_matches(pseudo.score[p], bev_iou_matrix(pseudo.boxes[p], truth.boxes[t]), min_bev_iou[g])
+        hit = t[match[match >= 0]]  # truth indices found
+        c = counts[g]
+        c["pseudo_labels"] += len(p)
+        c["true_positives"] += len(hit)
+        c["truth"] += len(t)
+        c["truth_moderate"] += int(moderate[t].sum())
+        c["tp_moderate"] += int(moderate[hit].sum())
+
+
+def as_shard_set(shards: ShardsLike) -> ShardSet:
+    """``shards`` opened (a :class:`ShardSet` is returned as is)."""
     return shards if isinstance(shards, ShardSet) else ShardSet(shards)
 
 
-def pseudo_label_quality(truth, pseudo, min_bev_iou: Mapping[str, float] = MIN_BEV_IOU) -> dict:
+def pseudo_label_quality(truth: ShardsLike, pseudo: ShardsLike, min_bev_iou: Mapping[str, float] = MIN_BEV_IOU) -> dict:
     """Precision and recall of pseudo-labels against the truth labels of the same frames.
 
     Args:
@@ -137,7 +161,7 @@ def pseudo_label_quality(truth, pseudo, min_bev_iou: Mapping[str, float] = MIN_B
     Raises:
         DataError: a pseudo frame that the truth lacks, or that has another calibration there.
     """
-    truth_set, pseudo_set = _shard_set(truth), _shard_set(pseudo)
+    truth_set, pseudo_set = as_shard_set(truth), as_shard_set(pseudo)
     truth_rows = {s.sample_id: s for s in truth_set.iter_samples(columns=METADATA_COLUMNS)}
     counts = {g: dict.fromkeys(("pseudo_labels", "true_positives", "truth", "truth_moderate", "tp_moderate"), 0)
               for g in GROUPS}
@@ -152,21 +176,7 @@ def pseudo_label_quality(truth, pseudo, min_bev_iou: Mapping[str, float] = MIN_B
                             f"{pseudo_set.path}")
         frames += 1
         empty += int(not len(row.objects))
-        p_group, t_group = class_groups(row.objects), class_groups(true.objects)
-        t_obj = true.objects
-        moderate = ignored_gt(np.ones(len(t_obj), bool), t_obj.box2d[:, 3] - t_obj.box2d[:, 1], t_obj.occluded,
-                              t_obj.truncated, _MODERATE) == 0
-        for g in GROUPS:
-            p, t = np.flatnonzero(p_group == g), np.flatnonzero(t_group == g)
-            match = greedy_matches(row.objects.score[p], bev_iou_matrix(row.objects.boxes[p], t_obj.boxes[t]),
-                                   min_bev_iou[g])
-            hit = t[match[match >= 0]]
-            c = counts[g]
-            c["pseudo_labels"] += len(p)
-            c["true_positives"] += len(hit)
-            c["truth"] += len(t)
-            c["truth_moderate"] += int(moderate[t].sum())
-            c["tp_moderate"] += int(moderate[hit].sum())
+        _count_frame(row.objects, true.objects, min_bev_iou, counts)
     counts["overall"] = {k: sum(counts[g][k] for g in GROUPS) for k in counts["vehicle"]}
     out = {"frames": frames, "frames_without_pseudo_labels": empty, "min_bev_iou": dict(min_bev_iou)}
     for g, c in counts.items():
@@ -185,7 +195,7 @@ def _spread(values: list[int]) -> dict:
     return {"mean": float(np.mean(values)), "min": int(min(values)), "max": int(max(values))}
 
 
-def objects_per_image(composed) -> dict:
+def objects_per_image(composed: ShardsLike) -> dict:
     """Objects per image of a composed shard set (path or :class:`ShardSet`, ``ssdg compose`` rows).
 
     Returns:
@@ -194,7 +204,7 @@ def objects_per_image(composed) -> dict:
         group only its own; None for every figure of an empty set.
     """
     per_image = {k: [] for k in ("all",) + GROUPS}
-    for row in _shard_set(composed).iter_samples(columns=METADATA_COLUMNS):
+    for row in as_shard_set(composed).iter_samples(columns=METADATA_COLUMNS):
         groups = class_groups(row.objects)
         per_image["all"].append(len(row.objects))
         for g in GROUPS:
@@ -202,9 +212,9 @@ def objects_per_image(composed) -> dict:
     return {"images": len(per_image["all"]), **{k: _spread(v) for k, v in per_image.items()}}
 
 
-def load_rgb(image) -> np.ndarray:
+def load_rgb(image: ImageLike) -> np.ndarray:
     """(H, W, 3) uint8 RGB of an image file path (PNG or JPEG), or of an array passed as is."""
-    if isinstance(image, (str, Path)):
+    if isinstance(image, (str, os.PathLike)):
         path = Path(image)
         if not path.is_file():
             raise DataError(f"{path}: no such image file")
@@ -218,7 +228,7 @@ def load_rgb(image) -> np.ndarray:
     return array
 
 
-def load_background(background_dir, camera_id: str) -> np.ndarray:
+def load_background(background_dir: str | os.PathLike, camera_id: str) -> np.ndarray:
     """(H, W, 3) uint8 RGB background of ``camera_id`` from an ``ssdg extract-bg`` shard set."""
     rows = BackgroundRows.open(background_dir)
     if camera_id not in rows:
@@ -226,12 +236,12 @@ def load_background(background_dir, camera_id: str) -> np.ndarray:
     return decoded_image(rows.row(camera_id))
 
 
-def truth_background_path(world_dir, scene: str) -> Path:
+def truth_background_path(world_dir: str | os.PathLike, scene: str) -> Path:
     """Where ``ssdg synth`` writes the rendered empty road of ``scene`` (its camera id on import)."""
     return Path(world_dir) / "truth" / "background" / f"{scene}.png"
 
 
-def background_ghost_share(background, truth_background, levels: int = GHOST_LEVELS,
+def background_ghost_share(background: ImageLike, truth_background: ImageLike, levels: int = GHOST_LEVELS,
                            where: np.ndarray | None = None) -> float:
     """Share of pixels whose largest channel difference to the empty road exceeds ``levels``.
 
@@ -253,4 +263,10 @@ def background_ghost_share(background, truth_background, levels: int = GHOST_LEV
         raise DataError(f"background is {image.shape[1]}x{image.shape[0]} but the truth is "
                         f"{truth.shape[1]}x{truth.shape[0]}")
     off = np.abs(image.astype(np.int16) - truth.astype(np.int16)).max(axis=-1) > levels  # (H, W)
-    return float(off.mean() if where is None else off[where].mean())
+    if where is None:
+        return float(off.mean())
+    where = np.asarray(where, dtype=bool)
+    if where.shape != off.shape or not where.any():
+        raise DataError(f"where must be a non-empty (H, W) = {off.shape} mask, got {where.shape} "
+                        f"with {int(where.sum())} pixels")
+    return float(off[where].mean())

@@ -157,10 +157,17 @@ def test_frames_without_pseudo_labels_give_null_precision_not_nan(world, tmp_pat
     json.dumps(q, allow_nan=False)
 
 
-def test_a_pseudo_frame_the_truth_lacks_is_named(world, tmp_path):
-    stray = write_shard_set(tmp_path / "pseudo", [roadside_sample("not-in-truth", kind="pseudo")])
+def test_a_pseudo_frame_the_truth_lacks_or_calibrates_otherwise_is_named(world, tmp_path):
+    stray = write_shard_set(tmp_path / "stray", [roadside_sample("not-in-truth", kind="pseudo")])
     with pytest.raises(DataError, match="no truth row for pseudo-labelled frame 'not-in-truth'"):
         pseudo_label_quality(world["truth"], stray)
+    row = truth_rows(world)[0]
+    raised = row.cam_from_ground.copy()
+    raised[2, 3] += 0.5  # the camera 0.5 m further back along its optical axis
+    moved = write_shard_set(tmp_path / "moved", as_pseudo([row.with_changes(cam_from_ground=raised)],
+                                                          lambda r: r.objects))
+    with pytest.raises(DataError, match=f"frame '{row.sample_id}' has another calibration"):
+        pseudo_label_quality(world["truth"], moved)
 
 
 def test_objects_per_image_of_a_composed_set(tmp_path):
@@ -195,6 +202,8 @@ def test_ghost_share_of_the_truth_and_of_a_painted_rectangle(world):
     assert background_ghost_share(image, truth, where=inside) == 1.0
     with pytest.raises(DataError, match="background is 30x20 but the truth is 320x180"):
         background_ghost_share(truth[:20, :30], truth)
+    with pytest.raises(DataError, match="where must be a non-empty"):
+        background_ghost_share(image, truth, where=np.zeros(truth.shape[:2], bool))
 
 
 def background_set(out, world, image: np.ndarray):
