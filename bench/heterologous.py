@@ -41,12 +41,15 @@ from _processes import run_in_processes
 from sgv3d_cli.benchmark_world import WorldConfig, benchmark_world
 from sgv3d_cli.compare import prediction_sheet
 from sgv3d_cli.selftrain import checkpoint_of, self_train, selftrain_config
+from sgv3d_cli.selftrain_diagnostics import round_diagnostics, summary_over_seeds
 from sgv3d_cli.steps import Steps
 from sgv3d_cli.viz import draw_ap_per_round
 from sgv3d_data.evaluation import load_frames
 from sgv3d_data.evaluation.comparison import heterologous_results
 
 CLASSES = {"vehicle": "Car", "pedestrian": "Pedestrian", "cyclist": "Cyclist"}
+#: The world's new camera (the held-out third scene).
+NEW_CAMERA = "scene2"
 
 
 def scores(row: dict) -> dict:
@@ -181,6 +184,33 @@ def settings_of(args) -> dict:
             "preset": "tiny", "unlabeled_share": args.unlabeled_share, **ssdg_options_of(args)}
 
 
+def diagnostics_of(out: Path, runs: dict, shards: dict) -> dict:
+    """Why, not only how much: per seed and averaged over seeds, the pseudo-labels' precision
+    and recall against the synthetic truth, objects per composed image and the new camera's
+    background ghost share (:mod:`sgv3d_cli.selftrain_diagnostics`) of the self-training
+    folders ``runs`` (``{seed: folder}``)."""
+    per_seed = {str(seed): round_diagnostics(folder, shards["homologous"], out / "world", NEW_CAMERA)
+                for seed, folder in runs.items()}
+    return {"mean_over_seeds": summary_over_seeds(list(per_seed.values())), "per_seed": per_seed}
+
+
+def diagnostics_table(summary: dict) -> str:
+    """A Markdown table of :func:`~sgv3d_cli.selftrain_diagnostics.summary_over_seeds`."""
+    def f(v, spec=".2f"):
+        return "-" if v is None else format(v, spec)
+
+    lines = [f"new-camera background: ghost share {f(summary['background_ghost_share'], '.4f')}; the boxes that "
+             f"masked it: vehicle precision {f(summary['background_boxes_vehicle_precision'])}, recall "
+             f"{f(summary['background_boxes_vehicle_recall'])}", "",
+             "| round | pseudo-labels | vehicle precision | vehicle recall (moderate) | objects / composed image "
+             "(vehicles) |", "| --- | --- | --- | --- | --- |"]
+    for r in summary["rounds"]:
+        lines.append(f"| {r['round']} | {f(r['pseudo_labels'], '.1f')} | {f(r['vehicle_precision'])} | "
+                     f"{f(r['vehicle_recall'])} ({f(r['vehicle_recall_moderate'])}) | "
+                     f"{f(r['objects_per_image'], '.1f')} ({f(r['vehicles_per_image'], '.1f')}) |")
+    return "\n".join(lines)
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     add_run_options(parser)
@@ -203,6 +233,8 @@ def main(argv=None) -> None:
         per_seed = [run_seed(args.out, shards, seed, args.rounds, epochs, ssdg_options) for seed in args.seeds]
     settings = {**settings_of(args), "rounds": args.rounds}
     result = results_with_intervals(args, shards, settings)
+    result["diagnostics"] = diagnostics_of(args.out, {s: args.out / f"seed{s}" / "bsm_ssdg" for s in args.seeds},
+                                           shards)
     result.update(per_seed_steps=dict(zip(map(str, args.seeds), per_seed)),
                   commands=["python bench/heterologous.py " + " ".join(sys.argv[1:] if argv is None else argv)],
                   seconds=round(time.monotonic() - start, 1))
@@ -217,6 +249,7 @@ def main(argv=None) -> None:
               f"{r['cyclist_ap3d_moderate']:10.2f}")
     for name, d in result["differences"].items():
         print(f"{name:<24} vehicle {d['mean']:+.2f} [{d['ci95'][0]:+.1f}, {d['ci95'][1]:+.1f}]")
+    print(diagnostics_table(result["diagnostics"]["mean_over_seeds"]))
     print(f"wrote {args.json} in {result['seconds']:.0f} s")
 
 

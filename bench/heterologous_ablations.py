@@ -41,7 +41,8 @@ from dataclasses import asdict
 from pathlib import Path
 
 from _processes import run_in_processes
-from heterologous import add_run_options, epochs_of, settings_of, ssdg_options_of, world_of
+from heterologous import (add_run_options, diagnostics_of, diagnostics_table, epochs_of, settings_of, ssdg_options_of,
+                          world_of)
 from sgv3d_cli.selftrain import self_train, selftrain_config
 from sgv3d_data.evaluation import load_frames
 from sgv3d_data.evaluation.bootstrap import Resampling
@@ -129,6 +130,9 @@ def scored(args, shards: dict, pieces: list) -> dict:
     out = {"seeds": list(args.seeds), "val_frames": len(gt), "rounds": args.rounds,
            "settings": {**settings_of(args), "rounds": args.rounds}, "evaluation": evaluation_stamp(rules, resampling),
            "reference": {f"round_{k}": method_entry(c, resampling) for k, c in ref_counts.items()}, "ablations": {}}
+    if "homologous" in shards:  # the synthetic truth of the unlabelled frames
+        out["reference"]["diagnostics"] = diagnostics_of(
+            args.out, {seed: reference(seed) for seed in args.seeds}, shards)["mean_over_seeds"]
     for ablation in dict.fromkeys(a for a, _ in pieces):
         ref_label, variants = ABLATIONS[ablation]
         entry = {"reference": ref_label, "variants": {}}
@@ -147,6 +151,9 @@ def scored(args, shards: dict, pieces: list) -> dict:
                                         "minus_reference": difference_entry(runs, ref_counts[k], resampling)}
             entry["variants"][variant] = {"overrides": ABLATIONS[ablation][1][variant],
                                           "own_teacher": first == 0, **rounds}
+            if "homologous" in shards:  # the synthetic truth of the unlabelled frames
+                entry["variants"][variant]["diagnostics"] = diagnostics_of(
+                    args.out, {seed: folder(seed) for seed in args.seeds}, shards)["mean_over_seeds"]
         out["ablations"][ablation] = entry
     return out
 
@@ -171,6 +178,9 @@ def markdown_tables(result: dict) -> str:
                 lines.append(f"| {v} | {k} | {e['vehicle_ap3d_moderate']:.1f} [{e['ci95'][0]:.1f}, {e['ci95'][1]:.1f}]"
                              f" | {d['mean']:+.1f} [{d['ci95'][0]:+.1f}, {d['ci95'][1]:+.1f}] |")
         lines.append("")
+        for v, e in entry["variants"].items():
+            if "diagnostics" in e:
+                lines += [f"{ablation}={v}: " + diagnostics_table(e["diagnostics"]), ""]
     return "\n".join(lines)
 
 

@@ -67,3 +67,39 @@ def round_diagnostics(run_dir: str | os.PathLike, truth_shards: ShardsLike, worl
     return {"camera_id": camera_id, "ghost_levels": GHOST_LEVELS, "background_ghost_share": ghost,
             "background_boxes": pseudo_label_quality(truth, boxes) if boxes.is_dir() else None,
             "rounds": rounds}
+
+
+def _mean(values: list) -> float | None:
+    """Mean of the values that are not None (None when none is)."""
+    known = [v for v in values if v is not None]
+    return sum(known) / len(known) if known else None
+
+
+def summary_over_seeds(runs: list[dict]) -> dict:
+    """The figures that explain a round, averaged over seeds' :func:`round_diagnostics`.
+
+    Returns ``{"background_ghost_share": x, "background_boxes_vehicle_precision": x,
+    "background_boxes_vehicle_recall": x, "rounds": [{"round": k, "pseudo_labels": n,
+    "vehicle_precision", "vehicle_recall", "vehicle_recall_moderate", "objects_per_image",
+    "vehicles_per_image"}]}`` (means; a round missing in some seeds averages over the others;
+    None where no seed defines a figure, e.g. precision without pseudo-labels).
+    """
+    boxes = [r["background_boxes"]["vehicle"] for r in runs if r["background_boxes"]]
+    by_round: dict[int, list] = {}
+    for run in runs:
+        for entry in run["rounds"]:
+            by_round.setdefault(entry["round"], []).append(entry)
+    rounds = []
+    for k, entries in sorted(by_round.items()):
+        vehicle = [e["pseudo_labels"]["vehicle"] for e in entries]
+        rounds.append({"round": k, "seeds": len(entries),
+                       "pseudo_labels": _mean([e["pseudo_labels"]["overall"]["pseudo_labels"] for e in entries]),
+                       "vehicle_precision": _mean([v["precision"] for v in vehicle]),
+                       "vehicle_recall": _mean([v["recall"] for v in vehicle]),
+                       "vehicle_recall_moderate": _mean([v["recall_moderate"] for v in vehicle]),
+                       "objects_per_image": _mean([e["objects_per_image"]["all"]["mean"] for e in entries]),
+                       "vehicles_per_image": _mean([e["objects_per_image"]["vehicle"]["mean"] for e in entries])})
+    return {"background_ghost_share": _mean([r["background_ghost_share"] for r in runs]),
+            "background_boxes_vehicle_precision": _mean([b["precision"] for b in boxes]),
+            "background_boxes_vehicle_recall": _mean([b["recall"] for b in boxes]),
+            "rounds": rounds}

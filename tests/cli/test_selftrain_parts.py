@@ -121,3 +121,21 @@ def test_ap_plot_draws_interval_bars_where_given():
     ys = np.nonzero(added)[0]
     # The bar spans AP 20..80 on the 0-100 axis between y = 370 (0) and y = 30 (100).
     assert ys.min() == pytest.approx(370 - 0.8 * 340, abs=3) and ys.max() == pytest.approx(370 - 0.2 * 340, abs=3)
+
+
+def test_diagnostics_summary_averages_seeds_and_skips_undefined_figures():
+    from sgv3d_cli.selftrain_diagnostics import summary_over_seeds
+
+    def run(ghost, precision, recall, n, objects):
+        quality = {"precision": precision, "recall": recall, "recall_moderate": recall}
+        return {"background_ghost_share": ghost, "background_boxes": {"vehicle": quality},
+                "rounds": [{"round": 1, "pseudo_labels": {"overall": {"pseudo_labels": n}, "vehicle": quality},
+                            "objects_per_image": {"all": {"mean": objects}, "vehicle": {"mean": objects / 2}}}]}
+
+    summary = summary_over_seeds([run(0.02, None, 0.0, 0, 30.0), run(0.04, 0.5, 0.2, 4, 20.0)])
+    assert summary["background_ghost_share"] == pytest.approx(0.03)
+    assert summary["background_boxes_vehicle_precision"] == 0.5  # the seed without pseudo-labels has none
+    (r1,) = summary["rounds"]
+    assert r1 == {"round": 1, "seeds": 2, "pseudo_labels": 2.0, "vehicle_precision": 0.5,
+                  "vehicle_recall": pytest.approx(0.1), "vehicle_recall_moderate": pytest.approx(0.1),
+                  "objects_per_image": 25.0, "vehicles_per_image": 12.5}
