@@ -102,15 +102,20 @@ def run_variant(args, shards: dict, ablation: str, variant: str, seed: int) -> d
         raise SystemExit(f"{reference_dir(args, seed)} was trained with other settings than these options: "
                          "give the run options of bench/heterologous.py")
     out = args.out / f"seed{seed}" / "ablations" / f"{ablation}={variant}"
-    same_teacher = config.teacher == reference.teacher and config.background_t_conf == reference.background_t_conf
-    link_steps(reference_dir(args, seed), out, TEACHER_STEPS if same_teacher else LABELLED_STEPS)
+    shared = LABELLED_STEPS if own_teacher(ablation, variant, args) else TEACHER_STEPS
+    missing = [s for s in shared if not (reference_dir(args, seed) / f"{s}.done").exists()]
+    if missing:
+        raise SystemExit(f"{reference_dir(args, seed)} has not finished {', '.join(missing)}: run "
+                         "bench/heterologous.py with the same run options first")
+    link_steps(reference_dir(args, seed), out, shared)
     return self_train(shards["labeled"], shards["unlabeled"], shards["val"], out, config, quiet=True)
 
 
 def own_teacher(ablation: str, variant: str, args) -> bool:
-    """Whether the variant trains a teacher of its own (it changes the teacher's config)."""
+    """Whether the variant trains a teacher of its own (it changes the teacher's config, or the
+    boxes that mask the new camera's background)."""
     config, reference = variant_config(args, 0, ABLATIONS[ablation][1][variant]), variant_config(args, 0, {})
-    return config.teacher != reference.teacher
+    return config.teacher != reference.teacher or config.background_t_conf != reference.background_t_conf
 
 
 def scored(args, shards: dict, pieces: list) -> dict:
@@ -203,10 +208,6 @@ def main(argv=None) -> None:
         args.piece_result.write_text(json.dumps(table, indent=2) + "\n")
         return
     pieces = [(a, v) for a in args.ablations for v in ABLATIONS[a][1]]
-    for seed in args.seeds:
-        if not (reference_dir(args, seed) / f"round-{args.rounds}" / "eval.json").exists():
-            raise SystemExit(f"{reference_dir(args, seed)} has no round {args.rounds}: run bench/heterologous.py "
-                             "with the same run options first")
     own_argv = sys.argv[1:] if argv is None else list(argv)
 
     def command_of(piece):
@@ -220,6 +221,10 @@ def main(argv=None) -> None:
     # Variants that train their own teacher first: they take longest.
     order = sorted(pieces, key=lambda p: not own_teacher(*p, args))
     run_in_processes([(a, v, s) for a, v in order for s in args.seeds], command_of, args.parallel)
+    for seed in args.seeds:
+        if not (reference_dir(args, seed) / f"round-{args.rounds}" / "eval.json").exists():
+            raise SystemExit(f"{reference_dir(args, seed)} has no round {args.rounds} yet: rerun this command "
+                             "when bench/heterologous.py has finished (finished variants are kept)")
     result = scored(args, shards, pieces)
     result.update(commands=["python bench/heterologous_ablations.py " + " ".join(own_argv)],
                   seconds=round(time.monotonic() - start, 1))

@@ -8,13 +8,13 @@
    intervals over the val frames and the student - teacher difference, preview images of
    the composed samples and the val frames, and teacher vs student predictions side by side.
 
-Sized to finish within about 20 minutes on a 2-core CPU (the models see each image only
-8 times, so expect low absolute AP; `bench/heterologous.py` trains longer).
-The student sees about twice as many images per epoch, so half the epochs give it the teacher's
-number of steps.
+Sized to finish within 20 minutes on a 2-core CPU (the models see each image only 5-8
+times, so expect low absolute AP). With its defaults the demo is seed 0 of
+``bench/heterologous.py``'s SGV3D method after one round: the same world, teacher and
+student (60 labelled + 40 composed images, 5 epochs: about the teacher's number of steps).
 
 Usage: python -m sgv3d_cli.demo [--out demo_out] [--frames 30] [--val-frames 110] [--frame-interval 10]
-                                [--epochs 8] [--student-epochs 4] [--rounds 1]
+                                [--epochs 8] [--student-epochs 5] [--rounds 1]
 """
 from __future__ import annotations
 
@@ -28,6 +28,7 @@ from sgv3d_cli.options import seed_option
 from sgv3d_cli.selftrain import checkpoint_of, format_ap_table, self_train, selftrain_config
 from sgv3d_cli.steps import Steps
 from sgv3d_data.evaluation import load_frames
+from sgv3d_data.pipeline.compose import ComposeConfig
 from sgv3d_data.evaluation.bootstrap import Resampling
 from sgv3d_data.evaluation.comparison import difference_entry, method_entry, run_counts
 from sgv3d_data.evaluation.rules import RULES
@@ -65,10 +66,10 @@ def teacher_and_student_intervals(val: Path, rounds_dir: Path, rounds: int, resa
               show_default=True, help="Simulated seconds between frames.")
 @click.option("--size", default="640x360", show_default=True, help="Rendered image size WIDTHxHEIGHT.")
 @click.option("--epochs", type=click.IntRange(min=1), default=8, show_default=True, help="Teacher epochs.")
-@click.option("--student-epochs", type=click.IntRange(min=1), default=4, show_default=True,
-              help="Student epochs (its set is about twice the teacher's).")
-@click.option("--images-per-background", type=click.IntRange(min=1), default=30, show_default=True,
-              help="Composed images for the new camera.")
+@click.option("--student-epochs", type=click.IntRange(min=1), default=5, show_default=True,
+              help="Student epochs (its set is 60 labelled + the composed images).")
+@click.option("--images-per-background", type=click.IntRange(min=1), default=ComposeConfig().images_per_background,
+              show_default=True, help="Composed images for the new camera.")
 @click.option("--rounds", type=click.IntRange(min=1), default=1, show_default=True, help="Student rounds.")
 @seed_option
 def main(out: Path, frames: int, val_frames: int, frame_interval: float, size: str, epochs: int,
