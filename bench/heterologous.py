@@ -56,13 +56,15 @@ def scores(row: dict) -> dict:
     return {f"{name}_ap3d_moderate": float(row[cls]) for name, cls in CLASSES.items()}
 
 
-def run_seed(out: Path, shards: dict, seed: int, rounds: int, epochs: dict, ssdg_options: dict) -> dict:
+def run_seed(out: Path, shards: dict, seed: int, rounds: int, epochs: dict, ssdg_options: dict,
+             model_options: dict) -> dict:
     """Every method for one training seed: ``{method: {class_ap3d_moderate: x}}``.
 
     ``epochs``: ``{"teacher", "student", "homologous"}`` epochs (None: the preset's);
-    ``ssdg_options``: :func:`~sgv3d_cli.selftrain.selftrain_config` knobs of the SSDG rounds (t_conf, ...).
+    ``ssdg_options``: :func:`~sgv3d_cli.selftrain.selftrain_config` knobs of the SSDG rounds (t_conf, ...);
+    ``model_options``: its ``preset`` and ``backbone_weights``, for every model.
     """
-    base = dict(seed=seed, epochs=epochs["teacher"], student_epochs=epochs["student"])
+    base = dict(seed=seed, epochs=epochs["teacher"], student_epochs=epochs["student"], **model_options)
     baseline = self_train(shards["labeled"], shards["unlabeled"], shards["val"], out / f"seed{seed}" / "baseline",
                           selftrain_config(rounds=0, bsm=False, **base), quiet=True)
     ssdg_dir = out / f"seed{seed}" / "bsm_ssdg"
@@ -70,7 +72,8 @@ def run_seed(out: Path, shards: dict, seed: int, rounds: int, epochs: dict, ssdg
                        selftrain_config(rounds=rounds, **base, **ssdg_options), quiet=True)
     homologous = self_train(shards["homologous"], shards["unlabeled"], shards["val"],
                             out / f"seed{seed}" / "homologous",
-                            selftrain_config(rounds=0, seed=seed, epochs=epochs["homologous"]), quiet=True)
+                            selftrain_config(rounds=0, seed=seed, epochs=epochs["homologous"], **model_options),
+                            quiet=True)
     return {
         "baseline": scores(baseline[0]),
         "bsm": scores(table[0]),
@@ -146,6 +149,9 @@ def add_run_options(parser: argparse.ArgumentParser) -> None:
                         help="student epochs (its set is about 100 images to the teacher's 60)")
     parser.add_argument("--homologous-epochs", type=int, default=24,
                         help="epochs of the reference trained on the new scene's 20 frames (as many steps as 8 of 60)")
+    parser.add_argument("--preset", default="tiny", help="detector preset of every model (r50 / r101: on a GPU)")
+    parser.add_argument("--backbone-weights", type=Path, default=None,
+                        help="torchvision ImageNet ResNet .pth, required by r50 / r101")
     parser.add_argument("--t-conf", type=float, default=0.7, help="pseudo-label confidence threshold")
     parser.add_argument("--t-iou", type=float, default=0.25, help="compose 2D-IoU gate")
     parser.add_argument("--t-fg", type=float, default=None, help="BSM foreground threshold (default: the preset's)")
@@ -177,11 +183,16 @@ def ssdg_options_of(args) -> dict:
     return {"t_conf": args.t_conf, "t_iou": args.t_iou, "t_fg": args.t_fg, "pseudo_frames": args.pseudo_frames}
 
 
+def model_options_of(args) -> dict:
+    """The detector of every model in ``args``: preset and backbone weights."""
+    return {"preset": args.preset, "backbone_weights": args.backbone_weights}
+
+
 def settings_of(args) -> dict:
     """The settings stored in a results file."""
     return {"frames_per_scene": args.frames, "val_frames_requested": args.val_frames,
             "frame_interval_s": args.frame_interval, "size": args.size, "epochs": epochs_of(args),
-            "preset": "tiny", "unlabeled_share": args.unlabeled_share, **ssdg_options_of(args)}
+            "preset": args.preset, "unlabeled_share": args.unlabeled_share, **ssdg_options_of(args)}
 
 
 def diagnostics_of(out: Path, runs: dict, shards: dict) -> dict:
@@ -224,13 +235,14 @@ def main(argv=None) -> None:
     shards = world_of(args)
     epochs, ssdg_options = epochs_of(args), ssdg_options_of(args)
     if args.seed_result:
-        result = run_seed(args.out, shards, args.seeds[0], args.rounds, epochs, ssdg_options)
+        result = run_seed(args.out, shards, args.seeds[0], args.rounds, epochs, ssdg_options, model_options_of(args))
         args.seed_result.write_text(json.dumps(result, indent=2) + "\n")
         return
     if args.parallel > 1:
         per_seed = run_seeds_in_processes(sys.argv[1:] if argv is None else list(argv), args)
     else:
-        per_seed = [run_seed(args.out, shards, seed, args.rounds, epochs, ssdg_options) for seed in args.seeds]
+        per_seed = [run_seed(args.out, shards, seed, args.rounds, epochs, ssdg_options, model_options_of(args))
+                    for seed in args.seeds]
     settings = {**settings_of(args), "rounds": args.rounds}
     result = results_with_intervals(args, shards, settings)
     result["diagnostics"] = diagnostics_of(args.out, {s: args.out / f"seed{s}" / "bsm_ssdg" for s in args.seeds},

@@ -41,8 +41,8 @@ from dataclasses import asdict
 from pathlib import Path
 
 from _processes import run_in_processes
-from heterologous import (add_run_options, diagnostics_of, diagnostics_table, epochs_of, settings_of, ssdg_options_of,
-                          world_of)
+from heterologous import (add_run_options, diagnostics_of, diagnostics_table, epochs_of, model_options_of, settings_of,
+                          ssdg_options_of, world_of)
 from sgv3d_cli.selftrain import self_train, selftrain_config
 from sgv3d_data.evaluation import load_frames
 from sgv3d_data.evaluation.bootstrap import Resampling
@@ -69,7 +69,7 @@ def variant_config(args, seed: int, overrides: dict):
     """The loop config of a variant: the benchmark's own, with ``overrides``."""
     epochs = epochs_of(args)
     return selftrain_config(rounds=args.rounds, seed=seed, epochs=epochs["teacher"], student_epochs=epochs["student"],
-                            **{**ssdg_options_of(args), **overrides})
+                            **model_options_of(args), **{**ssdg_options_of(args), **overrides})
 
 
 def reference_dir(args, seed: int) -> Path:
