@@ -2,7 +2,8 @@
 
 On a 2-core CPU two single-threaded trainings get more done than one two-threaded one, so
 the benchmarks train their seeds (and ablation variants) in separate processes, each with
-``cores / N`` threads. A child is this script again with extra arguments that make it run
+``cores / N`` threads, or the ``OMP_NUM_THREADS`` this process was given (when other work
+shares the machine). A child is this script again with extra arguments that make it run
 one piece and write its result file.
 """
 from __future__ import annotations
@@ -22,7 +23,7 @@ def run_in_processes(pieces: list, command_of, parallel: int) -> dict:
     after the Python executable, the JSON file it writes and the file its output goes to.
     Raises SystemExit naming the log of the first piece that fails.
     """
-    threads = str(max(1, (os.cpu_count() or 1) // parallel))
+    threads = os.environ.get("OMP_NUM_THREADS") or str(max(1, (os.cpu_count() or 1) // parallel))
     env = dict(os.environ, OMP_NUM_THREADS=threads, MKL_NUM_THREADS=threads)
     results, running, pending = {}, [], list(pieces)
     while pending or running:
