@@ -213,10 +213,13 @@ def diagnostics_table(summary: dict) -> str:
     lines = [f"new-camera background: ghost share {f(summary['background_ghost_share'], '.4f')}; the boxes that "
              f"masked it: vehicle precision {f(summary['background_boxes_vehicle_precision'])}, recall "
              f"{f(summary['background_boxes_vehicle_recall'])}", "",
-             "| round | pseudo-labels | vehicle precision | vehicle recall (moderate) | objects / composed image "
-             "(vehicles) |", "| --- | --- | --- | --- | --- |"]
+             "| round | teacher's max score | its detections > 0.3 / 0.5 / 0.7 / 0.9 | pseudo-labels | vehicle "
+             "precision | vehicle recall (moderate) | objects / composed image (vehicles) |",
+             "| --- | --- | --- | --- | --- | --- | --- |"]
     for r in summary["rounds"]:
-        lines.append(f"| {r['round']} | {f(r['pseudo_labels'], '.1f')} | {f(r['vehicle_precision'])} | "
+        above = " / ".join(f(v, ".1f") for v in r["teacher_detections_above"].values())
+        lines.append(f"| {r['round']} | {f(r['teacher_max_score'])} | {above} | {f(r['pseudo_labels'], '.1f')} | "
+                     f"{f(r['vehicle_precision'])} | "
                      f"{f(r['vehicle_recall'])} ({f(r['vehicle_recall_moderate'])}) | "
                      f"{f(r['objects_per_image'], '.1f')} ({f(r['vehicles_per_image'], '.1f')}) |")
     return "\n".join(lines)

@@ -10,7 +10,7 @@ ablation         variants (reference)       what it changes
 pose_aug         off (on)                   camera-pose augmentation of teacher and students
 bsm_rule         teacher_forced (predicted) the BSM gate / cell labels (project's earlier rule)
 height_mode      shift (ray)                how instances move between cameras of other heights
-t_conf           0.5, 0.9 (0.7)             pseudo-label threshold T_conf
+t_conf           0.3, 0.5, 0.9 (0.7)        pseudo-label threshold T_conf
 t_iou            0.15 (0.25)                compose 2D-IoU gate (official code 0.15, paper 0.25)
 student_init     teacher (imagenet)         where each student's weights start
 ===============  =========================  ==================================================
@@ -54,7 +54,7 @@ ABLATIONS = {
     "pose_aug": ("on", {"off": {"pose_aug": False}}),
     "bsm_rule": ("predicted", {"teacher_forced": {"bsm_rule": "teacher_forced"}}),
     "height_mode": ("ray", {"shift": {"height_mode": "shift"}}),
-    "t_conf": ("0.7", {"0.5": {"t_conf": 0.5}, "0.9": {"t_conf": 0.9}}),
+    "t_conf": ("0.7", {"0.3": {"t_conf": 0.3}, "0.5": {"t_conf": 0.5}, "0.9": {"t_conf": 0.9}}),
     "t_iou": ("0.25", {"0.15": {"t_iou": 0.15}}),
     "student_init": ("imagenet", {"teacher": {"student_init": "teacher"}}),
 }
@@ -194,6 +194,8 @@ def main(argv=None) -> None:
     add_run_options(parser)
     parser.set_defaults(seeds=[0, 1])
     parser.add_argument("--ablations", nargs="+", choices=sorted(ABLATIONS), default=list(ABLATIONS))
+    parser.add_argument("--variants", nargs="+", metavar="ABLATION=VARIANT",
+                        help="only these variants of the chosen ablations (e.g. t_conf=0.3) [default: all]")
     parser.add_argument("--rounds", type=int, default=1, help="student rounds of every variant")
     parser.add_argument("--json", type=Path, default=Path("docs/results/heterologous_ablations.json"))
     parser.add_argument("--piece", nargs=3, metavar=("ABLATION", "VARIANT", "SEED"),
@@ -207,7 +209,8 @@ def main(argv=None) -> None:
         table = run_variant(args, shards, ablation, variant, int(seed))
         args.piece_result.write_text(json.dumps(table, indent=2) + "\n")
         return
-    pieces = [(a, v) for a in args.ablations for v in ABLATIONS[a][1]]
+    pieces = [(a, v) for a in args.ablations for v in ABLATIONS[a][1]
+              if not args.variants or f"{a}={v}" in args.variants]
     own_argv = sys.argv[1:] if argv is None else list(argv)
 
     def command_of(piece):

@@ -5,6 +5,7 @@ docstring has the whole layout)::
 
     backgrounds/unlabeled          the new camera's background (one row per camera)
     round-1/background-boxes       the teacher's boxes that masked it (round 1 only)
+    round-k/predictions            round k's teacher detections on the unlabelled frames
     round-k/pseudo                 round k's pseudo-labels, k >= 1
     round-k/composed               round k's composed images
 
@@ -16,6 +17,7 @@ import os
 import re
 from pathlib import Path
 
+from sgv3d_data.evaluation import load_frames
 from sgv3d_data.evaluation.ssdg_diagnostics import (
     GHOST_LEVELS,
     ShardsLike,
@@ -28,6 +30,18 @@ from sgv3d_data.evaluation.ssdg_diagnostics import (
 )
 
 _ROUND_DIR = re.compile(r"round-(\d+)")
+#: Score thresholds at which :func:`teacher_scores` counts the teacher's detections.
+SCORE_LEVELS = (0.3, 0.5, 0.7, 0.9)
+
+
+def teacher_scores(predictions: str | os.PathLike) -> dict:
+    """How confident the teacher is on the unlabelled frames: its detections' count, maximum and
+    median score and the count above each of :data:`SCORE_LEVELS` (the T_conf values one would
+    try), from a KITTI prediction folder (``round-k/predictions``)."""
+    scores = sorted(float(s) for frame in load_frames(predictions, predictions=True).values() for s in frame.score)
+    return {"detections": len(scores), "max": scores[-1] if scores else None,
+            "median": scores[len(scores) // 2] if scores else None,
+            "above": {str(t): sum(s > t for s in scores) for t in SCORE_LEVELS}}
 
 
 def student_rounds(run_dir: str | os.PathLike) -> list[int]:
@@ -49,8 +63,9 @@ def round_diagnostics(run_dir: str | os.PathLike, truth_shards: ShardsLike, worl
 
     Returns:
         JSON-serialisable ``{"camera_id", "ghost_levels", "background_ghost_share",
-        "background_boxes", "rounds": [{"round": k, "pseudo_labels": ..., "objects_per_image": ...}]}``
-        (layouts of :func:`pseudo_label_quality` and :func:`objects_per_image`);
+        "background_boxes", "rounds": [{"round": k, "teacher_scores": ..., "pseudo_labels": ...,
+        "objects_per_image": ...}]}`` (layouts of :func:`teacher_scores`,
+        :func:`pseudo_label_quality` and :func:`objects_per_image`);
         ``background_ghost_share`` and ``background_boxes`` (the quality of the boxes that
         masked the background) are None before round 1 ran.
     """
@@ -61,7 +76,8 @@ def round_diagnostics(run_dir: str | os.PathLike, truth_shards: ShardsLike, worl
     if background.is_dir():
         ghost = background_ghost_share(load_background(background, camera_id),
                                        truth_background_path(world_dir, camera_id))
-    rounds = [{"round": k, "pseudo_labels": pseudo_label_quality(truth, run_dir / f"round-{k}" / "pseudo"),
+    rounds = [{"round": k, "teacher_scores": teacher_scores(run_dir / f"round-{k}" / "predictions"),
+               "pseudo_labels": pseudo_label_quality(truth, run_dir / f"round-{k}" / "pseudo"),
                "objects_per_image": objects_per_image(run_dir / f"round-{k}" / "composed")}
               for k in student_rounds(run_dir)]
     return {"camera_id": camera_id, "ghost_levels": GHOST_LEVELS, "background_ghost_share": ghost,
@@ -79,7 +95,8 @@ def summary_over_seeds(runs: list[dict]) -> dict:
     """The figures that explain a round, averaged over seeds' :func:`round_diagnostics`.
 
     Returns ``{"background_ghost_share": x, "background_boxes_vehicle_precision": x,
-    "background_boxes_vehicle_recall": x, "rounds": [{"round": k, "pseudo_labels": n,
+    "background_boxes_vehicle_recall": x, "rounds": [{"round": k, "seeds": n, "teacher_max_score": x,
+    "teacher_detections_above": {"0.3": n, ...}, "pseudo_labels": n,
     "vehicle_precision", "vehicle_recall", "vehicle_recall_moderate", "objects_per_image",
     "vehicles_per_image"}]}`` (means; a round missing in some seeds averages over the others;
     None where no seed defines a figure, e.g. precision without pseudo-labels).
@@ -92,7 +109,11 @@ def summary_over_seeds(runs: list[dict]) -> dict:
     rounds = []
     for k, entries in sorted(by_round.items()):
         vehicle = [e["pseudo_labels"]["vehicle"] for e in entries]
+        scores = [e["teacher_scores"] for e in entries if "teacher_scores" in e]
         rounds.append({"round": k, "seeds": len(entries),
+                       "teacher_max_score": _mean([s["max"] for s in scores]),
+                       "teacher_detections_above": {t: _mean([s["above"][t] for s in scores]) for t in
+                                                    (scores[0]["above"] if scores else {})},
                        "pseudo_labels": _mean([e["pseudo_labels"]["overall"]["pseudo_labels"] for e in entries]),
                        "vehicle_precision": _mean([v["precision"] for v in vehicle]),
                        "vehicle_recall": _mean([v["recall"] for v in vehicle]),

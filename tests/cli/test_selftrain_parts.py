@@ -128,14 +128,28 @@ def test_diagnostics_summary_averages_seeds_and_skips_undefined_figures():
 
     def run(ghost, precision, recall, n, objects):
         quality = {"precision": precision, "recall": recall, "recall_moderate": recall}
+        scores = {"detections": 9, "max": 0.2 + n / 10, "median": 0.1, "above": {"0.3": n, "0.5": 0}}
         return {"background_ghost_share": ghost, "background_boxes": {"vehicle": quality},
-                "rounds": [{"round": 1, "pseudo_labels": {"overall": {"pseudo_labels": n}, "vehicle": quality},
+                "rounds": [{"round": 1, "teacher_scores": scores,
+                            "pseudo_labels": {"overall": {"pseudo_labels": n}, "vehicle": quality},
                             "objects_per_image": {"all": {"mean": objects}, "vehicle": {"mean": objects / 2}}}]}
 
     summary = summary_over_seeds([run(0.02, None, 0.0, 0, 30.0), run(0.04, 0.5, 0.2, 4, 20.0)])
     assert summary["background_ghost_share"] == pytest.approx(0.03)
     assert summary["background_boxes_vehicle_precision"] == 0.5  # the seed without pseudo-labels has none
     (r1,) = summary["rounds"]
-    assert r1 == {"round": 1, "seeds": 2, "pseudo_labels": 2.0, "vehicle_precision": 0.5,
+    assert r1 == {"round": 1, "seeds": 2, "teacher_max_score": pytest.approx(0.4),
+                  "teacher_detections_above": {"0.3": 2.0, "0.5": 0.0}, "pseudo_labels": 2.0, "vehicle_precision": 0.5,
                   "vehicle_recall": pytest.approx(0.1), "vehicle_recall_moderate": pytest.approx(0.1),
                   "objects_per_image": 25.0, "vehicles_per_image": 12.5}
+
+
+def test_teacher_scores_count_detections_above_each_level(tmp_path):
+    from sgv3d_cli.selftrain_diagnostics import teacher_scores
+
+    line = "Car 0 0 0 10 10 50 40 1.5 1.8 4.2 1 1.5 20 0 {:.2f}\n"
+    (tmp_path / "000001.txt").write_text(line.format(0.95) + line.format(0.35))
+    (tmp_path / "000002.txt").write_text(line.format(0.6))
+    (tmp_path / "000003.txt").write_text("")
+    assert teacher_scores(tmp_path) == {"detections": 3, "max": 0.95, "median": 0.6,
+                                        "above": {"0.3": 3, "0.5": 2, "0.7": 1, "0.9": 1}}
