@@ -225,6 +225,31 @@ def diagnostics_table(summary: dict) -> str:
     return "\n".join(lines)
 
 
+def results_markdown(result: dict) -> str:
+    """The results file as Markdown tables: methods (mean, 95 % CI, per seed), rounds, the
+    paired differences and the diagnostics."""
+    def ci(e, key="ci95"):
+        return f"[{e[key][0]:.1f}, {e[key][1]:.1f}]"
+
+    methods = [("baseline", "BEVHeight baseline (BSM off)"), ("bsm", "+ BSM (round 0, the teacher)"),
+               ("bsm_ssdg", f"+ BSM + SSDG ({len(result['rounds']) - 1} rounds)"),
+               ("homologous", "homologous reference (trained on the new camera)")]
+    lines = ["| method | Vehicle AP3D [95 % CI] | per seed | Pedestrian | Cyclist |", "| --- | --- | --- | --- | --- |"]
+    for key, name in methods:
+        e = result[key]
+        seeds = " / ".join(f"{s['vehicle_ap3d_moderate']:.1f}" for s in e["per_seed"])
+        lines.append(f"| {name} | **{e['vehicle_ap3d_moderate']:.2f}** {ci(e)} | {seeds} | "
+                     f"{e['pedestrian_ap3d_moderate']:.2f} | {e['cyclist_ap3d_moderate']:.2f} |")
+    lines += ["", "| round | model | Vehicle AP3D [95 % CI] | per seed |", "| --- | --- | --- | --- |"]
+    for r in result["rounds"]:
+        seeds = " / ".join(f"{s['vehicle_ap3d_moderate']:.1f}" for s in r["per_seed"])
+        lines.append(f"| {r['round']} | {r['model']} | {r['vehicle_ap3d_moderate']:.2f} {ci(r)} | {seeds} |")
+    lines += ["", "| difference (Vehicle AP3D) | mean [95 % CI] |", "| --- | --- |"]
+    for name, d in result["differences"].items():
+        lines.append(f"| {name} | {d['mean']:+.2f} [{d['ci95'][0]:+.1f}, {d['ci95'][1]:+.1f}] |")
+    return "\n".join(lines + ["", diagnostics_table(result["diagnostics"]["mean_over_seeds"])])
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     add_run_options(parser)
@@ -256,15 +281,7 @@ def main(argv=None) -> None:
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps(result, indent=2) + "\n")
     write_figures(args, shards, result["rounds"])
-    print(f"{'method':<12}{'vehicle [95 % CI]':>26}{'pedestrian':>12}{'cyclist':>10}")
-    for m in ("baseline", "bsm", "bsm_ssdg", "homologous"):
-        r = result[m]
-        ci = f"[{r['ci95'][0]:.1f}, {r['ci95'][1]:.1f}]"
-        print(f"{m:<12}{r['vehicle_ap3d_moderate']:10.2f} {ci:>15}{r['pedestrian_ap3d_moderate']:12.2f}"
-              f"{r['cyclist_ap3d_moderate']:10.2f}")
-    for name, d in result["differences"].items():
-        print(f"{name:<24} vehicle {d['mean']:+.2f} [{d['ci95'][0]:+.1f}, {d['ci95'][1]:+.1f}]")
-    print(diagnostics_table(result["diagnostics"]["mean_over_seeds"]))
+    print(results_markdown(result))
     print(f"wrote {args.json} in {result['seconds']:.0f} s")
 
 

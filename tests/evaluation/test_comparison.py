@@ -126,3 +126,8 @@ def test_the_benchmark_writes_this_layout_from_its_prediction_folders(tmp_path, 
     assert result["val_frames"] == N_FRAMES and result["seeds"] == [0, 1] and len(result["rounds"]) == 3
     assert result["homologous"]["vehicle_ap3d_moderate"] > result["baseline"]["vehicle_ap3d_moderate"]
     assert result["differences"]["bsm_minus_baseline"]["mean"] > 0
+    table = bench.results_markdown({**result, "diagnostics": {"mean_over_seeds": {
+        "background_ghost_share": 0.01, "background_boxes_vehicle_precision": None,
+        "background_boxes_vehicle_recall": 0.1, "rounds": []}}})
+    assert "| BEVHeight baseline (BSM off) | **" in table and "| bsm_minus_baseline | +" in table
+    assert "ghost share 0.0100" in table
