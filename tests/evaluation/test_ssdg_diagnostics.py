@@ -235,6 +235,7 @@ def test_round_diagnostics_of_a_run_folder(world, tmp_path):
     for k, n in ((1, 2), (2, 3)):
         write_shard_set(run / f"round-{k}" / "composed",
                         [roadside_sample(f"c{k}-{i}", kind="composed", categories=("car",) * n) for i in range(4)])
+        (run / f"round-{k}" / "predictions").mkdir()  # the teacher's KITTI files: none detected here
     (run / "round-10").mkdir()
     assert student_rounds(run) == [1, 2, 10]
     (run / "round-10").rmdir()
@@ -250,3 +251,5 @@ def test_round_diagnostics_of_a_run_folder(world, tmp_path):
     assert second["vehicle"]["pseudo_labels"] == 0 and second["vehicle"]["recall"] == 0.0
     assert second["pedestrian"]["recall"] == 1.0
     assert [r["objects_per_image"]["vehicle"]["mean"] for r in out["rounds"]] == [2.0, 3.0]
+    assert all(r["teacher_scores"] == {"detections": 0, "max": None, "median": None,
+                                       "above": {"0.3": 0, "0.5": 0, "0.7": 0, "0.9": 0}} for r in out["rounds"])
