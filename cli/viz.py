@@ -12,24 +12,28 @@ EVAL_CLASSES = ("Car", "Pedestrian", "Cyclist")
 
 
 def draw_ap_per_round(table: list[dict], size=(720, 420)) -> np.ndarray:
-    """(H, W, 3) BGR line chart of AP3D per round and class (linear axes, 0-100).
+    """(H, W, 3) BGR line chart of AP3D per round and class (linear axes).
 
     ``table``: one row per round, ``{"round": k, class: AP, ...}``; a row may also hold
-    ``f"{class}_ci95": [lo, hi]``, drawn as an interval bar at that point."""
+    ``f"{class}_ci95": [lo, hi]``, drawn as an interval bar at that point. The AP axis ends at
+    the first of 5, 10, 20, 50, 100 above every value (intervals included) by 10 %."""
     w, h = size
     left, right, top, bottom = 60, 150, 30, 50
     img = np.full((h, w, 3), 255, np.uint8)
     cv2.rectangle(img, (left, top), (w - right, h - bottom), (0, 0, 0), 1)
     rounds = [r["round"] for r in table]
     span = max(max(rounds), 1)
+    values = [v for r in table for c in EVAL_CLASSES for v in [r.get(c, np.nan), *r.get(f"{c}_ci95", [])]]
+    highest = max([v for v in values if np.isfinite(v)], default=0.0)
+    ap_max = next(m for m in (5, 10, 20, 50, 100) if highest * 1.1 <= m or m == 100)
 
     def px(k, ap):
-        return (int(left + k / span * (w - left - right)), int(h - bottom - ap / 100 * (h - top - bottom)))
+        return (int(left + k / span * (w - left - right)), int(h - bottom - ap / ap_max * (h - top - bottom)))
 
-    for ap in range(0, 101, 20):
+    for ap in np.linspace(0, ap_max, 6):
         _, y = px(0, ap)
         cv2.line(img, (left - 4, y), (w - right, y), (225, 225, 225), 1)
-        cv2.putText(img, str(ap), (20, y + 4), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (0, 0, 0), 1, cv2.LINE_AA)
+        cv2.putText(img, f"{ap:g}", (20, y + 4), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (0, 0, 0), 1, cv2.LINE_AA)
     for k in rounds:
         x, _ = px(k, 0)
         cv2.putText(img, str(k), (x - 4, h - bottom + 18), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 0, 0), 1, cv2.LINE_AA)

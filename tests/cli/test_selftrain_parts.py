@@ -153,3 +153,11 @@ def test_teacher_scores_count_detections_above_each_level(tmp_path):
     (tmp_path / "000003.txt").write_text("")
     assert teacher_scores(tmp_path) == {"detections": 3, "max": 0.95, "median": 0.6,
                                         "above": {"0.3": 3, "0.5": 2, "0.7": 1, "0.9": 1}}
+
+
+def test_ap_axis_fits_small_values():
+    img = draw_ap_per_round([{"round": 0, "Car": 2.5, "Pedestrian": 0.0, "Cyclist": 0.0},
+                             {"round": 1, "Car": 2.5, "Pedestrian": 0.0, "Cyclist": 0.0}])
+    red = (img[..., 2] > 150) & (img[..., 0] < 80) & (img[..., 1] < 80)
+    ys = np.nonzero(red[:, 60:570])[0]
+    assert abs(np.median(ys) - (370 - 0.5 * 340)) <= 3  # 2.5 on a 0-5 axis: half way up
