@@ -277,12 +277,12 @@ def main(argv=None) -> None:
                                            shards)
     result.update(per_seed_steps=dict(zip(map(str, args.seeds), per_seed)),
                   commands=["python bench/heterologous.py " + " ".join(sys.argv[1:] if argv is None else argv)],
-                  seconds=round(time.monotonic() - start, 1))
+                  seconds_this_invocation=round(time.monotonic() - start, 1))
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps(result, indent=2) + "\n")
     write_figures(args, shards, result["rounds"])
     print(results_markdown(result))
-    print(f"wrote {args.json} in {result['seconds']:.0f} s")
+    print(f"wrote {args.json} in {result['seconds_this_invocation']:.0f} s")
 
 
 if __name__ == "__main__":

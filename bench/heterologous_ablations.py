@@ -230,11 +230,11 @@ def main(argv=None) -> None:
                              "when bench/heterologous.py has finished (finished variants are kept)")
     result = scored(args, shards, pieces)
     result.update(commands=["python bench/heterologous_ablations.py " + " ".join(own_argv)],
-                  seconds=round(time.monotonic() - start, 1))
+                  seconds_this_invocation=round(time.monotonic() - start, 1))
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps(result, indent=2) + "\n")
     print(markdown_tables(result))
-    print(f"wrote {args.json} in {result['seconds']:.0f} s")
+    print(f"wrote {args.json} in {result['seconds_this_invocation']:.0f} s")
 
 
 if __name__ == "__main__":
