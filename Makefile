@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install test demo bench bench-generalization clean
+.PHONY: install test demo bench bench-generalization bench-ablations clean
 
 install: $(STAMP)
 
@@ -25,7 +25,10 @@ bench: install
 	$(BIN)/python bench/run_all.py
 
 bench-generalization: install
-	$(BIN)/python bench/heterologous.py
+	OMP_NUM_THREADS=1 $(BIN)/python bench/heterologous.py
+
+bench-ablations: install  # after bench-generalization: it reuses that run's models
+	OMP_NUM_THREADS=1 $(BIN)/python bench/heterologous_ablations.py
 
 clean:
 	rm -rf $(VENV) build *.egg-info

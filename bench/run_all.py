@@ -10,7 +10,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-SKIP = {"run_all.py", "heterologous.py", "gpu_check.py"}  # gpu_check: its own command on a GPU machine
+SKIP = {"run_all.py", "heterologous.py", "heterologous_ablations.py",  # make bench-generalization, bench-ablations
+        "gpu_check.py"}  # gpu_check: its own command on a GPU machine
 
 
 def main() -> int:
