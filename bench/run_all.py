@@ -1,7 +1,7 @@
 """`make bench`: run every speed benchmark in this folder, one after the other.
 
-The generalisation benchmark (`heterologous.py`, hours on a CPU) has its own target,
-`make bench-generalization`. Each benchmark prints its side-by-side ratios; copy them
+The generalisation benchmark (`heterologous.py`, hours on a CPU) and its ablations have
+their own targets, `make bench-generalization` and `make bench-ablations`. Each benchmark prints its side-by-side ratios; copy them
 into docs/benchmarks.md with the machine they ran on.
 """
 from __future__ import annotations
