@@ -33,6 +33,7 @@ sys.path.insert(0, str(ROOT))
 from sgv3d_det.data.shards import ShardReader  # noqa: E402
 from sgv3d_det.model.detector import Detector  # noqa: E402
 from sgv3d_det.predict import predict_shards  # noqa: E402
+from sgv3d_det.config import without_pose_augment  # noqa: E402
 from sgv3d_det.presets import tiny  # noqa: E402
 from sgv3d_det.train.checkpoint import last_checkpoint  # noqa: E402
 from sgv3d_det.train.loop import train  # noqa: E402
@@ -137,6 +138,7 @@ def main() -> None:
     ap.add_argument("--seg-weight", type=float, help="segmentation loss weight (default: the preset's)")
     ap.add_argument("--seg-scales", type=int, choices=[1, 2], help="default: the preset's")
     ap.add_argument("--no-pose-aug", action="store_true", help="switch the camera-pose/brightness augmentation off")
+    ap.add_argument("--bsm-rule", choices=["predicted", "teacher_forced"], help="default: the preset's (predicted)")
     ap.add_argument("--score-threshold", type=float, default=0.1)
     ap.add_argument("--checkpoint", help="score this checkpoint on --shards instead of training")
     args = ap.parse_args()
@@ -145,10 +147,10 @@ def main() -> None:
     shards = [Path(s) for s in args.shards] if args.shards else [make_data(args.data, out, args.frames)]
     cfg = tiny()
     bsm = {k: v for k, v in dict(seg_loss=args.seg_loss, seg_loss_weight=args.seg_weight,
-                                 seg_scales=args.seg_scales).items() if v is not None}
+                                 seg_scales=args.seg_scales, rule=args.bsm_rule).items() if v is not None}
     cfg = replace(cfg, train=replace(cfg.train, epochs=args.epochs, seed=args.seed), bsm=replace(cfg.bsm, enabled=not args.no_bsm, **bsm))
     if args.no_pose_aug:
-        cfg = replace(cfg, augment=replace(cfg.augment, pose=replace(cfg.augment.pose, p=0.0, brightness_p=0.0)))
+        cfg = without_pose_augment(cfg)
     t0 = time.perf_counter()
     result = None if args.checkpoint else train(shards, out / "run", cfg, overwrite=True, progress=True)
     train_s = time.perf_counter() - t0
@@ -169,7 +171,7 @@ def main() -> None:
     ap_bev, num_gt = score_car_bev(samples, gt, cfg.bev)
     summary = {"car_bev_ap_r40_iou0.5": round(ap_bev, 2), "num_gt": num_gt, "images": len(samples),
                **sgv3d_eval(checkpoint, shards, out),
-               "bsm_config": {k: getattr(cfg.bsm, k) for k in ("seg_loss", "seg_loss_weight", "seg_scales")},
+               "bsm_config": {k: getattr(cfg.bsm, k) for k in ("seg_loss", "seg_loss_weight", "seg_scales", "rule")},
                "pose_aug": not args.no_pose_aug,
                "epochs": args.epochs, "steps": result and result.step, "train_seconds": round(train_s, 1),
                "train_images_per_second": result and round(result.images_per_second, 2),
