@@ -82,6 +82,13 @@ segmenter_option = click.option(
 
 
 
+def with_options(func, decorators: list):
+    """``func`` decorated by ``decorators`` in order, so the options show in that order in ``--help``."""
+    for decorator in reversed(decorators):
+        func = decorator(func)
+    return func
+
+
 def detector_options(func):
     """Decorate a command with the model options of `sgv3d train` and `sgv3d selftrain`:
     ``--preset`` (None: :data:`DEFAULT_PRESET`, or a resumed run's own), ``--no-bsm``,
@@ -97,9 +104,7 @@ def detector_options(func):
         click.option("--no-pose-aug", is_flag=True,
                      help="No camera-pose / brightness augmentation [default: the preset's, on]."),
     ]
-    for decorator in reversed(decorators):
-        func = decorator(func)
-    return func
+    return with_options(func, decorators)
 
 
 def backbone_weights_options(func):
@@ -113,9 +118,7 @@ def backbone_weights_options(func):
         click.option("--from-scratch", is_flag=True,
                      help="Train a preset that expects pretrained weights without them."),
     ]
-    for decorator in reversed(decorators):
-        func = decorator(func)
-    return func
+    return with_options(func, decorators)
 
 
 def job_options(func):
@@ -135,9 +138,7 @@ def job_options(func):
         quiet_option,
         json_option,
     ]
-    for decorator in reversed(decorators):
-        func = decorator(func)
-    return func
+    return with_options(func, decorators)
 
 
 def job_options_from(kwargs: dict, seed: int = 0, **overrides) -> tuple[JobOptions, bool]:
