@@ -116,20 +116,22 @@ class SelfTrainConfig:
 STUDENT_INITS = ("imagenet", "teacher")
 
 
-def detector_config(preset: str, *, epochs: int | None = None, seed: int = 0, bsm: bool = True,
+def detector_config(preset: str, *, epochs: int | None = None, seed: int | None = 0, bsm: bool = True,
                     t_fg: float | None = None, backbone_weights=None, from_scratch: bool = False,
                     pose_aug: bool = True, bsm_rule: str = "predicted") -> DetectorConfig:
     """The preset's config with the loop's overrides; ``t_fg`` and ``bsm_rule`` apply only with
     the BSM; ``backbone_weights`` / ``from_scratch`` as ``sgv3d train --backbone-weights /
     --from-scratch``; ``pose_aug=False`` switches the camera-pose augmentation (and its
-    brightness shift) off.
+    brightness shift) off; ``epochs`` / ``seed`` None keep the preset's. ``sgv3d train`` and
+    ``sgv3d selftrain`` both build their models with it.
 
     >>> cfg = detector_config("tiny", epochs=3, bsm=False, t_fg=0.4)
     >>> cfg.train.epochs, cfg.bsm.enabled, cfg.bsm.fg_threshold == detector_config("tiny").bsm.fg_threshold
     (3, False, True)
     """
     cfg = PRESETS[preset]()
-    cfg = replace(cfg, train=replace(cfg.train, seed=seed, **({} if epochs is None else {"epochs": epochs})))
+    overrides = {k: v for k, v in dict(epochs=epochs, seed=seed).items() if v is not None}
+    cfg = replace(cfg, train=replace(cfg.train, **overrides))
     if backbone_weights is not None:
         cfg = with_backbone_weights(cfg, backbone_weights)
     if from_scratch:

@@ -18,13 +18,12 @@ from sgv3d_cli.options import (
     quiet_option,
     report,
 )
+from sgv3d_cli.selftrain import detector_config
 from sgv3d_data.output_guard import check_removable
 from sgv3d_det.data.shards import ShardReader, ShardSetError
 from sgv3d_det.model.backbones.resnet import WeightsError
 from sgv3d_det.model.lift import CalibrationError
-from sgv3d_det.model.pretrained import MissingWeightsError, check_backbone_weights, from_scratch, with_backbone_weights
-from sgv3d_det.config import without_pose_augment
-from sgv3d_det.presets import PRESETS
+from sgv3d_det.model.pretrained import MissingWeightsError, check_backbone_weights
 from sgv3d_det.train.checkpoint import CheckpointError, last_checkpoint, read_checkpoint
 from sgv3d_det.train.loop import RunExistsError, train
 
@@ -39,22 +38,15 @@ SEG_LOSSES = {"cross_entropy": dict(seg_loss="cross_entropy", seg_loss_weight=1.
 
 def build_config(preset: str, epochs, seed, batch_size, lr, no_bsm: bool, fg_threshold=None, *,
                  backbone_weights=None, scratch: bool = False, seg_loss=None, pose_aug: bool = True):
-    """The preset's config with the command-line overrides applied (``backbone_weights``
-    is checked by a strict load and its sha256 recorded)."""
-    cfg = PRESETS[preset]()
-    overrides = {k: v for k, v in dict(epochs=epochs, seed=seed, batch_size=batch_size, lr=lr).items() if v is not None}
+    """The preset's config with the command-line overrides applied: the model knobs it shares
+    with ``sgv3d selftrain`` (:func:`~sgv3d_cli.selftrain.detector_config`; ``backbone_weights``
+    is checked by a strict load and its sha256 recorded), then batch size, learning rate and
+    segmentation loss."""
+    cfg = detector_config(preset, epochs=epochs, seed=seed, bsm=not no_bsm, t_fg=fg_threshold,
+                          backbone_weights=backbone_weights, from_scratch=scratch, pose_aug=pose_aug)
+    overrides = {k: v for k, v in dict(batch_size=batch_size, lr=lr).items() if v is not None}
     cfg = replace(cfg, train=replace(cfg.train, **overrides))
-    if fg_threshold is not None:
-        cfg = replace(cfg, bsm=replace(cfg.bsm, fg_threshold=fg_threshold))
-    if seg_loss is not None:
-        cfg = replace(cfg, bsm=replace(cfg.bsm, **SEG_LOSSES[seg_loss]))
-    if not pose_aug:
-        cfg = without_pose_augment(cfg)
-    if backbone_weights is not None:
-        cfg = with_backbone_weights(cfg, backbone_weights)
-    if scratch:
-        cfg = from_scratch(cfg)
-    return replace(cfg, bsm=replace(cfg.bsm, enabled=False)) if no_bsm else cfg
+    return cfg if seg_loss is None else replace(cfg, bsm=replace(cfg.bsm, **SEG_LOSSES[seg_loss]))
 
 
 @click.command("train")
