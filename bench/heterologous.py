@@ -48,8 +48,6 @@ from sgv3d_data.evaluation import load_frames
 from sgv3d_data.evaluation.comparison import heterologous_results
 
 CLASSES = {"vehicle": "Car", "pedestrian": "Pedestrian", "cyclist": "Cyclist"}
-#: The world's new camera (the held-out third scene).
-NEW_CAMERA = "scene2"
 
 
 def scores(row: dict) -> dict:
@@ -200,7 +198,8 @@ def diagnostics_of(out: Path, runs: dict, shards: dict) -> dict:
     and recall against the synthetic truth, objects per composed image and the new camera's
     background ghost share (:mod:`sgv3d_cli.selftrain_diagnostics`) of the self-training
     folders ``runs`` (``{seed: folder}``)."""
-    per_seed = {str(seed): round_diagnostics(folder, shards["homologous"], out / "world", NEW_CAMERA)
+    new_camera = WorldConfig().new_camera
+    per_seed = {str(seed): round_diagnostics(folder, shards["homologous"], out / "world", new_camera)
                 for seed, folder in runs.items()}
     return {"mean_over_seeds": summary_over_seeds(list(per_seed.values())), "per_seed": per_seed}
 

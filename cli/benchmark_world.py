@@ -45,6 +45,11 @@ class WorldConfig:
     unlabeled_share: float = 1.0
     homologous: bool = True
 
+    @property
+    def new_camera(self) -> str:
+        """Camera id of the new (held-out, last) scene."""
+        return f"scene{self.synth().scenes - 1}"
+
     def synth(self) -> SynthConfig:
         """The :class:`~sgv3d_data.synth.SynthConfig` of the rendered world."""
         width, height = (int(v) for v in self.size.lower().split("x"))

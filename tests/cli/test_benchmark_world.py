@@ -25,6 +25,7 @@ def test_small_training_sets_and_many_val_frames_from_one_render(tmp_path):
     assert _ids(shards["unlabeled"]) == [f"{2 * rendered + t:06d}" for t in range(2)]  # half of them
     assert _ids(shards["val"]) == [f"{2 * rendered + t:06d}" for t in range(10, 15)]  # the last third
     assert {s.kind for s in ShardSet(shards["unlabeled"])} == {"unlabeled"}
+    assert {s.camera_id for s in ShardSet(shards["val"])} == {config.new_camera} == {"scene2"}
     assert all(len(s.objects) == 0 for s in ShardSet(shards["unlabeled"]))
     again = benchmark_world(tmp_path, config, Steps(tmp_path / "steps.log", quiet=True))
     assert again == shards and len((tmp_path / "steps.log").read_text().splitlines()) == 5  # nothing reran
