@@ -5,7 +5,9 @@ Data (``--data synth``, the over-fit bar): ``ssdg synth W --scenes 1 --heldout-s
 --segmenter hull``; the run is then scored by ``sgv3d predict`` + ``sgv3d eval`` (Car BEV
 AP|R40 moderate, IoU 0.5, DAIR-V2X-I protocol) next to the own matcher below. ``--data
 fixtures`` uses the detector tests' own renderer (``tests/det/fixtures.py``). Variants:
-``--seg-loss``, ``--no-pose-aug``, ``--no-bsm``. Own matcher: KITTI-style AP|R40 for Car
+``--seg-loss``, ``--no-pose-aug``, ``--no-bsm``, ``--bsm-rule``, ``--regression-radius``,
+``--height-bins``. Besides AP, the summary says where AP is lost: for each scored ground
+truth, the nearest Car detection's centre distance and BEV IoU. Own matcher: KITTI-style AP|R40 for Car
 (car, van, truck, bus) with BEV rotated IoU >= 0.5 (OpenCV's rotated-rectangle
 intersection), greedy matching by score; ground truth counts when it is inside the BEV
 grid and "moderate" (2D height >= 25 px, occlusion <= 1, truncation <= 0.3), other
@@ -93,6 +95,29 @@ def score_car_bev(samples, gt_by_id, grid, iou_thr=0.5):
     return average_precision_r40(scored, num_gt), num_gt
 
 
+def localisation(samples, gt_by_id, grid) -> dict:
+    """Where AP is lost: for every scored Car ground truth (as :func:`score_car_bev` counts
+    them), the nearest Car detection's BEV centre distance (m) and rotated BEV IoU."""
+    dist, ious = [], []
+    for s in samples:
+        gt_boxes, gt_cats, moderate = gt_by_id[s.sample_id]
+        pred = s.prediction
+        car = np.array([c in CAR for c in pred.categories], bool)
+        for g, c, mod in zip(gt_boxes, gt_cats, moderate):
+            if c not in CAR or not mod or not (grid.x_min_m <= g[0] < grid.x_max_m and grid.y_min_m <= g[1] < grid.y_max_m):
+                continue
+            if not car.any():
+                dist.append(np.inf), ious.append(0.0)
+                continue
+            boxes = pred.boxes[car]
+            d = np.hypot(boxes[:, 0] - g[0], boxes[:, 1] - g[1])
+            dist.append(float(d.min())), ious.append(bev_iou(boxes[int(d.argmin())], g))
+    dist, ious = np.array(dist), np.array(ious)
+    return {"nearest_detection_iou_at_least_0.5": round(float((ious >= 0.5).mean()), 3),
+            "nearest_detection_centre_error_m_median": round(float(np.median(dist)), 3),
+            "nearest_detection_centre_error_m_p90": round(float(np.quantile(dist, 0.9)), 3)}
+
+
 BIN = Path(sys.executable).parent
 
 
@@ -139,6 +164,9 @@ def main() -> None:
     ap.add_argument("--seg-scales", type=int, choices=[1, 2], help="default: the preset's")
     ap.add_argument("--no-pose-aug", action="store_true", help="switch the camera-pose/brightness augmentation off")
     ap.add_argument("--bsm-rule", choices=["predicted", "teacher_forced"], help="default: the preset's (predicted)")
+    ap.add_argument("--regression-radius", type=int, help="cells around the centre with regression targets "
+                    "(default: the preset's)")
+    ap.add_argument("--height-bins", type=int, help="number of height bins over the preset's range (default: the preset's)")
     ap.add_argument("--score-threshold", type=float, default=0.1)
     ap.add_argument("--checkpoint", help="score this checkpoint on --shards instead of training")
     args = ap.parse_args()
@@ -151,6 +179,10 @@ def main() -> None:
     cfg = replace(cfg, train=replace(cfg.train, epochs=args.epochs, seed=args.seed), bsm=replace(cfg.bsm, enabled=not args.no_bsm, **bsm))
     if args.no_pose_aug:
         cfg = without_pose_augment(cfg)
+    if args.height_bins is not None:
+        cfg = replace(cfg, height_bins=replace(cfg.height_bins, num=args.height_bins))
+    if args.regression_radius is not None:
+        cfg = replace(cfg, head=replace(cfg.head, regression_radius=args.regression_radius))
     t0 = time.perf_counter()
     result = None if args.checkpoint else train(shards, out / "run", cfg, overwrite=True, progress=True)
     train_s = time.perf_counter() - t0
@@ -170,9 +202,11 @@ def main() -> None:
     predict_s = time.perf_counter() - t1
     ap_bev, num_gt = score_car_bev(samples, gt, cfg.bev)
     summary = {"car_bev_ap_r40_iou0.5": round(ap_bev, 2), "num_gt": num_gt, "images": len(samples),
+               **localisation(samples, gt, cfg.bev),
                **sgv3d_eval(checkpoint, shards, out),
                "bsm_config": {k: getattr(cfg.bsm, k) for k in ("seg_loss", "seg_loss_weight", "seg_scales", "rule")},
-               "pose_aug": not args.no_pose_aug,
+               "pose_aug": not args.no_pose_aug, "regression_radius": cfg.head.regression_radius,
+               "height_bins": cfg.height_bins.num,
                "epochs": args.epochs, "steps": result and result.step, "train_seconds": round(train_s, 1),
                "train_images_per_second": result and round(result.images_per_second, 2),
                "predict_seconds_per_image": round(predict_s / max(1, len(samples)), 3), "bsm": not args.no_bsm,

@@ -175,6 +175,11 @@ class HeadConfig:
     """Smallest Gaussian radius (cells) of a heatmap target."""
     min_overlap: float = 0.1
     """CenterNet's overlap that sets the Gaussian radius from the box footprint."""
+    regression_radius: int = 0
+    """Cells around an object's centre cell whose regression is supervised too (each with its
+    own offset, weighted by the target Gaussian): 0 is CenterPoint's centre cell only; 1 the
+    3 x 3 cells, so a heatmap peak one cell off still decodes the object's box
+    (:mod:`sgv3d_det.data.targets`)."""
     max_detections: int = 100
     """Top-k candidates kept by decoding."""
     nms_radius_m: tuple[float, ...] = OFFICIAL_NMS_RADIUS_M

@@ -33,11 +33,21 @@ def tiny() -> DetectorConfig:
     - BEV x in [0, 83.2], y in [-38.4, 38.4] m at 0.8 m (104 x 96): the paper's range
       shortened (the BEV encoder costs as much as the backbone otherwise); measured 91.7
       against 89.1 with x up to 76.8 m and 77.2 with the full 102.4 m.
-    - 16 even height bins in [-0.5, 3.5] m, channels 96 / 48 / 48: ours, for CPU cost.
+    - 48 even height bins in [-0.5, 3.5] m (0.085 m apart): measured (with the 5 x 5
+      regression below, seeds 0 / 1: 92.4 / 89.4 against 91.1 / 73.6 with 16 bins). A bin
+      error of dh moves a lifted pixel by dh x distance / camera height along the ground:
+      with 16 bins (0.27 m apart) that is 1.8 m at 40 m from a 5.8 m camera, two BEV cells.
+      Training speed is unchanged (side by side: 0.66 against 0.65 images/s).
+    - channels 96 / 48 / 48: ours, for CPU cost.
     - BSM: T_fg 0.55 on 1 - P(background) (official), cross-entropy segmentation loss
       (measured: 86.2 against 71.9 with the official focal x 500 on two scales).
     - head: regression weight 0.5 (measured: 46.8 at 1.0), circle-NMS radii per class
-      (official, :data:`~sgv3d_det.config.OFFICIAL_NMS_RADIUS_M`).
+      (official, :data:`~sgv3d_det.config.OFFICIAL_NMS_RADIUS_M`); the regression is
+      supervised on the 5 x 5 cells around each centre (``regression_radius=2``, ours), so
+      a heatmap peak a cell or two off still decodes its object's box: measured with 48
+      bins, seeds 0 / 1: 92.4 / 89.4 against 89.6 / 89.5 with 3 x 3 cells (AP3D 87.5 / 87.9
+      against 82.8 / 82.2); with 16 bins, 91.1 / 73.6 against 86.2 / 75.7 at the centre
+      cell alone.
     - augmentation: the official camera-pose and brightness augmentation (measured: 86.2
       with it, 79.1 without); image-view scale +-3 %, rotation +-2 deg, crop jitter +-8 px;
       no flip (measured on an earlier world: it confused headings, 85.8 against 93.4).
@@ -52,11 +62,11 @@ def tiny() -> DetectorConfig:
         backbone=EfficientNetLite0Backbone(pretrained=True),
         fpn_channels=96,
         context_channels=48,
-        height_bins=HeightBins(min_m=-0.5, max_m=3.5, num=16),
+        height_bins=HeightBins(min_m=-0.5, max_m=3.5, num=48),
         bev=BevGrid(x_min_m=0.0, x_max_m=83.2, y_min_m=-38.4, y_max_m=38.4, cell_m=0.8),
         bev_channels=48,
         bsm=BsmConfig(fg_threshold=0.55, seg_loss="cross_entropy", seg_loss_weight=1.0, seg_scales=1),
-        head=HeadConfig(channels=48, regression_weight=0.5),
+        head=HeadConfig(channels=48, regression_weight=0.5, regression_radius=2),
         augment=Augment(scale_min=0.97, scale_max=1.03, rotate_deg=2.0, flip=False, crop_jitter_px=8,
                         pose=PoseAugment()),
         train=TrainConfig(epochs=60, batch_size=1, lr=1e-3, lr_reference_batch=1),

@@ -93,7 +93,8 @@ class ShardDataset(torch.utils.data.Dataset):
                                 "skipped (warned once; other rows without masks are skipped too)")
             semantic = np.full(dst_hw, -1, np.int64)
         targets = build_head_targets(row.boxes, head_labels(row.categories, cfg.head.classes), cfg.bev,
-                                     len(cfg.head.classes), cfg.head.min_radius, cfg.head.min_overlap)
+                                     len(cfg.head.classes), cfg.head.min_radius, cfg.head.min_overlap,
+                                     regression_radius=cfg.head.regression_radius)
         return {
             "image": torch.from_numpy(image).permute(2, 0, 1).float() / 255.0,  # (h, w, 3) -> (3, h, w)
             "K": torch.from_numpy(row.K).float(),

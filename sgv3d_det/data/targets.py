@@ -1,8 +1,10 @@
 """CenterPoint targets on the BEV grid and segmentation targets for the BSM.
 
-Regression channels per object (at its centre cell ``(i, j)``, ``i`` along +x)::
+Regression channels per object, at its centre cell ``(i, j)`` (``i`` along +x) and, with
+``regression_radius`` r > 0, at every cell within r cells of it (each with its own offset)::
 
-    0, 1  offset of the centre inside the cell along x and y, in cells, in [0, 1)
+    0, 1  offset of the centre from the cell's corner along x and y, in cells: in [0, 1)
+          at the centre cell, in [-r, r + 1) at a neighbour
     2     z of the geometric centre (m)
     3-5   log l, log w, log h (m)
     6, 7  sin yaw, cos yaw
@@ -14,6 +16,12 @@ i = 12 and the x offset is 0.5; decoding gives (12 + 0.5) * 0.8 = 10.0 m.
 >>> t = build_head_targets(np.array([[10.0, 0.4, 0.75, 4.2, 1.8, 1.5, 0.0]]), np.array([0]), grid, 1)
 >>> int(t.index[0]) // grid.shape[1], round(float(t.regression[0, 0]), 6)
 (12, 0.5)
+
+Why neighbours: decoding takes the box at the heatmap's peak, and a peak one cell off the
+centre (features lifted from a few image pixels are smeared over several BEV cells) would
+read an unsupervised cell. With r = 1 the 3 x 3 cells around the centre all regress the
+same box, weighted by the target Gaussian (1 at the centre), so a peak one cell off still
+decodes the object's own centre, size and heading (CenterNet's ``dense_wh`` idea).
 """
 from __future__ import annotations
 
@@ -58,10 +66,11 @@ def draw_gaussian(heatmap: np.ndarray, i: int, j: int, radius: int) -> None:
 
 @dataclass
 class HeadTargets:
-    """Targets of one sample, padded to ``max_objects``.
+    """Targets of one sample, padded to M = ``max_objects * (2 r + 1) ** 2`` supervised cells.
 
     heatmap (num_classes, Nx, Ny) float32; index (M,) int64 flat cell ``i * Ny + j``;
-    mask (M,) float32 1 for real objects; regression (M, 8) float32 (module docstring).
+    mask (M,) float32 regression weight of the cell: 1 at an object's centre, the target
+    Gaussian's value at a neighbour, 0 for padding; regression (M, 8) float32 (module docstring).
     """
 
     heatmap: np.ndarray
@@ -71,13 +80,18 @@ class HeadTargets:
 
 
 def build_head_targets(boxes: np.ndarray, labels: np.ndarray, grid: BevGrid, num_classes: int,
-                       min_radius: int = 2, min_overlap: float = 0.1, max_objects: int = 128) -> HeadTargets:
-    """Targets from boxes (N, 7) in G and labels (N,) class indices (-1 = not a head class)."""
+                       min_radius: int = 2, min_overlap: float = 0.1, max_objects: int = 128,
+                       regression_radius: int = 0) -> HeadTargets:
+    """Targets from boxes (N, 7) in G and labels (N,) class indices (-1 = not a head class).
+
+    ``regression_radius`` r: the regression is supervised at the centre cell (r = 0,
+    CenterPoint) or at every cell within r cells of it (module docstring); a cell two
+    objects claim regresses the one whose Gaussian weight is higher there (the first on a tie).
+    """
     nx, ny = grid.shape
+    r = int(regression_radius)
     heat = np.zeros((num_classes, nx, ny), np.float32)
-    index = np.zeros(max_objects, np.int64)
-    mask = np.zeros(max_objects, np.float32)
-    reg = np.zeros((max_objects, NUM_REGRESSION), np.float32)
+    claims: dict[int, tuple[float, np.ndarray]] = {}  # flat cell -> (weight, regression target)
     m = 0
     for box, label in zip(np.asarray(boxes, np.float64).reshape(-1, 7), np.asarray(labels).reshape(-1)):
         ci = (box[0] - grid.x_min_m) / grid.cell_m
@@ -87,9 +101,23 @@ def build_head_targets(boxes: np.ndarray, labels: np.ndarray, grid: BevGrid, num
             continue
         radius = max(min_radius, int(gaussian_radius(box[3] / grid.cell_m, box[4] / grid.cell_m, min_overlap)))
         draw_gaussian(heat[int(label)], i, j, radius)
-        index[m], mask[m] = i * ny + j, 1.0
-        reg[m] = [ci - i, cj - j, box[2], *np.log(box[3:6]), np.sin(box[6]), np.cos(box[6])]
+        sigma = (2 * radius + 1) / 6.0
+        rest = [box[2], *np.log(box[3:6]), np.sin(box[6]), np.cos(box[6])]
+        for di in range(-r, r + 1):
+            for dj in range(-r, r + 1):
+                a, b = i + di, j + dj
+                if not (0 <= a < nx and 0 <= b < ny):
+                    continue
+                weight = float(np.exp(-(di * di + dj * dj) / (2 * sigma * sigma)))
+                if weight > claims.get(a * ny + b, (-1.0, None))[0]:
+                    claims[a * ny + b] = (weight, np.array([ci - a, cj - b, *rest], np.float32))
         m += 1
+    size = max_objects * (2 * r + 1) ** 2
+    index = np.zeros(size, np.int64)
+    mask = np.zeros(size, np.float32)
+    reg = np.zeros((size, NUM_REGRESSION), np.float32)
+    for n, (cell, (weight, target)) in enumerate(sorted(claims.items())):
+        index[n], mask[n], reg[n] = cell, weight, target
     return HeadTargets(heat, index, mask, reg)
 
 

@@ -106,7 +106,8 @@ class CenterHead(nn.Module):
              regression: torch.Tensor) -> dict[str, torch.Tensor]:
         """Per-sample losses averaged over the batch (so DDP averaging equals a big batch).
 
-        heatmap (B, K, Nx, Ny); index (B, M); mask (B, M); regression (B, M, 8).
+        heatmap (B, K, Nx, Ny); index (B, M); mask (B, M) regression weights; regression (B, M, 8)
+        (:class:`~sgv3d_det.data.targets.HeadTargets`). The L1 is the weighted mean over cells.
         """
         heat = focal_loss(out["heatmap"], heatmap)
         pred = gather_cells(out["regression"].float(), index)  # (B, M, 8)

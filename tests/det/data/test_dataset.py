@@ -24,7 +24,7 @@ def test_item_shapes_and_targets(tmp_path):
     assert item["image"].shape == (3, 96, 160) and item["image"].dtype == torch.float32
     assert item["semantic"].shape == (96, 160) and set(item["semantic"].unique().tolist()) <= {0, 1}
     assert cfg.bev.shape == (104, 96)  # x [0, 83.2] by y [-38.4, 38.4] at 0.8 m
-    assert item["heatmap"].shape == (6, 104, 96) and item["mask"].sum() == 3
+    assert item["heatmap"].shape == (6, 104, 96) and int((item["mask"] == 1).sum()) == 3  # one centre cell each
     batch = collate([ds[0], ds[1]])
     assert batch["K"].shape == (2, 3, 3) and batch["sample_id"] == ["s0000", "s0001"]
 

@@ -96,3 +96,35 @@ def test_decoding_function_works_on_plain_head_outputs():
     dets = decode_head_outputs(heat, reg, grid, HeadConfig())
     assert dets[0].labels.tolist() == [4]
     assert torch.allclose(dets[0].boxes[0, :2], torch.tensor([5.5, 0.5])) and dets[0].boxes[0, 6] == 0
+
+
+def test_neighbour_regression_decodes_the_true_box_from_a_peak_one_cell_off():
+    cfg = HeadConfig(score_threshold=0.5)
+    box = BOXES[:1]
+    t = build_head_targets(box, LABELS[:1], GRID, len(cfg.classes), regression_radius=1)
+    assert np.count_nonzero(t.mask) == 9 and t.mask.max() == 1.0 and 0 < t.mask[t.mask > 0].min() < 1
+    nx, ny = GRID.shape
+    heat = torch.full((1, len(cfg.classes), nx, ny), -20.0)
+    reg = torch.zeros(1, 8, nx * ny)
+    for m in np.flatnonzero(t.mask):
+        reg[0, :, t.index[m]] = torch.from_numpy(t.regression[m])
+    i, j = int(box[0, 0] / GRID.cell_m), int((box[0, 1] - GRID.y_min_m) / GRID.cell_m)
+    for di, dj in ((1, 0), (0, -1), (-1, 1)):  # the peak lands on a neighbour of the centre cell
+        heat[:] = -20.0
+        heat[0, LABELS[0], i + di, j + dj] = 20.0
+        det = CenterHead(8, cfg, GRID).decode({"heatmap": heat, "regression": reg.reshape(1, 8, nx, ny)})[0]
+        np.testing.assert_allclose(det.boxes.numpy()[0, :6], box[0, :6], atol=1e-4)
+        assert abs(np.cos(float(det.boxes[0, 6]) - box[0, 6]) - 1) < 1e-6
+
+
+def test_a_cell_claimed_by_two_objects_regresses_the_one_with_the_higher_weight():
+    boxes = np.array([[10.1, 0.1, 0.75, 4.2, 1.8, 1.5, 0.0], [11.7, 0.1, 0.75, 4.2, 1.8, 1.5, 1.0]])  # 2 cells apart
+    t = build_head_targets(boxes, np.array([0, 0]), GRID, 6, regression_radius=1)
+    i0 = int(10.1 / 0.8)
+    cell = lambda i: i * GRID.shape[1] + int((0.1 - GRID.y_min_m) / 0.8)  # noqa: E731
+    rows = {int(t.index[m]): t.regression[m] for m in np.flatnonzero(t.mask)}
+    assert len(rows) == 9 + 9 - 3  # the shared column of three cells counted once
+    np.testing.assert_allclose(rows[cell(i0)][6:], [0.0, 1.0], atol=1e-6)  # own centre: yaw 0
+    np.testing.assert_allclose(rows[cell(i0 + 2)][6:], [np.sin(1.0), np.cos(1.0)], atol=1e-6)
+    # the cell between them (one cell from each centre, a tie) keeps the first claim, offset from its corner
+    assert rows[cell(i0 + 1)][0] == np.float32(10.1 / 0.8 - (i0 + 1))

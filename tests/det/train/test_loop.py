@@ -82,11 +82,14 @@ def test_two_process_ddp_matches_one_process_with_the_same_global_batch(shards, 
     for x, y in zip(*[[r for r in log if r["type"] == "step"] for log in logs]):  # same global-batch values
         for key in ("loss_total", "loss_heatmap", "loss_segmentation", "grad_norm"):
             assert x.get(key) == pytest.approx(y.get(key), rel=1e-4), key
-    # Weights: Adam divides by sqrt(v), so float-rounding differences of near-zero
-    # gradients can move single weights by up to ~lr; everything stays well inside that.
+    # Weights: Adam moves a weight by about lr per step whatever its gradient's size, so a
+    # near-zero gradient that differs by float rounding can turn a weight the other way
+    # (about 200 of the 3.2 M weights here, by up to 3 x lr after two steps); a wrong
+    # learning rate, a skipped update or unsynchronised gradients move most of them.
     lr = micro_config().train.lr
-    for key in a["model"]:
-        torch.testing.assert_close(a["model"][key], b["model"][key], atol=lr / 2, rtol=0, msg=key)
+    diffs = torch.cat([(a["model"][k].float() - b["model"][k].float()).abs().flatten() for k in a["model"]])
+    assert float((diffs > lr / 2).float().mean()) < 1e-3
+    assert float(diffs.max()) < 4 * lr
 
 
 def test_init_from_starts_training_from_a_checkpoints_weights(shards, tmp_path):
