@@ -54,8 +54,8 @@ def tiny() -> DetectorConfig:
     - training: 60 epochs, one image per step (measured: 80.1 against 78.9 with two),
       AdamW lr 1e-3 at one image per step, weight decay 1e-2 (ours).
 
-    The over-fit bar with these defaults: 86.2 Car BEV AP (seed 0; 75.7 with seed 1),
-    below the >= 90 asked (docs/benchmarks.md gives the runs).
+    The over-fit bar with these defaults: 92.4 / 89.4 / 93.0 Car BEV AP (seeds 0 / 1 / 2,
+    mean 91.6; >= 90 asked); docs/benchmarks.md gives the runs.
     """
     return DetectorConfig(
         image=ImageSize(height=352, width=640),
