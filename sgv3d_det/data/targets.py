@@ -52,16 +52,29 @@ def gaussian_radius(length_cells: float, width_cells: float, min_overlap: float)
     return float(min(r1, r2, r3))
 
 
-def draw_gaussian(heatmap: np.ndarray, i: int, j: int, radius: int) -> None:
-    """Max-paint a Gaussian (sigma = (2r + 1) / 6, peak 1) centred on cell (i, j) of (Nx, Ny)."""
+def gaussian_patch(radius: int, extent: int | None = None) -> np.ndarray:
+    """The heatmap target's Gaussian of ``radius`` (sigma = (2 radius + 1) / 6, peak 1) at the
+    cell offsets -e .. e, e = ``extent`` (default ``radius``): (2e + 1, 2e + 1) float64."""
+    e = radius if extent is None else extent
     sigma = (2 * radius + 1) / 6.0
-    di, dj = np.ogrid[-radius:radius + 1, -radius:radius + 1]
-    g = np.exp(-(di * di + dj * dj) / (2 * sigma * sigma))
-    nx, ny = heatmap.shape
-    i0, i1 = max(0, i - radius), min(nx, i + radius + 1)
-    j0, j1 = max(0, j - radius), min(ny, j + radius + 1)
-    patch = g[i0 - i + radius:i1 - i + radius, j0 - j + radius:j1 - j + radius]
-    np.maximum(heatmap[i0:i1, j0:j1], patch, out=heatmap[i0:i1, j0:j1])
+    di, dj = np.ogrid[-e:e + 1, -e:e + 1]
+    return np.exp(-(di * di + dj * dj) / (2 * sigma * sigma))
+
+
+def _window(i: int, j: int, extent: int, shape: tuple[int, int]):
+    """The cells within ``extent`` of (i, j) inside a grid of ``shape``: (grid slices, the
+    matching slices of a (2 extent + 1)-square patch centred on (i, j))."""
+    nx, ny = shape
+    i0, i1 = max(0, i - extent), min(nx, i + extent + 1)
+    j0, j1 = max(0, j - extent), min(ny, j + extent + 1)
+    return ((slice(i0, i1), slice(j0, j1)),
+            (slice(i0 - i + extent, i1 - i + extent), slice(j0 - j + extent, j1 - j + extent)))
+
+
+def draw_gaussian(heatmap: np.ndarray, i: int, j: int, radius: int) -> None:
+    """Max-paint :func:`gaussian_patch` of ``radius`` centred on cell (i, j) of (Nx, Ny)."""
+    cells, part = _window(i, j, radius, heatmap.shape)
+    np.maximum(heatmap[cells], gaussian_patch(radius)[part], out=heatmap[cells])
 
 
 @dataclass
@@ -91,7 +104,9 @@ def build_head_targets(boxes: np.ndarray, labels: np.ndarray, grid: BevGrid, num
     nx, ny = grid.shape
     r = int(regression_radius)
     heat = np.zeros((num_classes, nx, ny), np.float32)
-    claims: dict[int, tuple[float, np.ndarray]] = {}  # flat cell -> (weight, regression target)
+    weight_map = np.full((nx, ny), -1.0)  # regression weight of the object that holds each cell (-1: none)
+    target_map = np.zeros((nx, ny, NUM_REGRESSION), np.float32)
+    di, dj = np.mgrid[-r:r + 1, -r:r + 1]  # offsets of the window's cells from the centre cell
     m = 0
     for box, label in zip(np.asarray(boxes, np.float64).reshape(-1, 7), np.asarray(labels).reshape(-1)):
         ci = (box[0] - grid.x_min_m) / grid.cell_m
@@ -101,23 +116,23 @@ def build_head_targets(boxes: np.ndarray, labels: np.ndarray, grid: BevGrid, num
             continue
         radius = max(min_radius, int(gaussian_radius(box[3] / grid.cell_m, box[4] / grid.cell_m, min_overlap)))
         draw_gaussian(heat[int(label)], i, j, radius)
-        sigma = (2 * radius + 1) / 6.0
-        rest = [box[2], *np.log(box[3:6]), np.sin(box[6]), np.cos(box[6])]
-        for di in range(-r, r + 1):
-            for dj in range(-r, r + 1):
-                a, b = i + di, j + dj
-                if not (0 <= a < nx and 0 <= b < ny):
-                    continue
-                weight = float(np.exp(-(di * di + dj * dj) / (2 * sigma * sigma)))
-                if weight > claims.get(a * ny + b, (-1.0, None))[0]:
-                    claims[a * ny + b] = (weight, np.array([ci - a, cj - b, *rest], np.float32))
+        cells, part = _window(i, j, r, (nx, ny))
+        weight = gaussian_patch(radius, r)[part]
+        target = np.empty(weight.shape + (NUM_REGRESSION,), np.float32)
+        target[..., 0], target[..., 1] = ci - (i + di[part]), cj - (j + dj[part])
+        target[..., 2:] = [box[2], *np.log(box[3:6]), np.sin(box[6]), np.cos(box[6])]
+        wins = weight > weight_map[cells]
+        weight_map[cells][wins] = weight[wins]
+        target_map[cells][wins] = target[wins]
         m += 1
+    held = np.flatnonzero(weight_map.reshape(-1) >= 0)  # flat cells i * Ny + j, ascending
     size = max_objects * (2 * r + 1) ** 2
     index = np.zeros(size, np.int64)
     mask = np.zeros(size, np.float32)
     reg = np.zeros((size, NUM_REGRESSION), np.float32)
-    for n, (cell, (weight, target)) in enumerate(sorted(claims.items())):
-        index[n], mask[n], reg[n] = cell, weight, target
+    index[:len(held)] = held
+    mask[:len(held)] = weight_map.reshape(-1)[held]
+    reg[:len(held)] = target_map.reshape(-1, NUM_REGRESSION)[held]
     return HeadTargets(heat, index, mask, reg)
 
 

@@ -118,13 +118,24 @@ def test_neighbour_regression_decodes_the_true_box_from_a_peak_one_cell_off():
 
 
 def test_a_cell_claimed_by_two_objects_regresses_the_one_with_the_higher_weight():
-    boxes = np.array([[10.1, 0.1, 0.75, 4.2, 1.8, 1.5, 0.0], [11.7, 0.1, 0.75, 4.2, 1.8, 1.5, 1.0]])  # 2 cells apart
-    t = build_head_targets(boxes, np.array([0, 0]), GRID, 6, regression_radius=1)
-    i0 = int(10.1 / 0.8)
-    cell = lambda i: i * GRID.shape[1] + int((0.1 - GRID.y_min_m) / 0.8)  # noqa: E731
-    rows = {int(t.index[m]): t.regression[m] for m in np.flatnonzero(t.mask)}
-    assert len(rows) == 9 + 9 - 3  # the shared column of three cells counted once
-    np.testing.assert_allclose(rows[cell(i0)][6:], [0.0, 1.0], atol=1e-6)  # own centre: yaw 0
-    np.testing.assert_allclose(rows[cell(i0 + 2)][6:], [np.sin(1.0), np.cos(1.0)], atol=1e-6)
-    # the cell between them (one cell from each centre, a tie) keeps the first claim, offset from its corner
-    assert rows[cell(i0 + 1)][0] == np.float32(10.1 / 0.8 - (i0 + 1))
+    def rows(x_second):
+        boxes = np.array([[10.1, 0.1, 0.75, 4.2, 1.8, 1.5, 0.0], [x_second, 0.1, 0.75, 4.2, 1.8, 1.5, 1.0]])
+        t = build_head_targets(boxes, np.array([0, 0]), GRID, 6, regression_radius=1)
+        return {int(t.index[m]): (float(t.mask[m]), t.regression[m]) for m in np.flatnonzero(t.mask)}
+
+    i0, j0 = int(10.1 / 0.8), int((0.1 - GRID.y_min_m) / 0.8)
+    cell = lambda i: i * GRID.shape[1] + j0  # noqa: E731
+    # Centres one cell apart: each centre cell is the other's neighbour and keeps its own box (weight 1).
+    near = rows(10.9)
+    assert len(near) == 9 + 9 - 6
+    for i, yaw in ((i0, 0.0), (i0 + 1, 1.0)):
+        weight, target = near[cell(i)]
+        assert weight == 1.0
+        np.testing.assert_allclose(target[6:], [np.sin(yaw), np.cos(yaw)], atol=1e-6)
+    # Centres two cells apart: the cell between them is one cell from each (a tie) and keeps the
+    # first claim, its offset measured from its own corner.
+    far = rows(11.7)
+    assert len(far) == 9 + 9 - 3
+    weight, target = far[cell(i0 + 1)]
+    assert 0 < weight < 1 and target[0] == np.float32(10.1 / 0.8 - (i0 + 1))
+    np.testing.assert_allclose(target[6:], [0.0, 1.0], atol=1e-6)
