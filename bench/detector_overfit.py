@@ -37,7 +37,7 @@ from sgv3d_det.model.detector import Detector  # noqa: E402
 from sgv3d_det.predict import predict_shards  # noqa: E402
 from sgv3d_det.config import without_pose_augment  # noqa: E402
 from sgv3d_det.presets import tiny  # noqa: E402
-from sgv3d_det.train.checkpoint import last_checkpoint  # noqa: E402
+from sgv3d_det.train.checkpoint import last_checkpoint, read_checkpoint, stored_config  # noqa: E402
 from sgv3d_det.train.loop import train  # noqa: E402
 
 CAR = {"car", "van", "truck", "bus"}
@@ -70,13 +70,18 @@ def average_precision_r40(scored: list[tuple[float, bool]], num_gt: int) -> floa
     return 100 * ap / 40
 
 
+def scored_truth(gt_boxes: np.ndarray, gt_cats: list[str], moderate: np.ndarray, grid) -> np.ndarray:
+    """(N,) bool: the ground truth AP counts: Car, "moderate", centre inside the BEV grid."""
+    in_grid = (gt_boxes[:, 0] >= grid.x_min_m) & (gt_boxes[:, 0] < grid.x_max_m) & \
+              (gt_boxes[:, 1] >= grid.y_min_m) & (gt_boxes[:, 1] < grid.y_max_m)
+    return np.array([c in CAR for c in gt_cats], bool) & in_grid & moderate
+
+
 def score_car_bev(samples, gt_by_id, grid, iou_thr=0.5):
     scored, num_gt = [], 0
     for s in samples:
         gt_boxes, gt_cats, moderate = gt_by_id[s.sample_id]
-        in_grid = (gt_boxes[:, 0] >= grid.x_min_m) & (gt_boxes[:, 0] < grid.x_max_m) & \
-                  (gt_boxes[:, 1] >= grid.y_min_m) & (gt_boxes[:, 1] < grid.y_max_m)
-        care = np.array([c in CAR for c in gt_cats], bool) & in_grid & moderate
+        care = scored_truth(gt_boxes, gt_cats, moderate, grid)
         num_gt += int(care.sum())
         used = np.zeros(len(gt_boxes), bool)
         pred = s.prediction
@@ -96,22 +101,17 @@ def score_car_bev(samples, gt_by_id, grid, iou_thr=0.5):
 
 
 def localisation(samples, gt_by_id, grid) -> dict:
-    """Where AP is lost: for every scored Car ground truth (as :func:`score_car_bev` counts
-    them), the nearest Car detection's BEV centre distance (m) and rotated BEV IoU."""
+    """Where AP is lost: for every ground truth AP counts (:func:`scored_truth`), the nearest
+    Car detection's BEV centre distance (m; infinite without one) and rotated BEV IoU."""
     dist, ious = [], []
     for s in samples:
         gt_boxes, gt_cats, moderate = gt_by_id[s.sample_id]
-        pred = s.prediction
-        car = np.array([c in CAR for c in pred.categories], bool)
-        for g, c, mod in zip(gt_boxes, gt_cats, moderate):
-            if c not in CAR or not mod or not (grid.x_min_m <= g[0] < grid.x_max_m and grid.y_min_m <= g[1] < grid.y_max_m):
-                continue
-            if not car.any():
-                dist.append(np.inf), ious.append(0.0)
-                continue
-            boxes = pred.boxes[car]
-            d = np.hypot(boxes[:, 0] - g[0], boxes[:, 1] - g[1])
-            dist.append(float(d.min())), ious.append(bev_iou(boxes[int(d.argmin())], g))
+        cars = s.prediction.boxes[np.array([c in CAR for c in s.prediction.categories], bool)]
+        for g in gt_boxes[scored_truth(gt_boxes, gt_cats, moderate, grid)]:
+            d = np.hypot(cars[:, 0] - g[0], cars[:, 1] - g[1])
+            nearest = int(d.argmin()) if len(d) else None
+            dist.append(np.inf if nearest is None else float(d[nearest]))
+            ious.append(0.0 if nearest is None else bev_iou(cars[nearest], g))
     dist, ious = np.array(dist), np.array(ious)
     return {"nearest_detection_iou_at_least_0.5": round(float((ious >= 0.5).mean()), 3),
             "nearest_detection_centre_error_m_median": round(float(np.median(dist)), 3),
@@ -143,7 +143,8 @@ def sgv3d_eval(checkpoint: Path, shards: list[Path], out: Path) -> dict:
     pred, result = out / "pred", out / "eval.json"
     subprocess.run([str(BIN / "sgv3d"), "predict", str(checkpoint), str(shards[0]), str(pred), "--overwrite",
                     "--quiet"], check=True)
-    subprocess.run([str(BIN / "sgv3d"), "eval", "--gt", str(shards[0]), "--pred", str(pred), "--out", str(result)],
+    subprocess.run([str(BIN / "sgv3d"), "eval", "--gt", str(shards[0]), "--pred", str(pred), "--out", str(result),
+                    "--overwrite"],
                    check=True, stdout=subprocess.DEVNULL)
     scores = json.loads(result.read_text())
     return {f"sgv3d_eval_car_{m.lower()}_moderate": round(float(scores[m]["Car"]["loose"]["moderate"]), 2)
@@ -188,6 +189,7 @@ def main() -> None:
     train_s = time.perf_counter() - t0
     checkpoint = args.checkpoint or last_checkpoint(out / "run")
     model = Detector.from_checkpoint(checkpoint)
+    cfg = stored_config(read_checkpoint(checkpoint), checkpoint)  # what was scored (the run's or --checkpoint's)
     reader = ShardReader(shards)
     gt = {}
     for n in range(len(reader)):
@@ -204,12 +206,13 @@ def main() -> None:
     summary = {"car_bev_ap_r40_iou0.5": round(ap_bev, 2), "num_gt": num_gt, "images": len(samples),
                **localisation(samples, gt, cfg.bev),
                **sgv3d_eval(checkpoint, shards, out),
+               "bsm": cfg.bsm.enabled,
                "bsm_config": {k: getattr(cfg.bsm, k) for k in ("seg_loss", "seg_loss_weight", "seg_scales", "rule")},
-               "pose_aug": not args.no_pose_aug, "regression_radius": cfg.head.regression_radius,
-               "height_bins": cfg.height_bins.num,
-               "epochs": args.epochs, "steps": result and result.step, "train_seconds": round(train_s, 1),
+               "pose_aug": cfg.augment.pose.p > 0, "regression_radius": cfg.head.regression_radius,
+               "height_bins": cfg.height_bins.num, "seed": cfg.train.seed,
+               "epochs": cfg.train.epochs, "steps": result and result.step, "train_seconds": round(train_s, 1),
                "train_images_per_second": result and round(result.images_per_second, 2),
-               "predict_seconds_per_image": round(predict_s / max(1, len(samples)), 3), "bsm": not args.no_bsm,
+               "predict_seconds_per_image": round(predict_s / max(1, len(samples)), 3),
                "shards": [str(s) for s in shards]}
     print(json.dumps(summary, indent=2))
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
