@@ -10,7 +10,11 @@
 4. The export checks itself: onnxruntime and PyTorch run a batch of two random cameras
    (:func:`random_camera`) and random images; each output's largest difference must be
    within ``atol + rtol * max |torch output|``. Only then is the file renamed into place; otherwise
-   ExportCheckError and no file.
+   ExportCheckError and no file. The check's session runs on one thread: onnxruntime's
+   multi-threaded scatter-add (the voxel pooling) sums in a varying order: for the test
+   suite's tiny model (48 height bins) the check's largest heatmap difference ranged from
+   0.0002 to 0.04 over repeated runs of the same export, beyond the tolerance in half of
+   them; on one thread the session repeats itself exactly.
 """
 from __future__ import annotations
 
@@ -182,7 +186,9 @@ def export_onnx(model, path, *, image_size: ImageSize | None = None, opset: int 
     rng = np.random.default_rng(seed)
     example = random_inputs(rng, size, 2)  # batch 2: torch.export would specialise a batch of 1
     proto = to_onnx_proto(graph, example, opset)
-    session = ort.InferenceSession(proto.SerializeToString(), providers=["CPUExecutionProvider"])
+    options = ort.SessionOptions()
+    options.intra_op_num_threads = 1  # a fixed summation order (module docstring, step 4)
+    session = ort.InferenceSession(proto.SerializeToString(), options, providers=["CPUExecutionProvider"])
     atol, rtol = tolerance
     diffs, ok = compare_outputs(graph, session, random_inputs(rng, size, 2), atol, rtol)
     if not ok:
