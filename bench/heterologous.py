@@ -162,12 +162,16 @@ def add_run_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, default=Path("bench_out/heterologous"))
 
 
+def world_config_of(args) -> WorldConfig:
+    """The benchmark world that ``args`` describe."""
+    return WorldConfig(frames=args.frames, val_frames=args.val_frames, size=args.size,
+                       frame_interval=args.frame_interval, unlabeled_share=args.unlabeled_share)
+
+
 def world_of(args) -> dict[str, Path]:
     """The world and shard sets of ``args`` (made once; later calls reuse them)."""
     args.out.mkdir(parents=True, exist_ok=True)
-    config = WorldConfig(frames=args.frames, val_frames=args.val_frames, size=args.size,
-                         frame_interval=args.frame_interval, unlabeled_share=args.unlabeled_share)
-    return benchmark_world(args.out, config, Steps(args.out / "steps.log", quiet=True))
+    return benchmark_world(args.out, world_config_of(args), Steps(args.out / "steps.log", quiet=True))
 
 
 def epochs_of(args) -> dict:
@@ -193,13 +197,13 @@ def settings_of(args) -> dict:
             "preset": args.preset, "unlabeled_share": args.unlabeled_share, **ssdg_options_of(args)}
 
 
-def diagnostics_of(out: Path, runs: dict, shards: dict) -> dict:
+def diagnostics_of(args, runs: dict, shards: dict) -> dict:
     """Why, not only how much: per seed and averaged over seeds, the pseudo-labels' precision
     and recall against the synthetic truth, objects per composed image and the new camera's
     background ghost share (:mod:`sgv3d_cli.selftrain_diagnostics`) of the self-training
-    folders ``runs`` (``{seed: folder}``)."""
-    new_camera = WorldConfig().new_camera
-    per_seed = {str(seed): round_diagnostics(folder, shards["homologous"], out / "world", new_camera)
+    folders ``runs`` (``{seed: folder}``) in the world of ``args``."""
+    new_camera = world_config_of(args).new_camera
+    per_seed = {str(seed): round_diagnostics(folder, shards["homologous"], args.out / "world", new_camera)
                 for seed, folder in runs.items()}
     return {"mean_over_seeds": summary_over_seeds(list(per_seed.values())), "per_seed": per_seed}
 
@@ -272,7 +276,7 @@ def main(argv=None) -> None:
                     for seed in args.seeds]
     settings = {**settings_of(args), "rounds": args.rounds}
     result = results_with_intervals(args, shards, settings)
-    result["diagnostics"] = diagnostics_of(args.out, {s: args.out / f"seed{s}" / "bsm_ssdg" for s in args.seeds},
+    result["diagnostics"] = diagnostics_of(args, {s: args.out / f"seed{s}" / "bsm_ssdg" for s in args.seeds},
                                            shards)
     result.update(per_seed_steps=dict(zip(map(str, args.seeds), per_seed)),
                   commands=["python bench/heterologous.py " + " ".join(sys.argv[1:] if argv is None else argv)],

@@ -137,7 +137,7 @@ def scored(args, shards: dict, pieces: list) -> dict:
            "reference": {f"round_{k}": method_entry(c, resampling) for k, c in ref_counts.items()}, "ablations": {}}
     if "homologous" in shards:  # the synthetic truth of the unlabelled frames
         out["reference"]["diagnostics"] = diagnostics_of(
-            args.out, {seed: reference(seed) for seed in args.seeds}, shards)["mean_over_seeds"]
+            args, {seed: reference(seed) for seed in args.seeds}, shards)["mean_over_seeds"]
     for ablation in dict.fromkeys(a for a, _ in pieces):
         ref_label, variants = ABLATIONS[ablation]
         entry = {"reference": ref_label, "variants": {}}
@@ -158,7 +158,7 @@ def scored(args, shards: dict, pieces: list) -> dict:
                                           "own_teacher": first == 0, **rounds}
             if "homologous" in shards:  # the synthetic truth of the unlabelled frames
                 entry["variants"][variant]["diagnostics"] = diagnostics_of(
-                    args.out, {seed: folder(seed) for seed in args.seeds}, shards)["mean_over_seeds"]
+                    args, {seed: folder(seed) for seed in args.seeds}, shards)["mean_over_seeds"]
         out["ablations"][ablation] = entry
     return out
 
