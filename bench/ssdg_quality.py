@@ -18,7 +18,19 @@ The world is ``ssdg synth --scenes 3 --frames 30 --size 640x360 --seed 5`` by de
 
     nice .venv/bin/python bench/ssdg_quality.py [--size 640x360] [--frames 30] [--seed 5] [--images DIR]
 
-``--images DIR`` also writes the two pictures of docs/ssdg.md.
+``--images DIR`` also writes the pictures of docs/ssdg.md.
+
+5. placement (``--placement source`` against the default ``traffic``) on the world and
+   steps a user runs (``ssdg synth W --scenes 3 --frames 36 --size 640x360 --seed 0
+   --frame-interval 10``, imports, ``extract-bg`` of each, ``segment --segmenter bgdiff``,
+   ``rectify --height-mode ray``, ``compose --t-iou 0.25``), scored against every frame of
+   the new camera (:mod:`sgv3d_data.evaluation.placement_truth`): objects on the true
+   traffic area of their group, vehicles within 20 deg of the local traffic direction,
+   objects inside the BEV grid, objects over nearer scenery, objects per image, class
+   mix, share per source camera; and the label-corner error of relocated objects against
+   a true render of the world turned about the camera's vertical. ``--results FILE``
+   writes these figures as JSON (docs/results/ssdg_placement.json); ``--only placement``
+   runs only this part.
 """
 from __future__ import annotations
 
@@ -43,8 +55,15 @@ from sgv3d_data.pipeline.overlap import box_iou, footprints_overlap
 from sgv3d_data.pipeline.rectify import rectify_arrays
 from sgv3d_data.pipeline.segment import segment_arrays
 from sgv3d_data.pipeline.segmenters import create_segmenter
+from sgv3d_data.shards import METADATA_COLUMNS
 from sgv3d_data.shards.reader import ShardSet
-from sgv3d_data.synth import SceneRenderer, SynthConfig, generate, make_scene
+from sgv3d_data.evaluation.placement_truth import heading_error_deg, inside_grid, on_traffic_area, over_nearer_scenery
+from sgv3d_data.geometry.boxes import rotation_z
+from sgv3d_data.pipeline.relocate import relocate
+from sgv3d_data.pipeline.traffic_map import GROUPS, group_index, load_traffic_map, traffic_map_path
+from sgv3d_data.synth import SceneRenderer, SynthConfig, TrafficConfig, View, generate, make_scene
+from sgv3d_data.synth.traffic import build_paths
+from sgv3d_data.synth.writer import scene_of
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the repository root, for the test helpers
 from tests.pipeline.synth_frames import frame_sample, moved_view, turned_view  # noqa: E402
@@ -253,16 +272,182 @@ def write_background_picture(path: Path, images: dict[str, np.ndarray]):
     print(f"  wrote {path} (upper half of the new camera's background: masked median | filled | truth)")
 
 
+PLACEMENT_WORLD = SynthConfig(scenes=3, frames=36, width=640, height=360, seed=0, image_format="jpeg",
+                              traffic=TrafficConfig(frame_interval_s=10.0))
+
+
+def placement_rows(rows) -> dict:
+    """Figures of a list of ``(boxes (N, 7), categories, instance (H, W), camera, origins)`` in the new scene."""
+    scene = scene_of(PLACEMENT_WORLD, 2)
+    paths = build_paths(scene.layout)
+    bg = SceneRenderer(scene).background
+    scenery = np.where(~bg.ground & np.isfinite(bg.depth), bg.depth, np.inf)
+    on_area, heading_ok, grid, scenery_hits, per_image, groups, origins = [], [], [], [], [], [], []
+    for boxes, categories, instance, camera, origin in rows:
+        g = group_index(categories)
+        keep = g >= 0
+        boxes, categories, g = boxes[keep], [c for c, k in zip(categories, keep) if k], g[keep]
+        ids = np.flatnonzero(keep) + 1
+        on_area += on_traffic_area(paths, boxes, categories).tolist()
+        heading_ok += (heading_error_deg(paths, boxes[g == 0]) <= 20.0).tolist()
+        grid += inside_grid(boxes).tolist()
+        relabelled = np.where(np.isin(instance, ids), np.searchsorted(ids, instance) + 1, 0)
+        scenery_hits += over_nearer_scenery(relabelled, boxes, camera, scenery).tolist()
+        per_image.append(len(boxes))
+        groups += g.tolist()
+        origins += [o for o, k in zip(origin, keep) if k]
+    groups = np.array(groups)
+    return {"images": len(rows), "objects": int(len(groups)),
+            "on_traffic_area": float(np.mean(on_area)), "vehicles_with_traffic_20deg": float(np.mean(heading_ok)),
+            "inside_bev_grid": float(np.mean(grid)), "over_nearer_scenery": float(np.mean(scenery_hits)),
+            "objects_per_image": float(np.mean(per_image)),
+            "class_mix": {name: float(np.mean(groups == k)) for k, name in enumerate(GROUPS)},
+            "origins": origins}
+
+
+def relocation_error(width: int, height: int, frames: int = 12) -> dict:
+    """Label-corner error (px) and mask IoU of objects turned by :func:`relocate` against a true render.
+
+    The truth: the same frame rendered by the camera turned by -theta about the vertical
+    through its centre, which sees the world as the camera sees it turned by theta.
+    """
+    scene = make_scene(0, domain="source", seed=0, width=width, height=height, frames=frames)
+    ren, cam = SceneRenderer(scene), scene.view.camera
+    rng = np.random.default_rng(0)
+    errors, ious = [], []
+    for t in range(frames):
+        frame = ren.render(t)
+        theta = float(np.deg2rad(rng.uniform(-30.0, 30.0)))
+        turn = np.eye(4)
+        turn[:3, :3] = rotation_z(theta)[0]
+        view = View(scene.view.K, scene.view.cam_from_world @ turn, width, height)
+        truth = SceneRenderer(scene, view).render(t)
+        by_track = {o.track_id: (k, o) for k, o in enumerate(truth.objects)}
+        src = frame_sample(frame, "x", "x")
+        for k, o in enumerate(frame.objects):
+            hit = by_track.get(o.track_id)
+            if o.occlusion or o.truncation or o.visible_pixels < 150 or hit is None or hit[1].occlusion \
+                    or hit[1].truncation:
+                continue
+            moved = relocate(frame.image, frame.instance == k + 1, src.objects.box2d[k], src.objects.boxes[k], cam, theta)
+            if moved is None:
+                continue
+            label_uv, _ = cam.project_ground(box_corners(moved.box[None]))
+            true_uv, _ = view.camera.project_ground(box_corners(hit[1].box[None]))
+            errors.append(float(np.abs(label_uv - true_uv).max()))
+            mine = np.zeros((height, width), bool)
+            mine[moved.rows, moved.cols] = moved.mask
+            ious.append(iou(mine, truth.instance == hit[0] + 1))
+    errors = np.array(errors)
+    return {"objects": len(errors), "median_px": float(np.median(errors)), "p90_px": float(np.percentile(errors, 90)),
+            "max_px": float(errors.max()), "mask_iou_mean": float(np.mean(ious))}
+
+
+def source_share(origins: list[str], camera_of: dict[str, str]) -> dict:
+    """Share of objects per source camera (``origin`` = ``source_sample_id#index``)."""
+    cams = [camera_of[o.rsplit("#", 1)[0]] for o in origins]
+    return {c: cams.count(c) / len(cams) for c in sorted(set(cams))} if cams else {}
+
+
+def placement_report(root: Path, images_dir: Path | None) -> dict:
+    """Paper placement against the traffic default on the check's world (see the module docstring)."""
+    world, cfg = root / "pw", PLACEMENT_WORLD
+    ssdg_run("synth", world, "--scenes", cfg.scenes, "--frames", cfg.frames, "--size", f"{cfg.width}x{cfg.height}",
+             "--seed", cfg.seed, "--frame-interval", cfg.traffic.frame_interval_s)
+    p = {name: root / f"p-{name}" for name in ("L", "U", "BGU", "BGL", "LM", "R")}
+    ssdg_run("import", world, p["L"], "--split", "train")
+    ssdg_run("import", world, p["U"], "--split", "unlabeled", "--kind", "unlabeled")
+    ssdg_run("extract-bg", p["U"], p["BGU"])
+    ssdg_run("extract-bg", p["L"], p["BGL"])
+    ssdg_run("segment", p["L"], p["LM"], "--segmenter", "bgdiff", "--backgrounds", p["BGL"])
+    ssdg_run("rectify", p["LM"], p["BGU"], p["R"], "--height-mode", "ray")
+    camera_of = {s.sample_id: s.camera_id for s in ShardSet(p["LM"]).iter_samples(columns=METADATA_COLUMNS)}
+    results = {"world": f"ssdg synth W --scenes {cfg.scenes} --frames {cfg.frames} --size {cfg.width}x{cfg.height} "
+                        f"--seed {cfg.seed} --frame-interval {cfg.traffic.frame_interval_s:g}"}
+    objects = json.loads((world / "truth" / "objects.json").read_text())
+    real = []
+    scene = scene_of(cfg, 2)
+    for fid, entry in sorted(objects.items()):
+        if entry["scene"] != "scene2":
+            continue
+        labelled = [o for o in entry["objects"] if o["label_line"]]
+        inst = decode_instance_mask((world / "truth" / "instance_mask" / f"{fid}.png").read_bytes())
+        order = np.array([o["label_line"] for o in labelled], int)
+        remap = np.zeros(max(order.max(initial=0), int(inst.max())) + 1, np.uint16)
+        remap[order] = np.arange(1, len(order) + 1)
+        real.append((np.array([o["box"] for o in labelled]).reshape(-1, 7), [o["category"] for o in labelled],
+                     remap[inst], scene.view.camera, [""] * len(labelled)))
+    results["real"] = {k: v for k, v in placement_rows(real).items() if k != "origins"}
+    tmap = load_traffic_map(traffic_map_path(p["BGU"], "scene2"))
+    results["traffic_map"] = {"per_frame": dict(zip(GROUPS, tmap.per_frame.round(3).tolist())), **tmap.provenance}
+    print(f"[placement] {results['world']}; truth: every frame of scene2 ({len(real)} frames)")
+    for placement in ("source", "traffic"):
+        out = root / f"p-composed-{placement}"
+        ssdg_run("compose", p["R"], p["BGU"], out, "--t-iou", "0.25", "--placement", placement)
+        rows = [(r.objects.boxes, list(r.objects.category), decode_instance_mask(r.instance_mask), r.camera,
+                 list(r.objects.origin)) for r in ShardSet(out)]
+        figures = placement_rows(rows)
+        figures["share_per_source_camera"] = source_share(figures.pop("origins"), camera_of)
+        results[placement] = figures
+        if images_dir is not None and placement == "traffic":
+            write_composed_picture(images_dir / "ssdg_placement.png", root / "p-composed-source", out)
+    results["relocation"] = relocation_error(cfg.width, cfg.height)
+    header = f"  {'figure':46s} {'real frames':>12s} {'source':>10s} {'traffic':>10s}"
+    print(header)
+    for key, label in (("on_traffic_area", "on the true traffic area of their group"),
+                       ("vehicles_with_traffic_20deg", "vehicles within 20 deg of the traffic"),
+                       ("inside_bev_grid", "inside the BEV grid"),
+                       ("over_nearer_scenery", "over half their pixels over nearer scenery")):
+        print(f"  {label:46s} {100 * results['real'][key]:11.1f}% {100 * results['source'][key]:9.1f}% "
+              f"{100 * results['traffic'][key]:9.1f}%")
+    print(f"  {'objects per image':46s} {results['real']['objects_per_image']:12.1f} "
+          f"{results['source']['objects_per_image']:10.1f} {results['traffic']['objects_per_image']:10.1f}")
+    for name in GROUPS:
+        print(f"  {'class mix: ' + name:46s} {100 * results['real']['class_mix'][name]:11.1f}% "
+              f"{100 * results['source']['class_mix'][name]:9.1f}% {100 * results['traffic']['class_mix'][name]:9.1f}%")
+    for placement in ("source", "traffic"):
+        share = ", ".join(f"{c} {100 * v:.1f} %" for c, v in results[placement]["share_per_source_camera"].items())
+        print(f"  share per source camera, {placement:7s}: {share}")
+    r = results["relocation"]
+    print(f"  relocated objects vs a true render of the turned world: label corner error median {r['median_px']:.3f} px, "
+          f"p90 {r['p90_px']:.3f} px, max {r['max_px']:.3f} px, mask IoU {r['mask_iou_mean']:.3f} over {r['objects']} "
+          f"objects")
+    print(f"  traffic map: {results['traffic_map']['blobs']} blobs in {results['traffic_map']['frames']} frames, "
+          f"road users per frame {results['traffic_map']['per_frame']}, {results['traffic_map']['front_pixels']} "
+          f"scenery-in-front pixels")
+    if images_dir is not None:
+        (images_dir / "ssdg_traffic_map.png").write_bytes(
+            (p["BGU"] / "_previews" / "scene2_traffic.png").read_bytes())
+        print(f"  wrote {images_dir / 'ssdg_traffic_map.png'} and {images_dir / 'ssdg_placement.png'}")
+    return results
+
+
+def write_composed_picture(path: Path, source_dir: Path, traffic_dir: Path):
+    """The first two composed images of each placement, side by side (source left, traffic right)."""
+    pairs = [[decode_rgb(r.image) for r in list(ShardSet(d))[:2]] for d in (source_dir, traffic_dir)]
+    column = [np.concatenate([np.pad(im, ((0, 4), (0, 4), (0, 0)), constant_values=255) for im in ims], axis=0)
+              for ims in pairs]
+    cv2.imwrite(str(path), cv2.cvtColor(np.concatenate(column, axis=1), cv2.COLOR_RGB2BGR))
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--size", default="640x360")
     parser.add_argument("--frames", type=int, default=30)
     parser.add_argument("--seed", type=int, default=5)
     parser.add_argument("--images", type=Path, default=None, help="write the pictures of docs/ssdg.md here")
+    parser.add_argument("--results", type=Path, default=None, help="write the placement figures here (JSON)")
+    parser.add_argument("--only", choices=["placement"], default=None, help="run only this part")
     args = parser.parse_args()
     width, height = (int(v) for v in args.size.split("x"))
     with tempfile.TemporaryDirectory(prefix="ssdg-quality-") as tmp:
         root = Path(tmp)
+        results = placement_report(root, args.images)
+        if args.results is not None:
+            args.results.write_text(json.dumps(results, indent=1, sort_keys=True) + "\n")
+            print(f"  wrote {args.results}")
+        if args.only == "placement":
+            return
         paths = make_world(root, width, height, args.frames, args.seed)
         images = background_report(paths, root)
         if args.images is not None:

@@ -15,7 +15,7 @@ from sgv3d_cli.options import (
     seed_option,
     t_iou_option,
 )
-from sgv3d_data.pipeline.compose import MAX_FEATHER_PX, ComposeConfig
+from sgv3d_data.pipeline.compose import MAX_DENSITY, MAX_FEATHER_PX, PLACEMENTS, ComposeConfig
 from sgv3d_data.pipeline.compose_step import compose_shards
 
 
@@ -24,8 +24,13 @@ from sgv3d_data.pipeline.compose_step import compose_shards
 @click.argument("backgrounds", type=click.Path(exists=True, file_okay=False, path_type=Path))
 @click.argument("out", type=click.Path(path_type=Path))
 @t_iou_option
+@click.option("--placement", type=click.Choice(PLACEMENTS), default="traffic", show_default=True,
+              help="traffic: turn instances onto the background's traffic map (from `ssdg extract-bg`); "
+                   "source: keep them where they stood relative to their own camera (the paper).")
+@click.option("--density", type=click.FloatRange(0.0, MAX_DENSITY, min_open=True), default=ComposeConfig().density, show_default=True,
+              help="With --placement traffic: objects per image relative to the road users per frame of the map.")
 @click.option("--sources-per-image", type=click.IntRange(min=1), default=3, show_default=True,
-              help="Rectified sources drawn per image (N_s).")
+              help="With --placement source: rectified sources drawn per image (N_s).")
 @images_per_background_option
 @click.option("--feather-px", type=click.IntRange(0, MAX_FEATHER_PX), default=0, show_default=True,
               help="Soft inner edge of pasted instances.")
@@ -34,19 +39,24 @@ from sgv3d_data.pipeline.compose_step import compose_shards
 @seed_option
 @job_options
 @guarded(out="out", inputs=("rectified", "backgrounds"))
-def command(rectified, backgrounds, out, t_iou, sources_per_image, images_per_background, feather_px, harmonise,
+def command(rectified, backgrounds, out, t_iou, placement, density, sources_per_image, images_per_background, feather_px, harmonise,
             image_format, seed, **kwargs):
     """Compose images from the RECTIFIED instances of each camera in BACKGROUNDS; write OUT.
 
-    Instances are accepted when their 2D IoU with every placed box is below --t-iou
-    and their BEV footprint overlaps no placed object; they are pasted far to near.
+    With --placement traffic (the default) each image's objects stand on spots of the
+    background's traffic map, as many and of the classes its own frames show (times
+    --density), each a source instance of close range and viewing angle turned about
+    the camera's vertical (labels stay exact), behind the scenery the map found in front
+    of the traffic. Instances are accepted when their 2D IoU with every placed box is
+    below --t-iou and their BEV footprint overlaps no placed object; they are pasted far
+    to near.
     Rectified rows without objects are left out (counted in the summary).
     Deterministic from --seed and each image's index.
     """
     options, json_mode = job_options_from(kwargs, seed=seed)
     config = ComposeConfig(t_iou=t_iou, sources_per_image=sources_per_image,
                            images_per_background=images_per_background, feather_px=feather_px,
-                           harmonise=harmonise, image_format=image_format)
+                           harmonise=harmonise, image_format=image_format, placement=placement, density=density)
     result, plan = compose_shards(rectified, backgrounds, out, config, options)
     summary = dict(result.summary, sources_without_objects=plan.sources_without_objects)
     if plan.sources_without_objects:

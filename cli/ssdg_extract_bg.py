@@ -8,6 +8,7 @@ import click
 from sgv3d_cli.options import guarded, job_options, job_options_from, report
 from sgv3d_data.pipeline.background import BackgroundConfig
 from sgv3d_data.pipeline.background_step import extract_backgrounds
+from sgv3d_data.pipeline.traffic_map import TrafficMapConfig
 
 
 @click.command("extract-bg")
@@ -26,19 +27,26 @@ from sgv3d_data.pipeline.background_step import extract_backgrounds
               help="Fill never-free pixels and shadows next to objects from the surrounding road.")
 @click.option("--shadow-band", type=click.FloatRange(0.0, 0.5, max_open=True), default=0.03, show_default=True,
               help="Width of the shadow band around objects, as a fraction of the image width.")
+@click.option("--traffic-map/--no-traffic-map", default=True, show_default=True,
+              help="Also map where the camera's road users stand and head (OUT/_traffic/<camera>.npz), "
+                   "which compose --placement traffic reads.")
 @job_options
 @guarded(out="out", inputs=("shards",))
-def command(shards, out, max_frames, mask_objects, dilate_px, mask_score, fill, shadow_band, **kwargs):
+def command(shards, out, max_frames, mask_objects, dilate_px, mask_score, fill, shadow_band, traffic_map, **kwargs):
     """Extract the empty background of each camera in SHARDS into the shard set OUT.
 
     Each background is the per-pixel temporal median of up to --max-frames frames;
     with --mask-objects, pixels inside objects (projected 3D boxes, instance masks)
     are left out of their pixel's median, and with --fill, pixels never free and
     shadows next to objects are filled from the surrounding road. Previews go to
-    OUT/_previews/<camera>.png (a folder that shard readers skip).
+    OUT/_previews/<camera>.png (a folder that shard readers skip). With --traffic-map,
+    foreground blobs against the background (and the rows' boxes) give a ground-plane map
+    of where road users stand and head, per class group, in OUT/_traffic/<camera>.npz,
+    pictured in OUT/_previews/<camera>_traffic.png.
     """
     options, json_mode = job_options_from(kwargs)
     config = BackgroundConfig(max_frames=max_frames, mask_objects=mask_objects, dilate_px=dilate_px,
-                              mask_score=mask_score, fill=fill, shadow_band=shadow_band)
+                              mask_score=mask_score, fill=fill, shadow_band=shadow_band,
+                              traffic_map=TrafficMapConfig() if traffic_map else None)
     result = extract_backgrounds(shards, out, config, options)
     report(result.summary, result.exit_code, json_mode)

@@ -20,10 +20,12 @@ from __future__ import annotations
 
 import os
 import tempfile
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
+from sgv3d_data.pipeline.traffic_map import TrafficMapConfig
 
 #: Bytes of sample data per band the median works on (a band of rows of all frames).
 DEFAULT_BAND_BYTES = 16 * 1024 * 1024
@@ -43,6 +45,8 @@ class BackgroundConfig:
         shadow_band: width of the shadow band around each frame's object mask, as a
             fraction of the image width (0.03: 19 px at 640 wide).
         band_bytes: working-set budget of one band of the median (bytes).
+        traffic_map: how to build the camera's traffic map from the same frames
+            (:mod:`sgv3d_data.pipeline.traffic_map`); None: no map.
     """
 
     max_frames: int = 200
@@ -52,6 +56,7 @@ class BackgroundConfig:
     fill: bool = True
     shadow_band: float = 0.03
     band_bytes: int = DEFAULT_BAND_BYTES
+    traffic_map: TrafficMapConfig | None = field(default_factory=TrafficMapConfig)
 
     def __post_init__(self):
         if self.max_frames < 1:
@@ -132,6 +137,17 @@ class FrameStack:
             if masks is not None:
                 os.preadv(self._masks, [masks[i].data], (i * h + r0) * w)
         return frames, masks
+
+    def frame(self, t: int) -> tuple[np.ndarray, np.ndarray | None]:
+        """Frame ``t``: ``(image (H, W, 3) uint8, mask codes (H, W) uint8 or None)``."""
+        _, h, w = self.shape
+        image = np.empty((h, w, 3), np.uint8)
+        os.preadv(self._frames, [image.data], t * h * w * 3)
+        codes = None
+        if self._masks is not None:
+            codes = np.empty((h, w), np.uint8)
+            os.preadv(self._masks, [codes.data], t * h * w)
+        return image, codes
 
     def __enter__(self) -> "FrameStack":
         return self

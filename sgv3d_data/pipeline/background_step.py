@@ -6,7 +6,9 @@ Work item = one camera with its frame locations (:class:`CameraFrames`). Its fra
 shadow band, reduced by the (masked) temporal median, and its ghosts (never-free pixels,
 shadows of standing objects) filled by
 :func:`~sgv3d_data.pipeline.background_fill.fill_ghosts`. A PNG of each background goes
-to ``OUT/_previews/<camera>.png``.
+to ``OUT/_previews/<camera>.png``. The same frames, against the finished background,
+build the camera's traffic map (:mod:`~sgv3d_data.pipeline.traffic_map`), written to
+``OUT/_traffic/<camera>.npz`` with its picture ``OUT/_previews/<camera>_traffic.png``.
 """
 from __future__ import annotations
 
@@ -22,9 +24,17 @@ from sgv3d_data.imageio import encode_rgb
 from sgv3d_data.errors import DataError, Rejected
 from sgv3d_data.jobs import JobOptions, JobResult, ItemContext, run_shard_job
 from sgv3d_data.outdir import file_stem
-from sgv3d_data.pipeline.background import BackgroundConfig, FrameStack, evenly_sampled, temporal_median
+from sgv3d_data.pipeline.background import OBJECT, BackgroundConfig, FrameStack, evenly_sampled, temporal_median
 from sgv3d_data.pipeline.background_fill import fill_ghosts
 from sgv3d_data.pipeline.masks import hull_masks
+from sgv3d_data.pipeline.traffic_map import (
+    GROUPS,
+    TrafficAccumulator,
+    TrafficMap,
+    save_traffic_map,
+    traffic_map_path,
+    traffic_picture,
+)
 from sgv3d_data.pipeline.rows import (
     RowLocation,
     decoded_image,
@@ -70,11 +80,12 @@ def shadow_band(mask: np.ndarray, width_px: int) -> np.ndarray:
     return (dist <= width_px) & ~mask
 
 
-def camera_background(frames: list[RowLocation], config: BackgroundConfig) -> tuple[Sample, float]:
-    """The background row of one camera's frames and the share of pixels never free of objects.
+def camera_background(frames: list[RowLocation], config: BackgroundConfig) -> tuple[Sample, TrafficMap | None]:
+    """The background row of one camera's frames and its traffic map (None when not configured).
 
     With ``config.fill`` (and masks), never-free pixels and shadows next to objects are
-    filled from the surrounding road; the filled share goes to the provenance.
+    filled from the surrounding road; the filled share goes to the provenance. The
+    traffic map is built from the same frames against the finished background.
     """
     chosen = [frames[i] for i in evenly_sampled(len(frames), config.max_frames)]
     first = read_row(chosen[0])
@@ -85,6 +96,7 @@ def camera_background(frames: list[RowLocation], config: BackgroundConfig) -> tu
                            f"frame {first.sample_id!r} is {w}x{h}")
     fill = config.mask_objects and config.fill
     band_px = config.shadow_band_px(w) if fill else 0
+    objects = []
     with FrameStack(len(chosen), h, w, with_masks=config.mask_objects) as stack:
         for t, loc in enumerate(chosen):
             sample = read_row(loc)
@@ -94,9 +106,17 @@ def camera_background(frames: list[RowLocation], config: BackgroundConfig) -> tu
             except DataError as err:
                 raise Rejected(loc.sample_id, str(err)) from None
             stack.put(t, image, mask, shadow_band(mask, band_px) if band_px else None)
+            objects.append(sample.objects)
         estimate = temporal_median(stack, use_masks=config.mask_objects, band_bytes=config.band_bytes)
-    filled = fill_ghosts(estimate) if fill else None
-    background = estimate.image if filled is None else filled.image
+        filled = fill_ghosts(estimate) if fill else None
+        background = estimate.image if filled is None else filled.image
+        tmap = None
+        if config.traffic_map is not None:
+            traffic = TrafficAccumulator(first.camera_id, first.camera, config.traffic_map)
+            for t in range(len(chosen)):
+                image, codes = stack.frame(t)
+                traffic.add(image, background, objects[t], None if codes is None else codes == OBJECT)
+            tmap = traffic.finish()
     row = Sample(
         sample_id=f"background@{first.camera_id}",
         camera_id=first.camera_id,
@@ -120,9 +140,12 @@ def camera_background(frames: list[RowLocation], config: BackgroundConfig) -> tu
             "never_free_fraction": estimate.never_free_fraction,
             "filled_fraction": 0.0 if filled is None else filled.filled_fraction,
             "loose_median_fraction": 0.0 if filled is None else float(filled.from_loose.mean()),
+            "traffic_map": None if tmap is None else {
+                "file": traffic_map_path("", first.camera_id).as_posix(), **tmap.provenance,
+                "per_frame": dict(zip(GROUPS, tmap.per_frame.round(3).tolist()))},
         },
     )
-    return row, estimate.never_free_fraction
+    return row, tmap
 
 
 @dataclass(frozen=True)
@@ -141,10 +164,14 @@ class BackgroundWork:
     out: Path
 
     def __call__(self, item: CameraFrames, ctx: ItemContext) -> list[Sample]:
-        row, _ = camera_background(list(item.frames), self.config)
+        row, tmap = camera_background(list(item.frames), self.config)
         preview = Path(self.out) / PREVIEW_DIR
         preview.mkdir(exist_ok=True)
         write_bytes_atomic(preview / f"{file_stem(item.camera_id)}.png", row.image)
+        if tmap is not None:
+            save_traffic_map(traffic_map_path(self.out, item.camera_id), tmap)
+            picture = traffic_picture(tmap, decoded_image(row), row.camera)
+            write_bytes_atomic(preview / f"{file_stem(item.camera_id)}_traffic.png", encode_rgb(picture, "png"))
         return [row]
 
     def describe(self, item: CameraFrames) -> str:
@@ -164,6 +191,6 @@ def extract_backgrounds(shards, out, config: BackgroundConfig, options: JobOptio
     work = BackgroundWork(config, Path(out))
     arguments = {"shards": str(shards), "max_frames": config.max_frames, "mask_objects": config.mask_objects,
                  "dilate_px": config.dilate_px, "mask_score": config.mask_score, "fill": config.fill,
-                 "shadow_band": config.shadow_band}
+                 "shadow_band": config.shadow_band, "traffic_map": config.traffic_map is not None}
     return run_shard_job(out, items, work, options=options, command=COMMAND, arguments=arguments,
                          describe=work.describe)

@@ -1,5 +1,9 @@
 """Composition of rectified instances onto a background (paper Eq. 13-15).
 
+Candidates come from the rectified layers as they are (``--placement source``, the
+paper) or turned onto the background's traffic map (``--placement traffic``,
+:mod:`sgv3d_data.pipeline.placement`); both then go through the same gates and pasting.
+
 All inputs are in the background's camera: rectified source images (H, W, 3) uint8,
 their valid masks (H, W) bool and instance masks (H, W) uint16, objects in the
 background's ground frame. An instance is *accepted* when its 2D box has IoU < T_iou
@@ -28,6 +32,10 @@ HULL_TOLERANCE_PX = 1
 
 #: Widest allowed feathered edge (pixels): the background must stay untouched outside instances.
 MAX_FEATHER_PX = 3
+#: Where instances go: on the background's traffic map, or where they stood (the paper).
+PLACEMENTS = ("traffic", "source")
+#: Largest ``density`` (objects per image relative to the traffic map's road users per frame).
+MAX_DENSITY = 10.0
 
 
 @dataclass(frozen=True)
@@ -41,6 +49,12 @@ class ComposeConfig:
         feather_px: width of the alpha ramp at each pasted instance's inner edge (0 = hard edge).
         harmonise: match the histogram of each source image to the background before pasting.
         image_format: encoding of the composed images ("png" keeps the background exact).
+        placement: "traffic" (instances turned onto the background's traffic map,
+            :mod:`sgv3d_data.pipeline.placement`) or "source" (the paper's Eq. 10/11: each
+            instance stays where it stood relative to its own camera, ``sources_per_image``
+            sources per image).
+        density: with ``traffic``, objects per image relative to the road users per frame
+            of the traffic map (1.0: as many as the camera's own frames show).
     """
 
     t_iou: float = 0.25
@@ -49,6 +63,8 @@ class ComposeConfig:
     feather_px: int = 0
     harmonise: bool = False
     image_format: str = "png"
+    placement: str = "traffic"
+    density: float = 3.5
 
     def __post_init__(self):
         if not 0.0 < self.t_iou <= 1.0:
@@ -61,6 +77,10 @@ class ComposeConfig:
             raise ValueError(f"feather_px must be in [0, {MAX_FEATHER_PX}], got {self.feather_px}")
         if self.image_format not in ("png", "jpeg"):
             raise ValueError(f"image_format must be png or jpeg, got {self.image_format!r}")
+        if self.placement not in PLACEMENTS:
+            raise ValueError(f"placement must be traffic or source, got {self.placement!r}")
+        if not 0.0 < self.density <= MAX_DENSITY:
+            raise ValueError(f"density must be in (0, {MAX_DENSITY}], got {self.density}")
 
 
 @dataclass(frozen=True)
@@ -133,12 +153,16 @@ def _alpha(mask: np.ndarray, feather_px: int) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Candidate:
-    """Object ``index`` of layer ``layer``, with its pixels in a window of the image.
+    """One object to paste, with its pixels in a window of the image.
 
     Attributes:
-        layer, index: which source layer and which of its objects.
+        layer, index: which source layer and which of its objects it comes from.
         rows, cols: the window (slices of the (H, W) image) around its 2D box.
-        mask: (h', w') bool, its valid instance pixels inside the window.
+        mask: (h', w') bool, its pixels inside the window.
+        pixels: (h', w', 3) uint8, its colours in the window (a view of the layer's image,
+            or the relocated ones).
+        objects: the object (one row; background ground frame, ``box2d`` bounding ``mask``).
+        depth: its distance from the camera centre (m).
     """
 
     layer: int
@@ -146,11 +170,14 @@ class Candidate:
     rows: slice
     cols: slice
     mask: np.ndarray
+    pixels: np.ndarray
+    objects: Objects
+    depth: float
 
 
 def candidates(layers: list[SourceLayer], h: int, w: int, margin: int,
                rng: np.random.Generator | None = None) -> list[Candidate]:
-    """Stage 1: every object of every layer with at least one valid mask pixel.
+    """Stage 1 (``--placement source``): every object of every layer with at least one valid mask pixel.
 
     In layer-then-object order, shuffled by ``rng`` when given. Windows reach ``margin``
     pixels beyond each 2D box (room for a feathered edge).
@@ -161,24 +188,25 @@ def candidates(layers: list[SourceLayer], h: int, w: int, margin: int,
             rows, cols = box_window(layer.objects.box2d[k], h, w, margin)
             mask = (layer.instance[rows, cols] == k + 1) & layer.valid[rows, cols]  # (h', w') crop
             if mask.any():
-                out.append(Candidate(j, k, rows, cols, mask))
+                out.append(Candidate(j, k, rows, cols, mask, layer.image[rows, cols], layer.objects.select([k]),
+                                     float(layer.depths[k])))
     if rng is not None:
         out = [out[i] for i in rng.permutation(len(out))]
     return out
 
 
-def accepted(cands: list[Candidate], layers: list[SourceLayer], t_iou: float) -> tuple[list[Candidate], int, int]:
+def accepted(cands: list[Candidate], t_iou: float) -> tuple[list[Candidate], int, int]:
     """Stage 2: the candidates passing the IoU and BEV gates (:func:`accept_instances`), in order.
 
     Also returns the numbers refused by each gate.
     """
-    boxes2d = np.array([layers[c.layer].objects.box2d[c.index] for c in cands]).reshape(-1, 4)
-    feet = bev_footprints(np.array([layers[c.layer].objects.boxes[c.index] for c in cands]).reshape(-1, 7))
+    boxes2d = np.array([c.objects.box2d[0] for c in cands]).reshape(-1, 4)
+    feet = bev_footprints(np.array([c.objects.boxes[0] for c in cands]).reshape(-1, 7))
     keep, n_iou, n_bev = accept_instances(boxes2d, feet, t_iou)
     return [cands[i] for i in keep], n_iou, n_bev
 
 
-def clipped_to_hulls(cands: list[Candidate], layers: list[SourceLayer], camera: Camera) -> list[Candidate]:
+def clipped_to_hulls(cands: list[Candidate], camera: Camera) -> list[Candidate]:
     """Stage 3: each mask clipped to its object's projected hull grown by ``HULL_TOLERANCE_PX``.
 
     So no pasted pixel lies outside its 3D box. Objects reaching behind the near plane
@@ -186,19 +214,36 @@ def clipped_to_hulls(cands: list[Candidate], layers: list[SourceLayer], camera: 
     """
     out = []
     for c in cands:
-        proj = project_boxes(camera, layers[c.layer].objects.boxes[c.index:c.index + 1])
+        proj = project_boxes(camera, c.objects.boxes)
         if (proj.depth[0] > NEAR_PLANE_M).all():
             c = replace(c, mask=c.mask & grown_hull_in_window(proj.corners_uv[0], c.rows, c.cols, HULL_TOLERANCE_PX))
         out.append(c)
     return out
 
 
-def far_to_near(cands: list[Candidate], layers: list[SourceLayer]) -> list[Candidate]:
+def behind_scenery(cands: list[Candidate], front_range: np.ndarray, margin_m: float = 2.0) -> list[Candidate]:
+    """Stage 3b: each mask without the pixels of static scenery standing in front of it.
+
+    ``front_range`` (H, W) float: per pixel the range (m, on the ground from the camera
+    foot) of the nearest traffic seen passing behind static scenery there, inf where no
+    scenery is known to stand in front (:class:`~sgv3d_data.pipeline.traffic_map.TrafficMap`).
+    An object at ground range r loses the pixels where ``front_range < r + margin_m``: it
+    is at least about as far as traffic that was hidden there.
+    """
+    out = []
+    for c in cands:
+        r = float(np.hypot(*c.objects.boxes[0, :2]))
+        hidden = front_range[c.rows, c.cols] < r + margin_m
+        out.append(replace(c, mask=c.mask & ~hidden) if hidden.any() else c)
+    return out
+
+
+def far_to_near(cands: list[Candidate]) -> list[Candidate]:
     """The candidates sorted by decreasing distance from the camera (stable)."""
-    return sorted(cands, key=lambda c: -layers[c.layer].depths[c.index])
+    return sorted(cands, key=lambda c: -c.depth)
 
 
-def pasted(background: np.ndarray, picks: list[Candidate], layers: list[SourceLayer],
+def pasted(background: np.ndarray, picks: list[Candidate],
            config: ComposeConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Stage 4: ``picks`` pasted onto a copy of ``background`` in the given order (far to near).
 
@@ -206,16 +251,12 @@ def pasted(background: np.ndarray, picks: list[Candidate], layers: list[SourceLa
     ``picks[p]`` stays on top, and each pick's pasted pixel count (P,).
     """
     h, w = background.shape[:2]
-    sources = [layer.image for layer in layers]
-    if config.harmonise:
-        for j in {c.layer for c in picks}:
-            sources[j] = match_histograms(layers[j].image, background, channel_axis=-1).astype(np.uint8)
     image = background.copy()
     instance = np.zeros((h, w), np.uint16)
     full = np.zeros(len(picks), np.int64)
     for p, c in enumerate(picks):
         full[p] = c.mask.sum()
-        dst, src = image[c.rows, c.cols], sources[c.layer][c.rows, c.cols]  # views / crops (h', w', 3)
+        dst, src = image[c.rows, c.cols], c.pixels  # view / crop (h', w', 3)
         if config.feather_px:
             a = _alpha(c.mask, config.feather_px)[..., None]
             dst[c.mask] = np.round(dst * (1 - a) + src * a)[c.mask].astype(np.uint8)
@@ -225,40 +266,64 @@ def pasted(background: np.ndarray, picks: list[Candidate], layers: list[SourceLa
     return image, instance, full
 
 
-def visible_objects(instance: np.ndarray, picks: list[Candidate], layers: list[SourceLayer],
+def visible_objects(instance: np.ndarray, picks: list[Candidate],
                     full: np.ndarray) -> tuple[np.ndarray, Objects, list[Candidate]]:
     """Stage 5: the picks left with visible pixels, their 2D boxes and occlusion recomputed.
 
     Returns the instance mask renumbered to the kept objects, the kept objects and their
     picks. An object's occlusion level is the larger of its source level (its mask already
-    lacks what hid it there) and the level left by nearer pastes.
+    lacks what hid it there) and the level left by nearer pastes and scenery.
     """
     box2d, visible = boxes_from_instance(instance, len(picks))
     keep = np.flatnonzero(visible > 0)
     remap = np.zeros(len(picks) + 1, np.uint16)
     remap[keep + 1] = np.arange(1, len(keep) + 1)
-    parts = [layers[c.layer].objects.select([c.index]) for c in picks]
-    objects = Objects.concatenate(parts).select(keep) if parts else Objects()
+    objects = Objects.concatenate([c.objects for c in picks]).select(keep) if picks else Objects()
     objects = objects.replace(box2d=box2d[keep],
                               occluded=np.maximum(objects.occluded, occlusion_level(visible[keep], full[keep])))
     return remap[instance], objects, [picks[i] for i in keep]
 
 
+def compose_candidates(background: np.ndarray, cands: list[Candidate], config: ComposeConfig,
+                       camera: Camera | None = None, at_most: int | None = None,
+                       front_range: np.ndarray | None = None) -> Composite:
+    """Paste ``cands`` (in their order of preference) onto ``background`` (H, W, 3) uint8.
+
+    :func:`accepted` by the IoU and BEV gates (the first ``at_most`` of them when given)
+    -> :func:`clipped_to_hulls` (with ``camera``, the background's) -> :func:`behind_scenery`
+    (with ``front_range``) -> :func:`pasted` far to near -> :func:`visible_objects`.
+    Full pixel counts (the occlusion reference) are taken after clipping to the hull and
+    before scenery and nearer pastes hide parts. The inputs are not changed.
+    """
+    picks, n_iou, n_bev = accepted(cands, config.t_iou)
+    if at_most is not None:
+        picks = picks[:at_most]
+    if camera is not None:
+        picks = clipped_to_hulls(picks, camera)
+    full_pixels = {id(c.objects): int(c.mask.sum()) for c in picks}
+    if front_range is not None:
+        picks = behind_scenery(picks, front_range)
+    picks = far_to_near(picks)
+    image, instance, _ = pasted(background, picks, config)
+    full = np.array([full_pixels[id(c.objects)] for c in picks], np.int64)
+    instance, objects, placed = visible_objects(instance, picks, full)
+    return Composite(image, instance, objects, [(c.layer, c.index) for c in placed], n_iou, n_bev)
+
+
+def harmonised(layers: list[SourceLayer], background: np.ndarray) -> list[SourceLayer]:
+    """``layers`` with each image's histogram matched to ``background`` (``--harmonise``)."""
+    return [replace(layer, image=match_histograms(layer.image, background, channel_axis=-1).astype(np.uint8))
+            for layer in layers]
+
+
 def compose_layers(background: np.ndarray, layers: list[SourceLayer], config: ComposeConfig,
                    rng: np.random.Generator | None = None, camera: Camera | None = None) -> Composite:
-    """Paste the accepted instances of ``layers`` onto ``background`` (H, W, 3) uint8.
+    """Paste the accepted instances of ``layers`` onto ``background`` (H, W, 3) uint8 (``--placement source``).
 
-    The five stages: :func:`candidates` (shuffled by ``rng`` when given) ->
-    :func:`accepted` by the IoU and BEV gates -> :func:`clipped_to_hulls` (with
-    ``camera``, the background's) -> :func:`pasted` far to near -> :func:`visible_objects`
-    recomputed. The inputs are not changed.
+    :func:`candidates` (shuffled by ``rng`` when given), then :func:`compose_candidates`.
+    The inputs are not changed.
     """
     h, w = background.shape[:2]
-    cands = candidates(layers, h, w, config.feather_px + 1, rng)
-    picks, n_iou, n_bev = accepted(cands, layers, config.t_iou)
-    if camera is not None:
-        picks = clipped_to_hulls(picks, layers, camera)
-    picks = far_to_near(picks, layers)
-    image, instance, full = pasted(background, picks, layers, config)
-    instance, objects, placed = visible_objects(instance, picks, layers, full)
-    return Composite(image, instance, objects, [(c.layer, c.index) for c in placed], n_iou, n_bev)
+    if config.harmonise:
+        layers = harmonised(layers, background)
+    return compose_candidates(background, candidates(layers, h, w, config.feather_px + 1, rng), config, camera)

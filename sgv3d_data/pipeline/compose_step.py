@@ -2,15 +2,22 @@
 
 Work items, in order: one per unusable rectified source (no instance mask, or a size
 other than its camera's background: each is rejected with the reason), one per
-background camera without sources (rejected), then ``images_per_background`` images per
-camera with sources. Sources without objects (a frame where the teacher found nothing)
-would fill source slots with nothing: they are left out of the pools and counted. Image j
-of a camera draws its sources and shuffles its candidates with the item's generator, so
-it depends only on ``--seed`` and its index.
+background camera without sources, or (``--placement traffic``) without a traffic map
+(rejected), then ``images_per_background`` images per camera with sources. Sources
+without objects (a frame where the teacher found nothing) would fill source slots with
+nothing: they are left out of the pools and counted. Image j of a camera draws with the
+item's generator, so it depends only on ``--seed`` and its index:
+
+* ``source``: ``sources_per_image`` sources, their candidates shuffled (the paper);
+* ``traffic``: its slots on the camera's traffic map and an instance for each from the
+  whole pool (:func:`~sgv3d_data.pipeline.placement.plan_placements`), each turned there
+  (:func:`~sgv3d_data.pipeline.relocate.relocate`); pasted pixels stay behind the
+  scenery that the map found in front of the traffic.
 """
 from __future__ import annotations
 
 from collections import defaultdict
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -18,8 +25,19 @@ import numpy as np
 from sgv3d_data.errors import DataError, Rejected
 from sgv3d_data.imageio import encode_instance_mask, encode_rgb
 from sgv3d_data.jobs import ItemContext, JobOptions, JobResult, run_shard_job
-from sgv3d_data.pipeline.compose import ComposeConfig, SourceLayer, compose_layers
+from sgv3d_data.pipeline.compose import (
+    Candidate,
+    ComposeConfig,
+    Composite,
+    SourceLayer,
+    compose_candidates,
+    compose_layers,
+    harmonised,
+)
 from sgv3d_data.pipeline.masks import object_depths
+from sgv3d_data.pipeline.placement import InstancePool, Placement, plan_placements
+from sgv3d_data.pipeline.relocate import relocate
+from sgv3d_data.pipeline.traffic_map import TrafficMap, load_traffic_map, traffic_map_path
 from sgv3d_data.pipeline.rows import (
     BackgroundRows,
     Memo,
@@ -30,7 +48,8 @@ from sgv3d_data.pipeline.rows import (
     read_row,
     row_index,
 )
-from sgv3d_data.sample import Sample
+from sgv3d_data.sample import Objects, Sample
+from sgv3d_data.shards import METADATA_COLUMNS
 from sgv3d_data.shards.reader import ShardSet
 
 COMMAND = "ssdg compose"
@@ -46,6 +65,7 @@ class ComposeItem:
     where: str = ""
     problem: str = ""
     pool: tuple[RowLocation, ...] = ()
+    instances: InstancePool | None = None
 
 
 @dataclass(frozen=True)
@@ -62,8 +82,14 @@ class ComposePlan:
     sources_without_objects: int
 
 
-def plan_items(sources: list[RowLocation], backgrounds: BackgroundRows, config: ComposeConfig) -> ComposePlan:
-    """The work items, each image with its camera's usable sources (see the module docstring)."""
+def plan_items(sources: list[RowLocation], backgrounds: BackgroundRows, config: ComposeConfig,
+               source_objects: Mapping[str, tuple[Objects, str]] | None = None) -> ComposePlan:
+    """The work items, each image with its camera's usable sources (see the module docstring).
+
+    ``source_objects``: ``{sample_id: (objects, source camera)}`` of the rectified rows,
+    needed by ``--placement traffic`` (each image then also carries its camera's
+    :class:`InstancePool`).
+    """
     items: list[ComposeItem] = []
     pools: dict[str, list[RowLocation]] = defaultdict(list)
     without_objects = 0
@@ -88,9 +114,19 @@ def plan_items(sources: list[RowLocation], backgrounds: BackgroundRows, config: 
             items.append(ComposeItem(cam, where=backgrounds[cam].sample_id,
                                      problem=f"no usable rectified sources with objects for camera {cam!r}"))
             continue
+        pool, instances = tuple(pools[cam]), None
+        if config.placement == "traffic":
+            tmap = traffic_map_path(backgrounds.path, cam)
+            if not tmap.is_file():
+                items.append(ComposeItem(cam, where=backgrounds[cam].sample_id,
+                                         problem=f"no traffic map {tmap} for camera {cam!r}: rerun `ssdg extract-bg` "
+                                                 "(with --traffic-map) or compose with --placement source"))
+                continue
+            if source_objects is None:
+                raise ValueError("--placement traffic plans need the rectified rows' objects")
+            instances = InstancePool.of([source_objects[loc.sample_id] for loc in pool])
         n = config.images_per_background or -(-len(pools[cam]) // config.sources_per_image)
-        pool = tuple(pools[cam])
-        items += [ComposeItem(cam, index=j, pool=pool) for j in range(n)]
+        items += [ComposeItem(cam, index=j, pool=pool, instances=instances) for j in range(n)]
     return ComposePlan(items, without_objects)
 
 
@@ -103,24 +139,43 @@ def layer_of(sample: Sample) -> SourceLayer:
                        object_depths(sample.camera, sample.objects.boxes))
 
 
-def compose_image(background: Sample, sources: list[Sample], config: ComposeConfig, rng, index: int,
-                  background_image: np.ndarray | None = None) -> Sample:
-    """The ``kind=composed`` row made of ``sources`` pasted onto ``background``.
+def checked_layer(sample: Sample, config: ComposeConfig) -> SourceLayer:
+    """:func:`layer_of` a rectified row, or :class:`Rejected` naming it when it cannot be used."""
+    if config.harmonise and sample.provenance.get("content") == "instances":
+        raise Rejected(sample.sample_id, "--harmonise matches whole images, but this rectified row holds only its "
+                                         "objects; rectify with --content full")
+    try:
+        return layer_of(sample)
+    except DataError as err:
+        raise Rejected(sample.sample_id, str(err)) from None
 
-    ``background_image`` is ``background`` decoded, when the caller already has it.
+
+def relocated_candidates(placements: list[Placement], pool: InstancePool, layers: list[SourceLayer],
+                         camera) -> list[Candidate]:
+    """The :class:`Candidate` of each planned slot whose turned instance lies in the image.
+
+    ``layers[i]`` is the layer of ``placements[i]``'s row; candidate ``layer`` = its pool row.
     """
-    layers = []
-    for s in sources:
-        if config.harmonise and s.provenance.get("content") == "instances":
-            raise Rejected(s.sample_id, "--harmonise matches whole images, but this rectified row holds only its "
-                                        "objects; rectify with --content full")
-        try:
-            layers.append(layer_of(s))
-        except DataError as err:
-            raise Rejected(s.sample_id, str(err)) from None
-    if background_image is None:
-        background_image = decoded_image(background)
-    comp = compose_layers(background_image, layers, config, rng, background.camera)
+    out = []
+    for p, layer in zip(placements, layers):
+        k = int(pool.index[p.pool_index])
+        moved = relocate(layer.image, (layer.instance == k + 1) & layer.valid, layer.objects.box2d[k],
+                         layer.objects.boxes[k], camera, p.theta, p.scale)
+        if moved is None:
+            continue
+        rows, cols = np.flatnonzero(moved.mask.any(axis=1)), np.flatnonzero(moved.mask.any(axis=0))
+        box2d = [moved.cols.start + cols[0], moved.rows.start + rows[0], moved.cols.start + cols[-1],
+                 moved.rows.start + rows[-1]]
+        objects = layer.objects.select([k]).replace(boxes=moved.box[None], box2d=np.array([box2d], np.float64),
+                                                    truncated=np.zeros(1))
+        out.append(Candidate(int(pool.row[p.pool_index]), k, moved.rows, moved.cols, moved.mask, moved.pixels,
+                             objects, float(layer.depths[k])))
+    return out
+
+
+def composed_row(background: Sample, comp: Composite, sources: list[str], config: ComposeConfig, index: int,
+                 extra: dict) -> Sample:
+    """The ``kind=composed`` row of ``comp`` on ``background``, made from rows ``sources``."""
     return Sample.in_camera_of(
         background,
         sample_id=f"composed@{background.camera_id}#{index:05d}",
@@ -133,16 +188,55 @@ def compose_image(background: Sample, sources: list[Sample], config: ComposeConf
         provenance={
             "command": COMMAND,
             "background": background.sample_id,
-            "sources": [s.sample_id for s in sources],
-            "parents": [background.sample_id] + [s.sample_id for s in sources],
+            "sources": sources,
+            "parents": [background.sample_id] + sources,
+            "placement": config.placement,
             "t_iou": config.t_iou,
             "sources_per_image": config.sources_per_image,
             "feather_px": config.feather_px,
             "harmonise": config.harmonise,
             "rejected_iou": comp.rejected_iou,
             "rejected_bev": comp.rejected_bev,
+            **extra,
         },
     )
+
+
+def compose_image(background: Sample, sources: list[Sample], config: ComposeConfig, rng, index: int,
+                  background_image: np.ndarray | None = None) -> Sample:
+    """The ``kind=composed`` row made of ``sources`` pasted onto ``background`` (``--placement source``).
+
+    ``background_image`` is ``background`` decoded, when the caller already has it.
+    """
+    layers = [checked_layer(s, config) for s in sources]
+    if background_image is None:
+        background_image = decoded_image(background)
+    comp = compose_layers(background_image, layers, config, rng, background.camera)
+    return composed_row(background, comp, [s.sample_id for s in sources], config, index, {})
+
+
+def compose_on_traffic(background: Sample, tmap: TrafficMap, pool: InstancePool, layer: Callable[[int], SourceLayer],
+                       sample_ids: Sequence[str], config: ComposeConfig, rng, index: int,
+                       background_image: np.ndarray | None = None) -> Sample:
+    """The ``kind=composed`` row of ``--placement traffic``: pool instances turned onto ``tmap``'s spots.
+
+    ``layer(i)`` gives the decoded layer of pool row i, ``sample_ids[i]`` its id.
+    Harmonising, when asked, matches each used row's image to the background.
+    """
+    if background_image is None:
+        background_image = decoded_image(background)
+    placements, wanted = plan_placements(tmap, pool, config.density, rng, background.camera)
+    used = sorted({int(pool.row[p.pool_index]) for p in placements})
+    layers = {i: layer(i) for i in used}
+    if config.harmonise:
+        layers = dict(zip(used, harmonised([layers[i] for i in used], background_image)))
+    cands = relocated_candidates(placements, pool, [layers[int(pool.row[p.pool_index])] for p in placements],
+                                 background.camera)
+    comp = compose_candidates(background_image, cands, config, background.camera, at_most=wanted,
+                              front_range=tmap.front_range)
+    sources = sorted({sample_ids[r] for r, _ in comp.placed})
+    return composed_row(background, comp, sources, config, index,
+                        {"density": config.density, "objects_wanted": wanted, "slots": len(placements)})
 
 
 @dataclass(frozen=True)
@@ -152,21 +246,35 @@ class ComposeWork:
     Attributes:
         backgrounds: the cameras' background rows.
         config: the composition settings.
-        decoded: memo of decoded backgrounds, per process (not configuration).
+        decoded, maps, layers: memos of decoded backgrounds, their traffic maps and decoded source
+            layers, per process (not configuration).
     """
 
     backgrounds: BackgroundRows
     config: ComposeConfig
     decoded: Memo = field(default_factory=lambda: Memo(capacity=4), compare=False, repr=False)
+    maps: Memo = field(default_factory=lambda: Memo(capacity=4), compare=False, repr=False)
+    layers: Memo = field(default_factory=lambda: Memo(capacity=48), compare=False, repr=False)
 
     def __call__(self, item: ComposeItem, ctx: ItemContext) -> list[Sample]:
         if item.problem:
             raise Rejected(item.where, item.problem)
         pool = item.pool
-        picked = ctx.rng.choice(len(pool), size=min(self.config.sources_per_image, len(pool)), replace=False)
-        sources = [read_row(pool[i]) for i in sorted(picked)]
         background = self.backgrounds.row(item.camera_id)
         image = self.decoded.get(item.camera_id, lambda: decoded_image(background))
+        if self.config.placement == "traffic":
+            path = traffic_map_path(self.backgrounds.path, item.camera_id)
+            try:
+                tmap = self.maps.get(item.camera_id, lambda: load_traffic_map(path))
+            except DataError as err:
+                raise Rejected(background.sample_id, str(err)) from None
+            def layer(i: int) -> SourceLayer:
+                return self.layers.get(pool[i].sample_id, lambda: checked_layer(read_row(pool[i]), self.config))
+
+            return [compose_on_traffic(background, tmap, item.instances, layer, [loc.sample_id for loc in pool],
+                                       self.config, ctx.rng, item.index, image)]
+        picked = ctx.rng.choice(len(pool), size=min(self.config.sources_per_image, len(pool)), replace=False)
+        sources = [read_row(pool[i]) for i in sorted(picked)]
         return [compose_image(background, sources, self.config, ctx.rng, item.index, image)]
 
     def describe(self, item: ComposeItem) -> str:
@@ -177,12 +285,17 @@ def compose_shards(rectified, backgrounds_path, out, config: ComposeConfig,
                    options: JobOptions) -> tuple[JobResult, ComposePlan]:
     """Compose images from the rectified shard set onto each background; write ``out``."""
     backgrounds = BackgroundRows.open(backgrounds_path)
-    plan = plan_items(row_index(ShardSet(rectified)), backgrounds, config)
+    source_objects = None
+    if config.placement == "traffic":
+        source_objects = {s.sample_id: (s.objects, s.provenance.get("source_camera", s.camera_id))
+                          for s in ShardSet(rectified).iter_samples(columns=METADATA_COLUMNS)}
+    plan = plan_items(row_index(ShardSet(rectified)), backgrounds, config, source_objects)
     work = ComposeWork(backgrounds, config)
     arguments = {"rectified": str(rectified), "backgrounds": str(backgrounds_path), "t_iou": config.t_iou,
                  "sources_per_image": config.sources_per_image,
                  "images_per_background": config.images_per_background, "feather_px": config.feather_px,
-                 "harmonise": config.harmonise, "image_format": config.image_format}
+                 "harmonise": config.harmonise, "image_format": config.image_format,
+                 "placement": config.placement, "density": config.density}
     result = run_shard_job(out, plan.items, work, options=options, command=COMMAND, arguments=arguments,
                            describe=work.describe)
     return result, plan

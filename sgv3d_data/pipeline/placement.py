@@ -1,0 +1,187 @@
+"""``--placement traffic``: source instances turned onto spots of the background's traffic map.
+
+Per composed image (:func:`plan_placements`):
+
+1. how many objects: a Poisson draw with mean ``density`` x the road users per frame of
+   the map (all groups), at least one; the class group of each slot from the map's mix
+   (restricted to the groups the pool has);
+2. per slot a target spot: a cell drawn with probability proportional to the group's
+   occupancy (cells below ``MIN_OCCUPANCY`` of its busiest ones never), jittered inside
+   the cell; the heading there is the map's (axial: either way along it);
+3. a source camera: the one with the fewest slots so far among those with instances of
+   the group seen within ``MAX_ANGLE_RAD`` of the spot's heading (ties at random; so every
+   source camera contributes alike, whatever its number of frames), and from it the
+   instance closest to the spot in range and in
+   viewing angle (:func:`match_cost`, one of the ``NEAR_BEST`` best at random, each at
+   most once per image);
+4. the turn ``theta`` = spot azimuth - instance azimuth: exact (:mod:`relocate`); then
+   the range step toward the spot's range, as far as it keeps the label-corner error
+   within ``MAX_STEP_ERROR_PX`` (:func:`~sgv3d_data.pipeline.relocate.step_error_px`,
+   halved until it does); the slot is kept only when the moved instance stands on the
+   map (occupancy at least ``MIN_OCCUPANCY``).
+
+Slots are planned ``OVERDRAW`` times over; compose keeps the first ones that pass its
+gates, up to the drawn number. Only whole, untruncated instances of the pool are used
+(a truncated one would show its cut once turned inside the image).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from sgv3d_data.geometry.boxes import wrap_angle
+from sgv3d_data.geometry.camera import Camera
+from sgv3d_data.pipeline.relocate import azimuth, step_error_px, turned_boxes, viewing_angle
+from sgv3d_data.pipeline.traffic_map import TrafficMap, group_index
+from sgv3d_data.sample import Objects
+
+#: Cells below this share of the group's busiest occupancy are not traffic.
+MIN_OCCUPANCY = 0.2
+#: Range difference (m) and viewing-angle difference (rad) that cost as much as each other.
+RANGE_SCALE_M, ANGLE_SCALE_RAD = 3.0, np.deg2rad(5.0)
+#: An instance seen from further off the spot's heading than this (rad) is not used there.
+MAX_ANGLE_RAD = np.deg2rad(15.0)
+#: The instance is drawn among this many best matches (variety across images).
+NEAR_BEST = 3
+#: Largest label-corner error (px) a range step may leave.
+MAX_STEP_ERROR_PX = 1.0
+#: Range steps tried: the full step toward the spot, then halved this many times.
+STEP_HALVINGS = 4
+#: Slots planned per object wanted (the gates refuse some).
+OVERDRAW = 6
+
+
+@dataclass(frozen=True)
+class InstancePool:
+    """The usable instances of one background camera's rectified rows (plain arrays, picklable).
+
+    Attributes:
+        row, index: (M,) which pool row and which of its objects.
+        group: (M,) class group (0 vehicle, 1 pedestrian, 2 cyclist).
+        range_m, azimuth, view: (M,) ground range (m), azimuth and viewing angle (rad).
+        source: (M,) index of the source camera in ``cameras``.
+        boxes: (M, 7) their boxes (the background's ground frame).
+        cameras: source camera ids.
+    """
+
+    row: np.ndarray
+    index: np.ndarray
+    group: np.ndarray
+    range_m: np.ndarray
+    azimuth: np.ndarray
+    view: np.ndarray
+    source: np.ndarray
+    boxes: np.ndarray
+    cameras: tuple[str, ...]
+
+    @staticmethod
+    def of(rows: list[tuple[Objects, str]]) -> "InstancePool":
+        """The pool of rows given as ``(objects, source camera id)``, in pool order."""
+        cameras = tuple(sorted({cam for _, cam in rows}))
+        parts = []
+        for r, (objects, cam) in enumerate(rows):
+            boxes = np.asarray(objects.boxes, dtype=np.float64).reshape(-1, 7)
+            group = group_index(objects.category)
+            ok = (group >= 0) & (np.asarray(objects.truncated) <= 0.0) & np.isfinite(boxes).all(axis=1)
+            k = np.flatnonzero(ok)
+            parts.append((np.full(len(k), r), k, group[k], np.hypot(boxes[k, 0], boxes[k, 1]), azimuth(boxes[k, :2]),
+                          viewing_angle(boxes[k]), np.full(len(k), cameras.index(cam)), boxes[k]))
+        cols = [np.concatenate([p[i] for p in parts]) if parts else np.zeros(0) for i in range(7)]
+        ints = [c.astype(int) for c in (cols[0], cols[1], cols[2], cols[6])]
+        boxes = np.concatenate([p[7] for p in parts]) if parts else np.zeros((0, 7))
+        return InstancePool(ints[0], ints[1], ints[2], cols[3].astype(float), cols[4].astype(float),
+                            cols[5].astype(float), ints[3], boxes, cameras)
+
+    def __len__(self) -> int:
+        return len(self.row)
+
+
+@dataclass(frozen=True)
+class Placement:
+    """One planned slot: instance ``pool_index`` of the pool, turned by ``theta`` (rad), range times ``scale``."""
+
+    pool_index: int
+    theta: float
+    scale: float = 1.0
+
+
+def axial_difference(a, b) -> np.ndarray:
+    """(...) difference of directions ``a`` and ``b`` (rad) up to a half turn, in [0, pi / 2].
+
+    >>> axial_difference(np.deg2rad([10.0, 170.0]), 0.0).round(4).tolist()
+    [0.1745, 0.1745]
+    """
+    return np.abs(wrap_angle(2.0 * (np.asarray(a) - np.asarray(b)))) / 2.0
+
+
+def match_cost(pool: InstancePool, candidates: np.ndarray, spot_range: float, spot_view: float) -> np.ndarray:
+    """(K,) cost of turning each of pool instances ``candidates`` onto a spot at ``spot_range`` (m)
+    where traffic heads at viewing angle ``spot_view`` (axial, rad)."""
+    dr = (pool.range_m[candidates] - spot_range) / RANGE_SCALE_M
+    da = axial_difference(pool.view[candidates], spot_view) / ANGLE_SCALE_RAD
+    return dr * dr + da * da
+
+
+def exact_enough_scale(camera: Camera, box, target: float) -> float:
+    """The range step toward ``target`` (scale) for turned ``box`` (7,), halved until within ``MAX_STEP_ERROR_PX``."""
+    scale = target
+    for _ in range(STEP_HALVINGS + 1):
+        if step_error_px(camera, box, scale) <= MAX_STEP_ERROR_PX:
+            return scale
+        scale = 1.0 + (scale - 1.0) / 2.0
+    return 1.0
+
+
+def plan_placements(tmap: TrafficMap, pool: InstancePool, density: float, rng: np.random.Generator,
+                    camera: Camera) -> tuple[list[Placement], int]:
+    """The slots of one image in ``camera`` (the background's; see the module docstring) and the objects wanted."""
+    mix = np.asarray(tmap.per_frame, dtype=np.float64) * [np.any(pool.group == g) for g in range(3)]
+    if not len(pool) or mix.sum() <= 0:
+        return [], 0
+    wanted = max(1, int(rng.poisson(density * mix.sum())))
+    weights = []
+    for g in range(3):
+        occ = tmap.occupancy[g].astype(np.float64).ravel()
+        ref = tmap.reference(g)
+        w = np.where(occ >= MIN_OCCUPANCY * ref, occ, 0.0) if ref > 0 else np.zeros_like(occ)
+        weights.append(w / w.sum() if w.sum() > 0 else None)
+    mix = mix * [w is not None for w in weights]
+    if mix.sum() <= 0:
+        return [], 0
+    cols = tmap.occupancy.shape[2]
+    used: set[int] = set()
+    slots = np.zeros(len(pool.cameras), int)
+    out = []
+    for _ in range(OVERDRAW * wanted):
+        g = int(rng.choice(3, p=mix / mix.sum()))
+        cell = int(rng.choice(len(weights[g]), p=weights[g]))
+        r, c = divmod(cell, cols)
+        spot = tmap.cell_centres(r, c) + rng.uniform(-0.5, 0.5, 2) * tmap.config.cell_m
+        spot_az, spot_range = float(azimuth(spot)), float(np.hypot(*spot))
+        spot_view = float(tmap.heading[g, r, c]) - spot_az
+        in_group = np.flatnonzero(pool.group == g)
+        in_group = in_group[axial_difference(pool.view[in_group], spot_view) <= MAX_ANGLE_RAD]
+        offered = np.unique(pool.source[in_group])
+        if not len(offered):
+            continue
+        order = offered[np.lexsort((rng.random(len(offered)), slots[offered]))]  # fewest slots first
+        cands = np.zeros(0, int)
+        for source in order:
+            cands = np.array([i for i in in_group[pool.source[in_group] == source] if i not in used], int)
+            if len(cands):
+                break
+        if not len(cands):
+            continue
+        cost = match_cost(pool, cands, spot_range, spot_view)
+        best = cands[np.argsort(cost, kind="stable")[:NEAR_BEST]]
+        pick = int(rng.choice(best))
+        theta = float(wrap_angle(spot_az - pool.azimuth[pick]))
+        scale = exact_enough_scale(camera, turned_boxes(pool.boxes[pick], theta)[0], spot_range / pool.range_m[pick])
+        placed = scale * pool.range_m[pick] * np.array([np.cos(spot_az), np.sin(spot_az)])
+        if tmap.occupancy_at(g, placed) < MIN_OCCUPANCY:
+            continue
+        used.add(pick)
+        slots[pool.source[pick]] += 1
+        out.append(Placement(pick, theta, scale))
+    return out, wanted
