@@ -1,0 +1,163 @@
+"""Traffic placement: exact relocation, the traffic map of a synthetic scene, scenery kept in front, options."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from sgv3d_cli.ssdg import ssdg
+from sgv3d_data.evaluation.placement_truth import covering
+from sgv3d_data.geometry.boxes import box_corners
+from sgv3d_data.geometry.camera import Camera
+from sgv3d_data.geometry.ground import cam_from_ground_from_plane
+from sgv3d_data.pipeline.compose import Candidate, ComposeConfig, compose_candidates
+from sgv3d_data.pipeline.placement import axial_difference
+from sgv3d_data.pipeline.relocate import relocate, step_error_px, turn_homography, turned_boxes
+from sgv3d_data.pipeline.traffic_map import TrafficAccumulator, TrafficMapConfig
+from sgv3d_data.sample import Objects
+from sgv3d_data.synth import SceneRenderer, make_scene
+from sgv3d_data.synth.traffic import build_paths
+
+# pitched 12 deg, rolled 1.5 deg, fx != fy, off-centre principal point: a swapped axis cannot pass
+K = np.array([[610.0, 0.0, 331.0], [0.0, 640.0, 176.0], [0.0, 0.0, 1.0]])
+PLANE = [np.sin(np.deg2rad(1.5)) * -0.978, -0.978 * np.cos(np.deg2rad(1.5)), -0.2079, 6.3]
+CAMERA = Camera(K, cam_from_ground_from_plane(PLANE / np.linalg.norm(PLANE[:3]) * [1, 1, 1, 1]), 640, 360)
+
+
+@pytest.mark.parametrize("theta_deg", [-25.0, -7.5, 3.0, 18.0])
+def test_turn_keeps_labels_exact(theta_deg):
+    """Projected corners of the turned box = the homography-warped corners of the original box."""
+    theta = np.deg2rad(theta_deg)
+    boxes = np.array([[24.0, 3.0, 0.8, 4.4, 1.9, 1.6, 0.7], [41.0, -6.0, 1.6, 10.0, 2.5, 3.2, -1.2],
+                      [15.0, 1.0, 0.85, 0.6, 0.6, 1.7, 2.5]])
+    h = turn_homography(CAMERA, theta)
+    for box in boxes:
+        uv, _ = CAMERA.project_ground(box_corners(box[None])[0])
+        warped = np.c_[uv, np.ones(8)] @ h.T
+        turned_uv, _ = CAMERA.project_ground(box_corners(turned_boxes(box, theta))[0])
+        np.testing.assert_allclose(warped[:, :2] / warped[:, 2:], turned_uv, atol=1e-6)
+    # the turn keeps range, height and the heading relative to the ray; scale 1 is no step
+    moved = turned_boxes(boxes, theta)
+    np.testing.assert_allclose(np.hypot(moved[:, 0], moved[:, 1]), np.hypot(boxes[:, 0], boxes[:, 1]))
+    np.testing.assert_allclose(moved[:, 2:6], boxes[:, 2:6])
+    assert step_error_px(CAMERA, boxes[0], 1.0) < 1e-9
+    assert step_error_px(CAMERA, boxes[0], 1.5) > 1.0  # a big range step is not exact, and says so
+
+
+def test_relocated_pixels_land_on_the_turned_label():
+    """The warped mask of a rendered-like box silhouette covers the turned box's projected hull."""
+    from sgv3d_data.pipeline.masks import hull_masks
+
+    box = np.array([22.0, 2.0, 0.8, 4.4, 1.9, 1.6, 0.4])
+    mask = hull_masks(CAMERA, box[None])[0]
+    image = np.zeros((360, 640, 3), np.uint8)
+    image[mask] = (200, 40, 40)
+    ys, xs = np.nonzero(mask)
+    moved = relocate(image, mask, [xs.min(), ys.min(), xs.max(), ys.max()], box, CAMERA, np.deg2rad(-12.0))
+    truth = hull_masks(CAMERA, moved.box[None])[0][moved.rows, moved.cols]
+    inter, union = (moved.mask & truth).sum(), (moved.mask | truth).sum()
+    assert inter / union > 0.97
+    assert (moved.pixels[moved.mask] == (200, 40, 40)).all()
+    assert relocate(image, mask, [xs.min(), ys.min(), xs.max(), ys.max()], box, CAMERA, np.deg2rad(80.0)) is None
+
+
+def test_traffic_map_covers_the_true_lanes():
+    """A map built from a rendered scene's frames (no labels) puts its busy cells on lanes, along them."""
+    scene = make_scene(1, domain="source", seed=3, width=320, height=180, frames=16)
+    ren = SceneRenderer(scene)
+    background = ren.background.image(scene.look)
+    acc = TrafficAccumulator("x", scene.view.camera, TrafficMapConfig())
+    for t in range(16):
+        acc.add(ren.render(t).image, background, Objects(), None)
+    tmap = acc.finish()
+    paths = build_paths(scene.layout)
+    occ = tmap.occupancy[0]
+    rows, cols = np.nonzero(occ >= 0.2 * tmap.reference(0))
+    xy = tmap.cell_centres(rows, cols)
+    lanes = [p for p in paths if p.kind == "vehicle"]
+    kinds = np.array([p.kind for p in paths])
+    on_road = covering(paths, xy)[np.isin(kinds, ["vehicle", "cyclist"])].any(axis=0)
+    weight = occ[rows, cols]
+    assert len(xy) > 20 and (weight * on_road).sum() / weight.sum() > 0.8
+    cover = covering(lanes, xy)
+    heads = np.array([p.heading for p in lanes])[:, None]
+    err = np.where(cover, axial_difference(tmap.heading[0][rows, cols][None], heads), np.inf).min(axis=0)
+    ok = np.isfinite(err)
+    assert (weight[ok] * (err[ok] <= np.deg2rad(20))).sum() / weight[ok].sum() > 0.6
+
+
+def test_scenery_in_front_is_never_covered():
+    """Blobs pass behind a pole (never foreground there); a pasted object over the pole keeps it visible."""
+    h, w = 120, 200
+    background = np.full((h, w, 3), 90, np.uint8)
+    background[:, 100:104] = 200  # the pole
+    acc = TrafficAccumulator("x", CAMERA_SMALL, TrafficMapConfig(min_blob_px=10, gap_fraction=0.03))
+    for x0 in (70, 80, 90):
+        frame = background.copy()
+        car = np.zeros((h, w), bool)
+        car[80:100, x0:x0 + 40] = True
+        car[:, 100:104] = False  # hidden behind the pole
+        frame[car] = (20, 20, 160)
+        acc.add(frame, background, Objects(), None)
+    tmap = acc.finish()
+    assert tmap.front[85:95, 100:104].all() and not tmap.front[:, :95].any()
+    box = np.array([[20.0, 0.0, 0.75, 4.0, 1.8, 1.5, 0.0]])
+    mask = np.zeros((h, w), bool)
+    mask[75:105, 85:120] = True
+    obj = Objects(category=["car"], source_category=["car"], boxes=box, box2d=[[85.0, 75.0, 119.0, 104.0]])
+    cand = Candidate(0, 0, slice(0, h), slice(0, w), mask, np.full((h, w, 3), 7, np.uint8), obj, 20.0)
+    comp = compose_candidates(background, [cand], ComposeConfig(), front_range=tmap.front_range)
+    front = tmap.front
+    assert (comp.image[front] == background[front]).all() and (comp.instance[front] == 0).all()
+    assert (comp.instance[mask & ~front] == 1).all()
+    assert comp.objects.occluded[0] >= 0
+
+
+CAMERA_SMALL = Camera(np.array([[150.0, 0, 100], [0, 150.0, 40], [0, 0, 1]]),
+                      cam_from_ground_from_plane([0.0, -0.98, -0.199, 6.0]), 200, 120)
+
+
+@pytest.mark.parametrize("field, value, message", [
+    ("placement", "lanes", "placement must be traffic or source"),
+    ("density", 0.0, "density must be in"),
+    ("density", 11.0, "density must be in"),
+])
+def test_compose_config_validates(field, value, message):
+    with pytest.raises(ValueError, match=message):
+        ComposeConfig(**{field: value})
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"cell_m": 0.0}, "cell_m must be > 0"),
+    ({"fg_levels": 0}, "fg_levels must be in"),
+    ({"gap_fraction": 0.5}, "gap_fraction must be in"),
+    ({"heading_smooth_m": 0.0}, "heading_smooth_m > 0"),
+    ({"x_range": (5.0, 5.0)}, "empty traffic map extent"),
+])
+def test_traffic_map_config_validates(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        TrafficMapConfig(**kwargs)
+
+
+def test_cli_rejects_bad_placement_options(tmp_path):
+    (tmp_path / "r").mkdir()
+    (tmp_path / "b").mkdir()
+    for args, text in ((["--placement", "lanes"], "'lanes' is not one of"), (["--density", "0"], "--density")):
+        res = CliRunner().invoke(ssdg, ["compose", str(tmp_path / "r"), str(tmp_path / "b"), str(tmp_path / "o"), *args])
+        assert res.exit_code == 2 and text in res.output
+
+
+def test_compose_without_traffic_map_is_rejected(tmp_path):
+    """--placement traffic on backgrounds made with --no-traffic-map: the camera is rejected, naming the fix."""
+    from sgv3d_data.pipeline.compose_step import plan_items
+    from sgv3d_data.pipeline.rows import BackgroundRows, RowLocation
+
+    from tests.shard_fixtures import write_shard_set
+    from .toy_world import CAM, toy_sample
+
+    write_shard_set(tmp_path / "bg", [toy_sample("background@cam0", CAM, [], [], kind="background")])
+    backgrounds = BackgroundRows.open(tmp_path / "bg")
+    loc = RowLocation("f", 0, 0, "s", "cam0", "rectified", CAM.width, CAM.height, 6.0, True, 1)
+    plan = plan_items([loc], backgrounds, ComposeConfig(), {"s": (Objects(), "cam1")})
+    assert len(plan.items) == 1 and "no traffic map" in plan.items[0].problem
+    assert "--placement source" in plan.items[0].problem
