@@ -329,7 +329,8 @@ def relocation_error(width: int, height: int, frames: int = 12) -> dict:
             if o.occlusion or o.truncation or o.visible_pixels < 150 or hit is None or hit[1].occlusion \
                     or hit[1].truncation:
                 continue
-            moved = relocate(frame.image, frame.instance == k + 1, src.objects.box2d[k], src.objects.boxes[k], cam, theta)
+            moved = relocate(frame.image, frame.instance == k + 1, src.objects.box2d[k], src.objects.boxes[k], cam,
+                             theta)
             if moved is None:
                 continue
             label_uv, _ = cam.project_ground(box_corners(moved.box[None]))
@@ -388,6 +389,13 @@ def placement_report(root: Path, images_dir: Path | None) -> dict:
                  list(r.objects.origin)) for r in ShardSet(out)]
         figures = placement_rows(rows)
         figures["share_per_source_camera"] = source_share(figures.pop("origins"), camera_of)
+        if placement == "traffic":
+            moves = np.array([m for r in ShardSet(out) for m in r.provenance["relocation"]]).reshape(-1, 3)
+            figures["relocation"] = {"turn_deg_abs_median": float(np.median(np.abs(moves[:, 0]))),
+                                     "range_step_abs_median": float(np.median(np.abs(moves[:, 1] - 1))),
+                                     "step_error_px_median": float(np.median(moves[:, 2])),
+                                     "step_error_px_p90": float(np.percentile(moves[:, 2], 90)),
+                                     "step_error_px_max": float(moves[:, 2].max())}
         results[placement] = figures
         if images_dir is not None and placement == "traffic":
             write_composed_picture(images_dir / "ssdg_placement.png", root / "p-composed-source", out)
@@ -409,25 +417,32 @@ def placement_report(root: Path, images_dir: Path | None) -> dict:
         share = ", ".join(f"{c} {100 * v:.1f} %" for c, v in results[placement]["share_per_source_camera"].items())
         print(f"  share per source camera, {placement:7s}: {share}")
     r = results["relocation"]
-    print(f"  relocated objects vs a true render of the turned world: label corner error median {r['median_px']:.3f} px, "
+    print(f"  turned objects vs a true render of the turned world: label corner error median {r['median_px']:.3f} px, "
           f"p90 {r['p90_px']:.3f} px, max {r['max_px']:.3f} px, mask IoU {r['mask_iou_mean']:.3f} over {r['objects']} "
           f"objects")
+    m = results["traffic"]["relocation"]
+    print(f"  pasted objects (traffic): turn |theta| median {m['turn_deg_abs_median']:.1f} deg, range step median "
+          f"{100 * m['range_step_abs_median']:.1f} %, its label corner error median "
+          f"{m['step_error_px_median']:.3f} px, "
+          f"p90 {m['step_error_px_p90']:.3f} px, max {m['step_error_px_max']:.3f} px")
     print(f"  traffic map: {results['traffic_map']['blobs']} blobs in {results['traffic_map']['frames']} frames, "
           f"road users per frame {results['traffic_map']['per_frame']}, {results['traffic_map']['front_pixels']} "
           f"scenery-in-front pixels")
     if images_dir is not None:
-        (images_dir / "ssdg_traffic_map.png").write_bytes(
-            (p["BGU"] / "_previews" / "scene2_traffic.png").read_bytes())
+        picture = cv2.imread(str(p["BGU"] / "_previews" / "scene2_traffic.png"))
+        cv2.imwrite(str(images_dir / "ssdg_traffic_map.png"),
+                    cv2.resize(picture, None, fx=0.5, fy=0.5, interpolation=cv2.INTER_AREA))
         print(f"  wrote {images_dir / 'ssdg_traffic_map.png'} and {images_dir / 'ssdg_placement.png'}")
     return results
 
 
 def write_composed_picture(path: Path, source_dir: Path, traffic_dir: Path):
-    """The first two composed images of each placement, side by side (source left, traffic right)."""
+    """The first two composed images of each placement, side by side (source left, traffic right), at 3/4 size."""
     pairs = [[decode_rgb(r.image) for r in list(ShardSet(d))[:2]] for d in (source_dir, traffic_dir)]
     column = [np.concatenate([np.pad(im, ((0, 4), (0, 4), (0, 0)), constant_values=255) for im in ims], axis=0)
               for ims in pairs]
-    cv2.imwrite(str(path), cv2.cvtColor(np.concatenate(column, axis=1), cv2.COLOR_RGB2BGR))
+    sheet = cv2.resize(np.concatenate(column, axis=1), None, fx=0.75, fy=0.75, interpolation=cv2.INTER_AREA)
+    cv2.imwrite(str(path), cv2.cvtColor(sheet, cv2.COLOR_RGB2BGR))
 
 
 def main():

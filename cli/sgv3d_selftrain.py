@@ -17,6 +17,7 @@ from sgv3d_cli.options import (
     json_option,
     max_height_diff_option,
     overwrite_option,
+    placement_option,
     quiet_option,
     report,
     seed_option,
@@ -52,6 +53,7 @@ _shards = click.Path(exists=True, file_okay=False, path_type=Path)
               show_default=True, help="Teacher detections above this score are left out of the new cameras' "
               "background median (looser than --t-conf: a missed road user stays in every composed image).")
 @t_iou_option
+@placement_option
 @segmenter_option
 @height_mode_option(SelfTrainConfig().rectify.height_mode)
 @max_height_diff_option
@@ -70,8 +72,8 @@ _shards = click.Path(exists=True, file_okay=False, path_type=Path)
 @json_option
 @guarded(out="out", inputs=("labeled", "unlabeled", "val"))
 def command(labeled, unlabeled, val, out, rounds, preset, no_bsm, fg_threshold, no_pose_aug, backbone_weights,
-            from_scratch, epochs, student_epochs, t_conf, background_t_conf, t_iou, segmenter, height_mode,
-            max_height_diff, images_per_background, student_init, pseudo_frames, seed, workers, device, overwrite, quiet, json_mode):
+            from_scratch, epochs, student_epochs, t_conf, background_t_conf, t_iou, placement, segmenter,
+            height_mode, max_height_diff, images_per_background, student_init, pseudo_frames, seed, workers, device, overwrite, quiet, json_mode):
     """Self-train a detector for new cameras: teacher, SSDG, student (paper section 3.2).
 
     Round 0 trains the teacher on LABELED; each round predicts UNLABELED, keeps
@@ -84,7 +86,7 @@ def command(labeled, unlabeled, val, out, rounds, preset, no_bsm, fg_threshold, 
     try:
         config = selftrain_config(rounds=rounds, preset=preset or DEFAULT_PRESET, epochs=epochs,
                                   student_epochs=student_epochs, t_conf=t_conf,
-                                  background_t_conf=background_t_conf, t_iou=t_iou,
+                                  background_t_conf=background_t_conf, t_iou=t_iou, placement=placement,
                                   segmenter=segmenter_name(segmenter, has_backgrounds=True),
                                   height_mode=height_mode, max_height_diff=max_height_diff,
                                   images_per_background=images_per_background,

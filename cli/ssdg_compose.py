@@ -11,11 +11,12 @@ from sgv3d_cli.options import (
     images_per_background_option,
     job_options,
     job_options_from,
+    placement_option,
     report,
     seed_option,
     t_iou_option,
 )
-from sgv3d_data.pipeline.compose import MAX_DENSITY, MAX_FEATHER_PX, PLACEMENTS, ComposeConfig
+from sgv3d_data.pipeline.compose import MAX_DENSITY, MAX_FEATHER_PX, ComposeConfig
 from sgv3d_data.pipeline.compose_step import compose_shards
 
 
@@ -24,10 +25,9 @@ from sgv3d_data.pipeline.compose_step import compose_shards
 @click.argument("backgrounds", type=click.Path(exists=True, file_okay=False, path_type=Path))
 @click.argument("out", type=click.Path(path_type=Path))
 @t_iou_option
-@click.option("--placement", type=click.Choice(PLACEMENTS), default="traffic", show_default=True,
-              help="traffic: turn instances onto the background's traffic map (from `ssdg extract-bg`); "
-                   "source: keep them where they stood relative to their own camera (the paper).")
-@click.option("--density", type=click.FloatRange(0.0, MAX_DENSITY, min_open=True), default=ComposeConfig().density, show_default=True,
+@placement_option
+@click.option("--density", type=click.FloatRange(0.0, MAX_DENSITY, min_open=True), default=ComposeConfig().density,
+              show_default=True,
               help="With --placement traffic: objects per image relative to the road users per frame of the map.")
 @click.option("--sources-per-image", type=click.IntRange(min=1), default=3, show_default=True,
               help="With --placement source: rectified sources drawn per image (N_s).")
@@ -39,8 +39,8 @@ from sgv3d_data.pipeline.compose_step import compose_shards
 @seed_option
 @job_options
 @guarded(out="out", inputs=("rectified", "backgrounds"))
-def command(rectified, backgrounds, out, t_iou, placement, density, sources_per_image, images_per_background, feather_px, harmonise,
-            image_format, seed, **kwargs):
+def command(rectified, backgrounds, out, t_iou, placement, density, sources_per_image, images_per_background,
+            feather_px, harmonise, image_format, seed, **kwargs):
     """Compose images from the RECTIFIED instances of each camera in BACKGROUNDS; write OUT.
 
     With --placement traffic (the default) each image's objects stand on spots of the

@@ -36,7 +36,8 @@ def compose(tmp_path, name, **options):
         write_shard_set(inputs / "rect", rectified_rows())
         write_shard_set(inputs / "bg", [toy_sample("background@cam0", CAM, [], [], kind="background")])
     out = tmp_path / name
-    result, _ = compose_shards(inputs / "rect", inputs / "bg", out, ComposeConfig(images_per_background=6),
+    result, _ = compose_shards(inputs / "rect", inputs / "bg", out, ComposeConfig(images_per_background=6,
+                                                                                    placement="source"),
                                JobOptions(seed=3, items_per_part=2, progress=False, **options))
     assert result.complete and result.rows == 6
     return out

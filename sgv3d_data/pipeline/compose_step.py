@@ -36,7 +36,7 @@ from sgv3d_data.pipeline.compose import (
 )
 from sgv3d_data.pipeline.masks import object_depths
 from sgv3d_data.pipeline.placement import InstancePool, Placement, plan_placements
-from sgv3d_data.pipeline.relocate import relocate
+from sgv3d_data.pipeline.relocate import relocate, step_error_px, turned_boxes
 from sgv3d_data.pipeline.traffic_map import TrafficMap, load_traffic_map, traffic_map_path
 from sgv3d_data.pipeline.rows import (
     BackgroundRows,
@@ -221,11 +221,13 @@ def compose_on_traffic(background: Sample, tmap: TrafficMap, pool: InstancePool,
     """The ``kind=composed`` row of ``--placement traffic``: pool instances turned onto ``tmap``'s spots.
 
     ``layer(i)`` gives the decoded layer of pool row i, ``sample_ids[i]`` its id.
-    Harmonising, when asked, matches each used row's image to the background.
+    Harmonising, when asked, matches each used row's image to the background. The
+    provenance's ``relocation`` holds, per object, its turn (deg), range step (scale) and
+    the label-corner error that step leaves (px; the turn leaves none).
     """
     if background_image is None:
         background_image = decoded_image(background)
-    placements, wanted = plan_placements(tmap, pool, config.density, rng, background.camera)
+    placements, wanted = plan_placements(tmap, pool, config.density, rng, background.camera, config.t_iou)
     used = sorted({int(pool.row[p.pool_index]) for p in placements})
     layers = {i: layer(i) for i in used}
     if config.harmonise:
@@ -235,8 +237,16 @@ def compose_on_traffic(background: Sample, tmap: TrafficMap, pool: InstancePool,
     comp = compose_candidates(background_image, cands, config, background.camera, at_most=wanted,
                               front_range=tmap.front_range)
     sources = sorted({sample_ids[r] for r, _ in comp.placed})
+    slot_of = {(int(pool.row[p.pool_index]), int(pool.index[p.pool_index])): p for p in placements}
+    moves = []
+    for r, k in comp.placed:  # each pasted object: its turn (deg), range step and that step's label-corner error
+        p = slot_of[(r, k)]
+        turned = turned_boxes(layers[r].objects.boxes[k], p.theta)[0]
+        moves.append([round(float(np.degrees(p.theta)), 3), round(p.scale, 5),
+                      round(step_error_px(background.camera, turned, p.scale), 4)])
     return composed_row(background, comp, sources, config, index,
-                        {"density": config.density, "objects_wanted": wanted, "slots": len(placements)})
+                        {"density": config.density, "objects_wanted": wanted, "slots": len(placements),
+                         "relocation": moves})
 
 
 @dataclass(frozen=True)

@@ -3,26 +3,30 @@
 Per composed image (:func:`plan_placements`):
 
 1. how many objects: a Poisson draw with mean ``density`` x the road users per frame of
-   the map (all groups), at least one; the class group of each slot from the map's mix
-   (restricted to the groups the pool has);
-2. per slot a target spot: a cell drawn with probability proportional to the group's
-   occupancy (cells below ``MIN_OCCUPANCY`` of its busiest ones never), jittered inside
-   the cell; the heading there is the map's (axial: either way along it);
-3. a source camera: the one with the fewest slots so far among those with instances of
-   the group seen within ``MAX_ANGLE_RAD`` of the spot's heading (ties at random; so every
-   source camera contributes alike, whatever its number of frames), and from it the
-   instance closest to the spot in range and in
-   viewing angle (:func:`match_cost`, one of the ``NEAR_BEST`` best at random, each at
-   most once per image);
+   the map (all groups), at least one; the class group of each slot drawn from the map's
+   mix (restricted to the groups the pool has);
+2. per slot a target spot on one of the group's maps (``MAPS_OF_GROUP``): a cell drawn
+   with probability proportional to the map's occupancy times the squared coherence of
+   its heading (traffic keeps to strips: a cell where the map cannot tell the direction,
+   or a stray blob, is drawn less; cells below ``MIN_OCCUPANCY`` of the busiest, or for
+   vehicles below ``MIN_COHERENCE``, never), jittered inside the cell; the heading there
+   is the map's (axial: either way along it);
+3. the source cameras with instances of the group seen within ``MAX_ANGLE_RAD`` of the
+   spot's heading, the one with the fewest slots so far first (ties at random; so every
+   source camera contributes alike, whatever its number of frames), and from each the
+   ``NEAR_BEST`` instances closest to the spot in range and viewing angle
+   (:func:`match_cost`), in random order, each at most once per image: the first that
+   works (step 4) takes the slot;
 4. the turn ``theta`` = spot azimuth - instance azimuth: exact (:mod:`relocate`); then
    the range step toward the spot's range, as far as it keeps the label-corner error
    within ``MAX_STEP_ERROR_PX`` (:func:`~sgv3d_data.pipeline.relocate.step_error_px`,
-   halved until it does); the slot is kept only when the moved instance stands on the
-   map (occupancy at least ``MIN_OCCUPANCY``).
+   halved until it does); it works when the moved instance stands on the map heading
+   with its traffic (:func:`stands_with_traffic`) and fits with the slots before it (:func:`fits`: wholly
+   in the image, no shared road, 2D IoU below T_iou).
 
-Slots are planned ``OVERDRAW`` times over; compose keeps the first ones that pass its
-gates, up to the drawn number. Only whole, untruncated instances of the pool are used
-(a truncated one would show its cut once turned inside the image).
+Compose keeps the first slots that pass its gates on the pasted pixels, up to the drawn
+number. Only whole, untruncated instances of the pool are used (a truncated one would
+show its cut once turned inside the image).
 """
 from __future__ import annotations
 
@@ -30,14 +34,24 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sgv3d_data.geometry.boxes import wrap_angle
-from sgv3d_data.geometry.camera import Camera
-from sgv3d_data.pipeline.relocate import azimuth, step_error_px, turned_boxes, viewing_angle
+from sgv3d_data.geometry.boxes import bev_footprints, wrap_angle
+from sgv3d_data.geometry.camera import NEAR_PLANE_M, Camera
+from sgv3d_data.geometry.projection import project_boxes
+from sgv3d_data.pipeline.overlap import box_iou, footprints_overlap
+from sgv3d_data.pipeline.relocate import azimuth, step_error_px, stepped_boxes, turned_boxes, viewing_angle
 from sgv3d_data.pipeline.traffic_map import TrafficMap, group_index
 from sgv3d_data.sample import Objects
 
 #: Cells below this share of the group's busiest occupancy are not traffic.
-MIN_OCCUPANCY = 0.2
+MIN_OCCUPANCY = 0.35
+#: Cells whose direction of travel is less clear than this (structure coherence) are not used for vehicles
+#: (in the synthetic check every busy cell above it had the lane's direction within 20 deg, 78 % of all).
+MIN_COHERENCE = 0.3
+#: The maps a group's spots come from (by index: vehicle, pedestrian, cyclist). Cyclists ride on the
+#: carriageway, and the few blobs that look like cyclists are mostly elsewhere (in the synthetic check 62 %
+#: of cyclists drawn half from their own map stood on a cyclist strip or lane, against 91 % of vehicles),
+#: so their spots come from the vehicle map; the cyclist map gives their share of the mix.
+MAPS_OF_GROUP = ((0,), (1,), (0,))
 #: Range difference (m) and viewing-angle difference (rad) that cost as much as each other.
 RANGE_SCALE_M, ANGLE_SCALE_RAD = 3.0, np.deg2rad(5.0)
 #: An instance seen from further off the spot's heading than this (rad) is not used there.
@@ -48,8 +62,10 @@ NEAR_BEST = 3
 MAX_STEP_ERROR_PX = 1.0
 #: Range steps tried: the full step toward the spot, then halved this many times.
 STEP_HALVINGS = 4
-#: Slots planned per object wanted (the gates refuse some).
-OVERDRAW = 6
+#: Spots drawn per object wanted, at most.
+OVERDRAW = 10
+#: Slots planned beyond the objects wanted (compose's gates on the pasted pixels may refuse a few).
+SPARE_SLOTS = 2
 
 
 @dataclass(frozen=True)
@@ -133,9 +149,44 @@ def exact_enough_scale(camera: Camera, box, target: float) -> float:
     return 1.0
 
 
+def min_coherence(group: int) -> float:
+    """``MIN_COHERENCE`` for vehicles; 0 for pedestrians and cyclists (few, and their heading matters less)."""
+    return MIN_COHERENCE if group == 0 else 0.0
+
+
+def stands_with_traffic(tmap: TrafficMap, group: int, box: np.ndarray) -> bool:
+    """Whether ``box`` (7,) stands on ``group``'s map (occupancy at least ``MIN_OCCUPANCY``) where its
+    direction is clear (coherence at least ``MIN_COHERENCE``), heading within ``MAX_ANGLE_RAD`` (axial) of it."""
+    if tmap.occupancy_at(group, box[:2]) < MIN_OCCUPANCY:
+        return False
+    r, c, _ = tmap.cells(box[:2])
+    return bool(tmap.coherence[group, r, c] >= min_coherence(group)
+                and axial_difference(box[6], tmap.heading[group, r, c]) <= MAX_ANGLE_RAD)
+
+
+def fits(camera: Camera, box: np.ndarray, placed_boxes: list, placed_2d: list, t_iou: float) -> np.ndarray | None:
+    """The projected 2D box (4,) of ``box`` (7,) when it lies wholly in the image, in front of the near
+    plane, overlaps no ``placed_boxes`` footprint and has 2D IoU below ``t_iou`` with every ``placed_2d``; else None."""
+    proj = project_boxes(camera, box[None])
+    uv = proj.corners_uv[0]
+    if not (proj.depth[0] > NEAR_PLANE_M).all() or uv.min() < 0 or (uv[:, 0] > camera.width - 1).any() \
+            or (uv[:, 1] > camera.height - 1).any():
+        return None
+    if placed_boxes:
+        if footprints_overlap(bev_footprints(box[None])[0], bev_footprints(np.array(placed_boxes))).any():
+            return None
+        if (box_iou(proj.box2d[0], np.array(placed_2d)) >= t_iou).any():
+            return None
+    return proj.box2d[0]
+
+
 def plan_placements(tmap: TrafficMap, pool: InstancePool, density: float, rng: np.random.Generator,
-                    camera: Camera) -> tuple[list[Placement], int]:
-    """The slots of one image in ``camera`` (the background's; see the module docstring) and the objects wanted."""
+                    camera: Camera, t_iou: float) -> tuple[list[Placement], int]:
+    """The slots of one image in ``camera`` (the background's; see the module docstring) and the objects wanted.
+
+    Slots are planned until ``wanted + SPARE_SLOTS`` fit together (:func:`fits`, the
+    compose gates on the projected boxes) or ``OVERDRAW * wanted`` spots were drawn.
+    """
     mix = np.asarray(tmap.per_frame, dtype=np.float64) * [np.any(pool.group == g) for g in range(3)]
     if not len(pool) or mix.sum() <= 0:
         return [], 0
@@ -144,44 +195,50 @@ def plan_placements(tmap: TrafficMap, pool: InstancePool, density: float, rng: n
     for g in range(3):
         occ = tmap.occupancy[g].astype(np.float64).ravel()
         ref = tmap.reference(g)
-        w = np.where(occ >= MIN_OCCUPANCY * ref, occ, 0.0) if ref > 0 else np.zeros_like(occ)
+        strip = tmap.coherence[g].astype(np.float64).ravel() ** 2
+        busy = (occ >= MIN_OCCUPANCY * ref) & (strip >= min_coherence(g) ** 2)
+        w = np.where(busy, occ * strip, 0.0) if ref > 0 else np.zeros_like(occ)
         weights.append(w / w.sum() if w.sum() > 0 else None)
-    mix = mix * [w is not None for w in weights]
+    maps = [[m for m in MAPS_OF_GROUP[g] if weights[m] is not None] for g in range(3)]
+    mix = mix * [bool(m) for m in maps]
     if mix.sum() <= 0:
         return [], 0
     cols = tmap.occupancy.shape[2]
     used: set[int] = set()
     slots = np.zeros(len(pool.cameras), int)
-    out = []
+    planned, planned_2d, out = [], [], []
     for _ in range(OVERDRAW * wanted):
         g = int(rng.choice(3, p=mix / mix.sum()))
-        cell = int(rng.choice(len(weights[g]), p=weights[g]))
-        r, c = divmod(cell, cols)
+        m = int(rng.choice(maps[g]))  # the map the spot comes from
+        r, c = divmod(int(rng.choice(len(weights[m]), p=weights[m])), cols)
         spot = tmap.cell_centres(r, c) + rng.uniform(-0.5, 0.5, 2) * tmap.config.cell_m
         spot_az, spot_range = float(azimuth(spot)), float(np.hypot(*spot))
-        spot_view = float(tmap.heading[g, r, c]) - spot_az
+        spot_view = float(tmap.heading[m, r, c]) - spot_az
         in_group = np.flatnonzero(pool.group == g)
         in_group = in_group[axial_difference(pool.view[in_group], spot_view) <= MAX_ANGLE_RAD]
         offered = np.unique(pool.source[in_group])
-        if not len(offered):
-            continue
-        order = offered[np.lexsort((rng.random(len(offered)), slots[offered]))]  # fewest slots first
-        cands = np.zeros(0, int)
-        for source in order:
+        for source in offered[np.lexsort((rng.random(len(offered)), slots[offered]))]:  # fewest slots first
             cands = np.array([i for i in in_group[pool.source[in_group] == source] if i not in used], int)
-            if len(cands):
+            best = cands[np.argsort(match_cost(pool, cands, spot_range, spot_view), kind="stable")[:NEAR_BEST]]
+            for pick in rng.permutation(best):
+                theta = float(wrap_angle(spot_az - pool.azimuth[pick]))
+                turned = turned_boxes(pool.boxes[pick], theta)[0]
+                scale = exact_enough_scale(camera, turned, spot_range / pool.range_m[pick])
+                moved = stepped_boxes(turned, scale)[0]
+                box2d = None
+                if stands_with_traffic(tmap, m, moved):
+                    box2d = fits(camera, moved, planned, planned_2d, t_iou)
+                if box2d is not None:
+                    break
+            if box2d is not None:
                 break
-        if not len(cands):
+        else:
             continue
-        cost = match_cost(pool, cands, spot_range, spot_view)
-        best = cands[np.argsort(cost, kind="stable")[:NEAR_BEST]]
-        pick = int(rng.choice(best))
-        theta = float(wrap_angle(spot_az - pool.azimuth[pick]))
-        scale = exact_enough_scale(camera, turned_boxes(pool.boxes[pick], theta)[0], spot_range / pool.range_m[pick])
-        placed = scale * pool.range_m[pick] * np.array([np.cos(spot_az), np.sin(spot_az)])
-        if tmap.occupancy_at(g, placed) < MIN_OCCUPANCY:
-            continue
-        used.add(pick)
-        slots[pool.source[pick]] += 1
-        out.append(Placement(pick, theta, scale))
+        planned.append(moved)
+        planned_2d.append(box2d)
+        used.add(int(pick))
+        slots[source] += 1
+        out.append(Placement(int(pick), theta, scale))
+        if len(out) == wanted + SPARE_SLOTS:
+            break
     return out, wanted

@@ -53,8 +53,10 @@ GROUPS = ("vehicle", "pedestrian", "cyclist")
 _GROUP_OF_EVAL_CLASS = {"Car": 0, "Pedestrian": 1, "Cyclist": 2}
 #: Folder of the map files inside an ``ssdg extract-bg`` output (shard readers skip "_" folders).
 TRAFFIC_DIR = "_traffic"
-#: Half a typical ground depth (m) per group: how far a blob's centre lies behind its bottom pixel's ground point.
-HALF_DEPTH_M = (1.0, 0.3, 0.6)
+#: How far (m) a blob's centre lies behind its bottom pixel's ground point, per group: half a typical
+#: ground depth, more for vehicles, whose shadow and lower edge reach nearer (2.0 m put the most map mass on
+#: lanes in the synthetic check, against 1.0 and 3.0).
+HALF_DEPTH_M = (2.0, 0.3, 0.6)
 
 
 def group_index(categories) -> np.ndarray:
@@ -238,8 +240,9 @@ class TrafficAccumulator:
         for g in range(3):
             votes = np.stack([_smoothed(a, sigma) for a in self.axial[g]])  # (2, R, C)
             box_weight = _smoothed(self.box_counts[g], sigma)
-            tensor_heading, tensor_coherence = _stretch_direction(_smoothed(self.counts[g], cfg.heading_smooth_m / cfg.cell_m),
-                                                                  cfg.heading_smooth_m / cfg.cell_m)
+            heading_sigma = cfg.heading_smooth_m / cfg.cell_m
+            tensor_heading, tensor_coherence = _stretch_direction(_smoothed(self.counts[g], heading_sigma),
+                                                                  heading_sigma)
             from_boxes = box_weight > 0.05
             box_heading = 0.5 * np.arctan2(votes[1], votes[0])
             box_coherence = np.hypot(votes[0], votes[1]) / np.maximum(box_weight, 1e-9)
@@ -249,9 +252,9 @@ class TrafficAccumulator:
         provenance = {"frames": self.frames, "blobs": self.blobs, "boxes": self.boxes,
                       "front_pixels": int(front.sum()), "config": _jsonable(asdict(cfg))}
         per_frame = self.counts.sum(axis=(1, 2)) / max(self.frames, 1)
+        front_range = np.where(front, self.gap_range, np.inf).astype(np.float32)
         return TrafficMap(self.camera_id, cfg, occupancy, heading.astype(np.float32), coherence.astype(np.float32),
-                          per_frame.astype(np.float32), front, np.where(front, self.gap_range, np.inf).astype(np.float32),
-                          provenance)
+                          per_frame.astype(np.float32), front, front_range, provenance)
 
 
 def blob_groups(width_m, height_m) -> np.ndarray:

@@ -157,7 +157,8 @@ def test_compose_command_is_deterministic_and_records_provenance(tmp_path):
     for name, workers in (("a", 1), ("b", 2)):
         out = tmp_path / name
         res = CliRunner().invoke(ssdg, ["compose", str(rect), str(bg), str(out), "--images-per-background", "4",
-                                        "--seed", "3", "--workers", str(workers), "--quiet", "--json"])
+                                        "--placement", "source", "--seed", "3", "--workers", str(workers),
+                                        "--quiet", "--json"])
         assert res.exit_code == 0, res.output
         assert json.loads(res.output)["rows"] == 4
         outs.append(sorted(ShardSet(out), key=lambda s: s.sample_id))
@@ -186,7 +187,7 @@ def test_compose_rejects_bad_inputs_and_finishes_the_rest(tmp_path):
     ])
     out = tmp_path / "out"
     res = CliRunner().invoke(ssdg, ["compose", str(rect), str(bg), str(out), "--images-per-background", "2",
-                                    "--quiet"])
+                                    "--placement", "source", "--quiet"])
     assert res.exit_code == 1, res.output
     rejected = {r["where"]: r["reason"] for r in map(json.loads, (out / "_rejected.jsonl").read_text().splitlines())}
     assert set(rejected) == {"nomask", "wrongsize", "background@lonely"}
@@ -205,7 +206,7 @@ def test_compose_plans_only_sources_with_objects(tmp_path):
     bg = write_shard_set(tmp_path / "bg", [toy_sample("background@cam0", CAM, [], [], kind="background")])
     out = tmp_path / "out"
     res = CliRunner().invoke(ssdg, ["compose", str(rect), str(bg), str(out), "--images-per-background", "6",
-                                    "--quiet", "--json"])
+                                    "--placement", "source", "--quiet", "--json"])
     assert res.exit_code == 0, res.output
     summary = json.loads(res.output)
     assert summary["sources_without_objects"] == 5 and summary["rows"] == 6
@@ -220,7 +221,7 @@ def test_harmonise_refuses_sources_that_hold_only_their_objects(tmp_path):
     bg = write_shard_set(tmp_path / "bg", [toy_sample("background@cam0", CAM, [], [], kind="background")])
     out = tmp_path / "out"
     res = CliRunner().invoke(ssdg, ["compose", str(rect), str(bg), str(out), "--images-per-background", "1",
-                                    "--harmonise", "--quiet"])
+                                    "--placement", "source", "--harmonise", "--quiet"])
     assert res.exit_code == 1, res.output
     (reject,) = map(json.loads, (out / "_rejected.jsonl").read_text().splitlines())
     assert "--content full" in reject["reason"]

@@ -56,7 +56,8 @@ def test_a_truck_prediction_stays_a_truck_through_pseudo_label_rectify_and_compo
         (["pseudo-label", frames, preds], tmp_path / "pseudo", []),
         (["segment", tmp_path / "pseudo"], tmp_path / "masked", ["--segmenter", "hull"]),
         (["rectify", tmp_path / "masked", bg], tmp_path / "rect", []),
-        (["compose", tmp_path / "rect", bg], tmp_path / "composed", ["--images-per-background", "1"]),
+        (["compose", tmp_path / "rect", bg], tmp_path / "composed",
+         ["--images-per-background", "1", "--placement", "source"]),
     ]
     for args, out, options in steps:
         res = runner.invoke(ssdg, [str(a) for a in (*args, out, *options)] + ["--quiet", "--json"])

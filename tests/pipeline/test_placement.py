@@ -143,7 +143,8 @@ def test_cli_rejects_bad_placement_options(tmp_path):
     (tmp_path / "r").mkdir()
     (tmp_path / "b").mkdir()
     for args, text in ((["--placement", "lanes"], "'lanes' is not one of"), (["--density", "0"], "--density")):
-        res = CliRunner().invoke(ssdg, ["compose", str(tmp_path / "r"), str(tmp_path / "b"), str(tmp_path / "o"), *args])
+        res = CliRunner().invoke(ssdg, ["compose", str(tmp_path / "r"), str(tmp_path / "b"), str(tmp_path / "o"),
+                                        *args])
         assert res.exit_code == 2 and text in res.output
 
 

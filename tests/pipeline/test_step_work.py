@@ -47,7 +47,7 @@ def works(root: Path, frames: Path, backgrounds: Path, predictions: Path):
         if name != "sam":  # needs a checkpoint
             yield f"segment {name}", SegmentWork(SegmentConfig(name).create(), bgs), locs[1]
     yield "rectify", RectifyWork(bgs, RectifyConfig(include_own_camera=True)), (locs[1], "cam0")
-    yield "compose", ComposeWork(bgs, ComposeConfig()), ComposeItem("cam0", index=0, pool=tuple(locs))
+    yield "compose", ComposeWork(bgs, ComposeConfig(placement="source")), ComposeItem("cam0", index=0, pool=tuple(locs))
 
 
 def test_a_pickled_copy_of_each_steps_work_gives_the_same_rows(sets):
