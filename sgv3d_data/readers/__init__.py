@@ -1,4 +1,4 @@
-"""Dataset readers: DAIR-V2X-I, Rope3D (raw) and KITTI-with-denorm.
+"""Dataset readers: DAIR-V2X-I, V2X-Seq SPD, TUMTraf Intersection, Rope3D (raw) and KITTI-with-denorm.
 
 ``list_dataset(root, ...)`` finds the frames; ``load_frame(ref, ...)`` turns one into a
 :class:`~sgv3d_data.sample.Sample` (original image bytes, validated calibration,
@@ -12,14 +12,16 @@ from pathlib import Path
 from sgv3d_data.geometry.ground import ground_gap_m, plane_in_cam_from_cam_from_ground
 from sgv3d_data.imageio import ImageDecodeError, decode_rgb, probe_image
 from sgv3d_data.readers.camera_ids import calibration_fingerprint
-from sgv3d_data.readers.dair import list_dair, load_dair_camera, read_dair_objects
-from sgv3d_data.readers.frames import DatasetListing, FrameError, FrameRef
+from sgv3d_data.readers.dair import list_dair, load_dair_frame
+from sgv3d_data.readers.frames import DatasetListing, FrameError, FrameRef, LoadedFrame
 from sgv3d_data.readers.kitti import kitti_data_dir, list_kitti, list_rope3d
 from sgv3d_data.readers.labels import camera_from_files, read_kitti_objects
 from sgv3d_data.readers.splits import resolve_split
+from sgv3d_data.readers.tumtraf import find_tumtraf_groups, list_tumtraf, load_tumtraf_frame
+from sgv3d_data.readers.v2x_seq import is_v2x_seq_spd, list_v2x_seq_spd
 from sgv3d_data.sample import Objects, Sample
 
-FORMATS = ("dair-v2x-i", "rope3d", "kitti")
+FORMATS = ("dair-v2x-i", "v2x-seq-spd", "tumtraf", "rope3d", "kitti")
 #: Frames whose box bottoms lie further than this (m, median) from their ground are reported.
 WARN_GROUND_GAP_M = 1.0
 
@@ -27,14 +29,19 @@ WARN_GROUND_GAP_M = 1.0
 def detect_format(root: Path) -> str:
     """Guess a dataset's layout from its folders; raise FileNotFoundError when none fits."""
     root = Path(root)
+    if is_v2x_seq_spd(root):
+        return "v2x-seq-spd"
     if (root / "data_info.json").exists() or (root / "calib" / "camera_intrinsic").is_dir():
         return "dair-v2x-i"
+    if find_tumtraf_groups(root):
+        return "tumtraf"
     if any(root.glob("training-image_2*")) or (root / "validation-image_2").is_dir():
         return "rope3d"
     if kitti_data_dir(root) is not None:
         return "kitti"
     raise FileNotFoundError(
-        f"{root}: not a DAIR-V2X-I, Rope3D or KITTI-with-denorm dataset (see docs/datasets.md for the layouts)"
+        f"{root}: not a DAIR-V2X-I, V2X-Seq SPD, TUMTraf, Rope3D or KITTI-with-denorm dataset "
+        "(see docs/datasets.md for the layouts)"
     )
 
 
@@ -73,6 +80,10 @@ def list_dataset(root: Path, config: ImportConfig) -> DatasetListing:
     labeled = config.kind == "labeled"
     if fmt == "dair-v2x-i":
         listing = list_dair(Path(root), labeled=labeled, unknown_as_other=config.unknown_as_other)
+    elif fmt == "v2x-seq-spd":
+        listing = list_v2x_seq_spd(Path(root), labeled=labeled, unknown_as_other=config.unknown_as_other)
+    elif fmt == "tumtraf":
+        listing = list_tumtraf(Path(root), labeled=labeled)
     elif fmt == "rope3d":
         listing = list_rope3d(Path(root), labeled=labeled)
     elif fmt == "kitti":
@@ -101,22 +112,12 @@ def load_frame(ref: FrameRef, config: ImportConfig) -> Sample:
             decode_rgb(data)
     except ImageDecodeError as err:
         raise FrameError(ref.image, str(err)) from None
-    provenance = {"command": "ssdg import", "format": ref.format, "source": str(ref.image)}
-    if ref.format == "dair-v2x-i":
-        camera, ground_from_lidar = load_dair_camera(ref, width, height)
-        provenance["ground_plane"] = ref.calib["ground"]
-        objects = (read_dair_objects(ref, camera, ground_from_lidar, unknown_as_other=config.unknown_as_other,
-                                     allow_empty=config.allow_empty_labels) if ref.labels else Objects())
-        ground_source = f"the road plane fitted for camera {ref.camera_id}"
-    else:
-        camera = camera_from_files(ref.calib["calib"], ref.calib["denorm"], width, height)
-        objects = (read_kitti_objects(ref.labels, camera, truncation_is_level=ref.format == "rope3d",
-                                      unknown_as_other=config.unknown_as_other,
-                                      allow_empty=config.allow_empty_labels) if ref.labels else Objects())
-        ground_source = f"the ground plane of {ref.calib['denorm']}"
+    loaded = _load_geometry(ref, width, height, config)
+    camera, objects = loaded.camera, loaded.objects
+    provenance = {"command": "ssdg import", "format": ref.format, "source": str(ref.image), **loaded.provenance}
     gap = ground_gap_m(objects.boxes)
     if config.max_ground_gap_m is not None and gap > config.max_ground_gap_m:
-        raise FrameError(ref.labels, f"box bottoms lie {gap:.2f} m from {ground_source} (median over "
+        raise FrameError(ref.labels, f"box bottoms lie {gap:.2f} m from {loaded.ground_source} (median over "
                                      f"{len(objects)} boxes; --max-ground-gap {config.max_ground_gap_m} m)")
     return Sample(
         sample_id=ref.sample_id, kind=config.kind, split=ref.split,
@@ -124,6 +125,19 @@ def load_frame(ref: FrameRef, config: ImportConfig) -> Sample:
         image=data, image_format=fmt, width=width, height=height, K=camera.K,
         cam_from_ground=camera.cam_from_ground, objects=objects, provenance=provenance,
     )
+
+
+def _load_geometry(ref: FrameRef, width: int, height: int, config: ImportConfig) -> LoadedFrame:
+    """The frame's camera, objects and reader provenance, by format."""
+    options = {"unknown_as_other": config.unknown_as_other, "allow_empty": config.allow_empty_labels}
+    if ref.format in ("dair-v2x-i", "v2x-seq-spd"):
+        return load_dair_frame(ref, width, height, **options)
+    if ref.format == "tumtraf":
+        return load_tumtraf_frame(ref, width, height, **options)
+    camera = camera_from_files(ref.calib["calib"], ref.calib["denorm"], width, height)
+    objects = (read_kitti_objects(ref.labels, camera, truncation_is_level=ref.format == "rope3d", **options)
+               if ref.labels else Objects())
+    return LoadedFrame(camera, objects, {}, f"the ground plane of {ref.calib['denorm']}")
 
 
 __all__ = ["FORMATS", "WARN_GROUND_GAP_M", "DatasetListing", "FrameError", "FrameRef", "ImportConfig", "detect_format",

@@ -10,6 +10,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from sgv3d_data.errors import Rejected
+from sgv3d_data.geometry.camera import Camera
+from sgv3d_data.sample import Objects
 
 
 class FrameError(Rejected):
@@ -31,7 +33,7 @@ class FrameRef:
         camera_id: physical camera (dataset name or ``camera_ids.json``); None when the dataset
             has none, and the loader fingerprints the calibration.
         split: split name, or None when the dataset does not say.
-        format: reader name (``rope3d``, ``kitti``, ``dair-v2x-i``).
+        format: reader name (``rope3d``, ``kitti``, ``dair-v2x-i``, ``v2x-seq-spd``, ``tumtraf``).
         image: path of the image file.
         labels: path of the label file, or None for unlabeled import.
         calib: reader-specific calibration sources (paths, or values fitted at listing time).
@@ -54,3 +56,20 @@ class DatasetListing:
     frames: list[FrameRef]
     notes: list[str] = field(default_factory=list)
     problems: list[tuple[str, str]] = field(default_factory=list)  # (path, reason) found while listing
+
+
+@dataclass(frozen=True)
+class LoadedFrame:
+    """What a reader makes of one frame besides its image.
+
+    Attributes:
+        camera: the frame's camera in its ground frame.
+        objects: its objects as ground-frame boxes (empty for unlabeled import).
+        provenance: reader-specific fields for the row's provenance (ground plane, ids, times).
+        ground_source: the ground plane's origin, in words, for error messages.
+    """
+
+    camera: Camera
+    objects: Objects
+    provenance: dict
+    ground_source: str

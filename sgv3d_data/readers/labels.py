@@ -25,6 +25,7 @@ KNOWN_SOURCE_NAMES = frozenset(CATEGORIES) | {
     "trunk", "barrowlist", "traffic_cone", "pedestrianignore", "carignore", "otherignore",
     "unknown_unmovable", "unknown_movable", "person_sitting", "tram", "misc", "bicycle",
     "motorcycle", "tricycle", "big_vehicle",
+    "trailer", "emergency_vehicle",  # TUMTraf (kept as 'other')
 }
 SKIPPED_NAMES = frozenset({"dontcare"})
 

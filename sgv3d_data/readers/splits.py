@@ -4,7 +4,8 @@
 
 * a split JSON as SGV3D ships them (``{"train": [ids], "val": [ids], ...}``, e.g.
   ``single-infrastructure-split-data-het.json``): every listed id, each with its split;
-  ``FILE.json:train`` keeps one split;
+  ``FILE.json:train`` keeps one split; a file whose lists sit under ``infrastructure_split``
+  (V2X-Seq SPD's and DAIR-V2X-C's cooperative split files) is read from there;
 * a name, looked up as ``ImageSets/<name>.txt`` under the dataset root (or, for the
   Rope3D raw layout, ``training/<name>.txt`` / ``validation/<name>.txt``);
 * a plain text file of ids, one per line: the split is the file's stem.
@@ -15,6 +16,10 @@ import json
 from pathlib import Path
 
 from sgv3d_data.errors import DataError
+
+
+#: The key under which cooperative split files (V2X-Seq SPD) keep the infrastructure side's lists.
+NESTED_SPLIT_KEY = "infrastructure_split"
 
 
 class SplitError(DataError):
@@ -45,6 +50,8 @@ def resolve_split(split: str | None, root: Path) -> dict[str, str] | None:
             content = json.loads(json_path.read_text())
         except json.JSONDecodeError as err:
             raise SplitError(f"{json_path}: not JSON ({err})") from None
+        if isinstance(content, dict) and isinstance(content.get(NESTED_SPLIT_KEY), dict):
+            content = content[NESTED_SPLIT_KEY]
         if not isinstance(content, dict) or not all(isinstance(v, list) for v in content.values()):
             raise SplitError(f"{json_path}: expected an object of id lists, like {{'train': [...], 'val': [...]}}")
         if only and only not in content:
