@@ -29,7 +29,7 @@ from sgv3d_data.readers import FORMATS, WARN_GROUND_GAP_M, ImportConfig
 @guarded(out="out", inputs=("src",))
 def command(src, out, fmt, split, kind, unknown_as_other, allow_empty_labels, verify_images, max_ground_gap,
             **kwargs):
-    """Import a DAIR-V2X-I, Rope3D or KITTI-with-denorm dataset SRC into the shard set OUT.
+    """Import a DAIR-V2X-I, V2X-Seq SPD, TUMTraf, Rope3D or KITTI-with-denorm dataset SRC into the shard set OUT.
 
     Images are stored as their original bytes. Frames that cannot be read (corrupt
     image, missing or singular calibration, NaN in a label, ...) are listed with the

@@ -33,12 +33,12 @@ def detect_format(root: Path) -> str:
         return "v2x-seq-spd"
     if (root / "data_info.json").exists() or (root / "calib" / "camera_intrinsic").is_dir():
         return "dair-v2x-i"
-    if find_tumtraf_groups(root):
-        return "tumtraf"
     if any(root.glob("training-image_2*")) or (root / "validation-image_2").is_dir():
         return "rope3d"
     if kitti_data_dir(root) is not None:
         return "kitti"
+    if find_tumtraf_groups(root):  # last: it looks two folders down
+        return "tumtraf"
     raise FileNotFoundError(
         f"{root}: not a DAIR-V2X-I, V2X-Seq SPD, TUMTraf, Rope3D or KITTI-with-denorm dataset "
         "(see docs/datasets.md for the layouts)"
