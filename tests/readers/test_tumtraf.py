@@ -92,6 +92,11 @@ def test_import_command_keeps_one_row_per_image_and_val_split(tmp_path):
     assert len(rows) == 10 and {r.split for r in rows} == {"train", "val"}
     assert len({r.sample_id for r in rows}) == 10
     assert all(r.provenance["format"] == "tumtraf" and r.provenance["lidar"] == fake.SOUTH_LIDAR for r in rows)
+    unlabeled = run("import", tmp_path / "src", tmp_path / "unlabeled", "--kind", "unlabeled", "--json")
+    assert unlabeled.exit_code == 0, unlabeled.output
+    again = {r.sample_id: r for r in ShardSet(tmp_path / "unlabeled")}
+    assert all(len(again[r.sample_id].objects) == 0 and np.allclose(again[r.sample_id].cam_from_ground,
+                                                                      r.cam_from_ground) for r in rows)
 
 
 def _edit_label(path, change):
