@@ -86,10 +86,13 @@ def settle_lidar_direction(pose, bottoms_lidar, cameras_lidar) -> tuple[str, flo
 
 
 def base_from_lidar(label: dict, lidar: str, direction: str, path: Path) -> np.ndarray:
-    """(4, 4) ``s110_base_from_lidar`` under the settled direction (identity when the LiDAR has no pose)."""
+    """(4, 4) ``s110_base_from_lidar`` under the settled direction (identity when the listing found no pose:
+    the road plane is then in the LiDAR's frame)."""
+    if direction == "none":
+        return np.eye(4)
     pose = pose_wrt_parent(label, lidar, path)
     if pose is None:
-        return np.eye(4)
+        raise FrameError(path, f"LiDAR {lidar} has no pose_wrt_parent here, unlike the other label files")
     return pose if direction == "parent_from_child" else np.linalg.inv(pose)
 
 

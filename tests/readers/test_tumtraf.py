@@ -73,6 +73,20 @@ def test_with_few_boxes_the_road_is_level_in_s110_base_which_settles_the_lidar_p
         assert angle_deg(sample.objects.boxes[:, 6], yaw).max() < 0.1
 
 
+def test_without_a_lidar_pose_the_road_is_fitted_in_the_lidar_frame(tmp_path):
+    truth = fake.make_tumtraf(tmp_path, north_copy=False)
+    for path in truth.extra["label_files"]:
+        _edit_label(path, lambda o: o["coordinate_systems"][fake.SOUTH_LIDAR].pop("pose_wrt_parent"))
+    listing = list_dataset(tmp_path, ImportConfig())
+    assert any("no pose to s110_base" in n for n in listing.notes)
+    for ref in listing.frames:
+        sample = load_frame(ref, ImportConfig())
+        centres, yaw, height = fake.ground_truth(truth, ref.sample_id)
+        assert sample.camera_height == pytest.approx(height, abs=0.01)
+        np.testing.assert_allclose(sample.objects.boxes[:, :3], centres, atol=0.01)
+        assert angle_deg(sample.objects.boxes[:, 6], yaw).max() < 0.1
+
+
 def test_the_quaternion_is_read_scalar_last():
     # a box turned 30 deg about the LiDAR's +z; read with qx as the scalar part (val[3:7] taken as
     # w, x, y, z, as the dev kit's KITTI converter does) the same numbers give a yaw of 180 deg
