@@ -9,9 +9,9 @@ Prints, side by side, the figures of docs/ssdg.md:
 3. height transfer per ``--height-mode`` (shift, ray) against a render of the same scene
    from a camera at another height: label corner error (px), mask IoU and PSNR inside the
    object masks;
-4. composed images: background residue (pixels outside the pasted masks more than 30
-   levels off the rendered empty road, i.e. road users no label covers) per background
-   method, and the compose invariants.
+4. composed images (``--placement source``): background residue (pixels outside the
+   pasted masks more than 30 levels off the rendered empty road, i.e. road users no label
+   covers) per background method, and the compose invariants.
 
 The world is ``ssdg synth --scenes 3 --frames 30 --size 640x360 --seed 5`` by default
 (scene2 is the new camera); every SSDG step runs as its ``ssdg`` command::
@@ -225,6 +225,25 @@ def write_transfer_picture(path: Path, picture):
           f"| the true render)")
 
 
+def compose_invariants(row, inst: np.ndarray) -> np.ndarray:
+    """(4,) counts in a composed row: objects sharing the road, objects with visible-box IoU >= 0.25, mask pixels
+    beyond their projected box's pixels dilated by 1, and beyond its polygon grown by ``HULL_TOLERANCE_PX``."""
+    out = np.zeros(4, int)
+    feet = bev_footprints(row.objects.boxes)
+    hulls = hull_masks(row.camera, row.objects.boxes)
+    proj = project_boxes(row.camera, row.objects.boxes)
+    for m in range(len(row.objects)):
+        rest = [i for i in range(len(row.objects)) if i != m]
+        out[0] += int(footprints_overlap(feet[m], feet[rest]).any())
+        out[1] += int((box_iou(row.objects.box2d[m], row.objects.box2d[rest]) >= 0.25).any())
+        grown = cv2.dilate(hulls[m].astype(np.uint8), np.ones((3, 3), np.uint8)) > 0
+        out[2] += int(((inst == m + 1) & ~grown).sum())
+        polygon = grown_hull_in_window(proj.corners_uv[m], slice(0, inst.shape[0]), slice(0, inst.shape[1]),
+                                       HULL_TOLERANCE_PX)
+        out[3] += int(((inst == m + 1) & ~polygon).sum())
+    return out
+
+
 def compose_report(paths: dict[str, Path], root: Path, truth: np.ndarray):
     """Background residue of composed images per background method, and the compose invariants."""
     ssdg_run("extract-bg", paths["labeled"], root / "bg-labeled")
@@ -236,26 +255,17 @@ def compose_report(paths: dict[str, Path], root: Path, truth: np.ndarray):
              "--include-own-camera", "--height-mode", "ray")
     for method in BACKGROUND_METHODS:
         out = root / f"composed-{method}"
-        ssdg_run("compose", root / "rectified", root / f"bg-{method}", out, "--images-per-background", "12")
+        ssdg_run("compose", root / "rectified", root / f"bg-{method}", out, "--images-per-background", "12",
+                 "--placement", "source")
         residue, pasted, objects = [], [], 0
-        bad_bev = bad_iou = outside = outside_polygon = 0
+        counts = np.zeros(4, int)
         for row in ShardSet(out):
             image, inst = decode_rgb(row.image), decode_instance_mask(row.instance_mask)
             residue.append(background_ghost_share(image, truth, where=inst == 0))
             pasted.append((inst > 0).mean())
             objects += len(row.objects)
-            feet = bev_footprints(row.objects.boxes)
-            hulls = hull_masks(row.camera, row.objects.boxes)
-            proj = project_boxes(row.camera, row.objects.boxes)
-            for m in range(len(row.objects)):
-                rest = [i for i in range(len(row.objects)) if i != m]
-                bad_bev += int(footprints_overlap(feet[m], feet[rest]).any())
-                bad_iou += int((box_iou(row.objects.box2d[m], row.objects.box2d[rest]) >= 0.25).any())
-                grown = cv2.dilate(hulls[m].astype(np.uint8), np.ones((3, 3), np.uint8)) > 0
-                outside += int(((inst == m + 1) & ~grown).sum())
-                polygon = grown_hull_in_window(proj.corners_uv[m], slice(0, inst.shape[0]), slice(0, inst.shape[1]),
-                                               HULL_TOLERANCE_PX)
-                outside_polygon += int(((inst == m + 1) & ~polygon).sum())
+            counts += compose_invariants(row, inst)
+        bad_bev, bad_iou, outside, outside_polygon = counts.tolist()
         print(f"[compose] on the {method:6s} background: residue {100 * np.mean(residue):.3f} % of the pixels outside "
               f"the pasted masks (max {100 * np.max(residue):.3f} %), {len(residue)} images, {objects} objects, "
               f"{100 * np.mean(pasted):.1f} % of the image pasted; BEV overlaps {bad_bev}, visible-box IoU >= 0.25 "
@@ -388,6 +398,9 @@ def placement_report(root: Path, images_dir: Path | None) -> dict:
         rows = [(r.objects.boxes, list(r.objects.category), decode_instance_mask(r.instance_mask), r.camera,
                  list(r.objects.origin)) for r in ShardSet(out)]
         figures = placement_rows(rows)
+        counts = sum(compose_invariants(r, inst) for r, (_, _, inst, _, _) in zip(ShardSet(out), rows))
+        figures["invariants"] = dict(zip(("bev_overlaps", "iou_over_0.25", "pixels_beyond_hull_dilated_1",
+                                          "pixels_beyond_polygon"), counts.tolist()))
         figures["share_per_source_camera"] = source_share(figures.pop("origins"), camera_of)
         if placement == "traffic":
             moves = np.array([m for r in ShardSet(out) for m in r.provenance["relocation"]]).reshape(-1, 3)
@@ -413,6 +426,8 @@ def placement_report(root: Path, images_dir: Path | None) -> dict:
     for name in GROUPS:
         print(f"  {'class mix: ' + name:46s} {100 * results['real']['class_mix'][name]:11.1f}% "
               f"{100 * results['source']['class_mix'][name]:9.1f}% {100 * results['traffic']['class_mix'][name]:9.1f}%")
+    for placement in ("source", "traffic"):
+        print(f"  invariants, {placement:7s}: {results[placement]['invariants']}")
     for placement in ("source", "traffic"):
         share = ", ".join(f"{c} {100 * v:.1f} %" for c, v in results[placement]["share_per_source_camera"].items())
         print(f"  share per source camera, {placement:7s}: {share}")

@@ -290,8 +290,8 @@ def compose_candidates(background: np.ndarray, cands: list[Candidate], config: C
     """Paste ``cands`` (in their order of preference) onto ``background`` (H, W, 3) uint8.
 
     :func:`accepted` by the IoU and BEV gates (the first ``at_most`` of them when given)
-    -> :func:`clipped_to_hulls` (with ``camera``, the background's) -> :func:`behind_scenery`
-    (with ``front_range``) -> :func:`pasted` far to near -> :func:`visible_objects`.
+    -> :func:`clipped_to_hulls` (with ``camera``, the background's) -> :func:`far_to_near`
+    -> :func:`behind_scenery` (with ``front_range``) -> :func:`pasted` -> :func:`visible_objects`.
     Full pixel counts (the occlusion reference) are taken after clipping to the hull and
     before scenery and nearer pastes hide parts. The inputs are not changed.
     """
@@ -300,12 +300,11 @@ def compose_candidates(background: np.ndarray, cands: list[Candidate], config: C
         picks = picks[:at_most]
     if camera is not None:
         picks = clipped_to_hulls(picks, camera)
-    full_pixels = {id(c.objects): int(c.mask.sum()) for c in picks}
+    picks = far_to_near(picks)
+    full = np.array([c.mask.sum() for c in picks], np.int64)
     if front_range is not None:
         picks = behind_scenery(picks, front_range)
-    picks = far_to_near(picks)
     image, instance, _ = pasted(background, picks, config)
-    full = np.array([full_pixels[id(c.objects)] for c in picks], np.int64)
     instance, objects, placed = visible_objects(instance, picks, full)
     return Composite(image, instance, objects, [(c.layer, c.index) for c in placed], n_iou, n_bev)
 

@@ -166,8 +166,9 @@ class TrafficMap:
 class TrafficAccumulator:
     """Collects a camera's frames' blobs and boxes; :meth:`finish` makes the :class:`TrafficMap`.
 
-    ``add(frame, background, objects)``: frame and background (H, W, 3) uint8, the frame's
-    objects (its row's boxes in the camera's ground frame, possibly none).
+    ``add(frame, background, objects, known)``: frame and background (H, W, 3) uint8, the
+    frame's objects (its row's boxes in the camera's ground frame, possibly none) and the
+    pixels they cover (or None).
     """
 
     def __init__(self, camera_id: str, camera: Camera, config: TrafficMapConfig):
@@ -307,7 +308,8 @@ def _stretch_direction(occupancy: np.ndarray, sigma: float) -> tuple[np.ndarray,
 
 
 def _jsonable(value):
-    return json.loads(json.dumps(value, default=lambda v: list(v) if isinstance(v, tuple) else str(v)))
+    """``value`` as JSON would give it back (tuples become lists)."""
+    return json.loads(json.dumps(value))
 
 
 def traffic_map_path(backgrounds_dir, camera_id: str) -> Path:

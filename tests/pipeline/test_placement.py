@@ -162,3 +162,48 @@ def test_compose_without_traffic_map_is_rejected(tmp_path):
     plan = plan_items([loc], backgrounds, ComposeConfig(), {"s": (Objects(), "cam1")})
     assert len(plan.items) == 1 and "no traffic map" in plan.items[0].problem
     assert "--placement source" in plan.items[0].problem
+
+
+def test_traffic_composition_through_the_commands(tmp_path):
+    """synth -> import -> extract-bg -> segment -> rectify -> compose (default placement): labels match pixels,
+    objects stand on the map, each range step within its 1 px bound, scenery in front of them uncovered."""
+    import json
+
+    from sgv3d_data.imageio import decode_instance_mask
+    from sgv3d_data.pipeline.masks import grown_hull_in_window
+    from sgv3d_data.pipeline.placement import MAX_STEP_ERROR_PX, MIN_OCCUPANCY
+    from sgv3d_data.pipeline.traffic_map import load_traffic_map, traffic_map_path
+    from sgv3d_data.geometry.projection import project_boxes
+    from sgv3d_data.shards.reader import ShardSet
+
+    def run(*args):
+        res = CliRunner().invoke(ssdg, [str(a) for a in args] + ["--quiet", "--json"])
+        assert res.exit_code == 0, (args[0], res.output)
+        return json.loads(res.output)
+
+    t = tmp_path
+    run("synth", t / "w", "--scenes", "3", "--frames", "12", "--size", "320x180", "--seed", "0",
+        "--frame-interval", "10")
+    run("import", t / "w", t / "l", "--split", "train")
+    run("import", t / "w", t / "u", "--split", "unlabeled", "--kind", "unlabeled")
+    run("extract-bg", t / "u", t / "bgu")
+    run("extract-bg", t / "l", t / "bgl")
+    run("segment", t / "l", t / "m", "--segmenter", "bgdiff", "--backgrounds", t / "bgl")
+    run("rectify", t / "m", t / "bgu", t / "r", "--height-mode", "ray")
+    assert run("compose", t / "r", t / "bgu", t / "c", "--images-per-background", "6")["rows"] == 6
+    tmap = load_traffic_map(traffic_map_path(t / "bgu", "scene2"))
+    objects = 0
+    for row in ShardSet(t / "c"):
+        assert row.provenance["placement"] == "traffic"
+        inst = decode_instance_mask(row.instance_mask)
+        proj = project_boxes(row.camera, row.objects.boxes)
+        for k, move in enumerate(row.provenance["relocation"]):
+            over = tmap.front & (inst == k + 1)  # scenery pixels it covers: only where it is nearer than the traffic
+            assert (tmap.front_range[over] >= np.hypot(*row.objects.boxes[k, :2]) + 2.0).all()
+            assert move[2] <= MAX_STEP_ERROR_PX + 1e-6
+            hull = grown_hull_in_window(proj.corners_uv[k], slice(0, row.height), slice(0, row.width), 1)
+            assert not ((inst == k + 1) & ~hull).any()
+            group = {"car": 0, "van": 0, "truck": 0, "bus": 0, "pedestrian": 1}.get(row.objects.category[k], 0)
+            assert tmap.occupancy_at(group, row.objects.boxes[k, :2]) >= MIN_OCCUPANCY - 1e-6
+        objects += len(row.objects)
+    assert objects >= 6
