@@ -95,19 +95,20 @@ class InstancePool:
     def of(rows: list[tuple[Objects, str]]) -> "InstancePool":
         """The pool of rows given as ``(objects, source camera id)``, in pool order."""
         cameras = tuple(sorted({cam for _, cam in rows}))
-        parts = []
+        row, index, group, source, boxes = [], [], [], [], []
         for r, (objects, cam) in enumerate(rows):
-            boxes = np.asarray(objects.boxes, dtype=np.float64).reshape(-1, 7)
-            group = group_index(objects.category)
-            ok = (group >= 0) & (np.asarray(objects.truncated) <= 0.0) & np.isfinite(boxes).all(axis=1)
-            k = np.flatnonzero(ok)
-            parts.append((np.full(len(k), r), k, group[k], np.hypot(boxes[k, 0], boxes[k, 1]), azimuth(boxes[k, :2]),
-                          viewing_angle(boxes[k]), np.full(len(k), cameras.index(cam)), boxes[k]))
-        cols = [np.concatenate([p[i] for p in parts]) if parts else np.zeros(0) for i in range(7)]
-        ints = [c.astype(int) for c in (cols[0], cols[1], cols[2], cols[6])]
-        boxes = np.concatenate([p[7] for p in parts]) if parts else np.zeros((0, 7))
-        return InstancePool(ints[0], ints[1], ints[2], cols[3].astype(float), cols[4].astype(float),
-                            cols[5].astype(float), ints[3], boxes, cameras)
+            b = np.asarray(objects.boxes, dtype=np.float64).reshape(-1, 7)
+            g = group_index(objects.category)
+            k = np.flatnonzero((g >= 0) & (np.asarray(objects.truncated) <= 0.0) & np.isfinite(b).all(axis=1))
+            row += [r] * len(k)
+            index += k.tolist()
+            group += g[k].tolist()
+            source += [cameras.index(cam)] * len(k)
+            boxes.append(b[k])
+        boxes = np.concatenate(boxes) if boxes else np.zeros((0, 7))
+        return InstancePool(np.array(row, int), np.array(index, int), np.array(group, int),
+                            np.hypot(boxes[:, 0], boxes[:, 1]), azimuth(boxes[:, :2]), viewing_angle(boxes),
+                            np.array(source, int), boxes, cameras)
 
     def __len__(self) -> int:
         return len(self.row)
