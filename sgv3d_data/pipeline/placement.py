@@ -55,9 +55,9 @@ MAPS_OF_GROUP = ((0,), (1,), (0,))
 #: Range difference (m) and viewing-angle difference (rad) that cost as much as each other.
 RANGE_SCALE_M, ANGLE_SCALE_RAD = 3.0, np.deg2rad(5.0)
 #: An instance seen from further off the spot's heading than this (rad) is not used there.
-MAX_ANGLE_RAD = np.deg2rad(15.0)
+MAX_ANGLE_RAD = np.deg2rad(20.0)
 #: The instance is drawn among this many best matches (variety across images).
-NEAR_BEST = 3
+NEAR_BEST = 8
 #: Largest label-corner error (px) a range step may leave.
 MAX_STEP_ERROR_PX = 1.0
 #: Range steps tried: the full step toward the spot, then halved this many times.
