@@ -16,6 +16,8 @@ from sgv3d_cli.options import (
     t_iou_option,
 )
 from sgv3d_data.pipeline.compose import MAX_FEATHER_PX, ComposeConfig
+from sgv3d_data.pipeline.completeness import skipped_counts
+from sgv3d_data.pipeline.lighting import LIGHT_MODES
 from sgv3d_data.pipeline.compose_step import compose_shards
 
 
@@ -29,26 +31,37 @@ from sgv3d_data.pipeline.compose_step import compose_shards
 @images_per_background_option
 @click.option("--feather-px", type=click.IntRange(0, MAX_FEATHER_PX), default=0, show_default=True,
               help="Soft inner edge of pasted instances.")
-@click.option("--harmonise", is_flag=True, help="Match each source's colour histogram to the background.")
+@click.option("--light", type=click.Choice(LIGHT_MODES), default="match", show_default=True,
+              help="match: scale pasted colours to the new camera's light (its road users' mean colour against "
+                   "the sources'); none: paste them unchanged, as the paper.")
+@click.option("--whole-instances/--allow-incomplete", default=True, show_default=True,
+              help="Paste only whole instances: none cut by a source border inside the image, none without "
+                   "its source occluder (--allow-incomplete: every accepted instance, as the paper).")
 @image_format_option
 @seed_option
 @job_options
 @guarded(out="out", inputs=("rectified", "backgrounds"))
-def command(rectified, backgrounds, out, t_iou, sources_per_image, images_per_background, feather_px, harmonise,
-            image_format, seed, **kwargs):
+def command(rectified, backgrounds, out, t_iou, sources_per_image, images_per_background, feather_px, light,
+            whole_instances, image_format, seed, **kwargs):
     """Compose images from the RECTIFIED instances of each camera in BACKGROUNDS; write OUT.
 
     Instances are accepted when their 2D IoU with every placed box is below --t-iou
-    and their BEV footprint overlaps no placed object; they are pasted far to near.
+    and their BEV footprint overlaps no placed object; with --whole-instances only
+    those pasted whole are kept (counted in the summary); they are pasted far to near.
     Rectified rows without objects are left out (counted in the summary).
     Deterministic from --seed and each image's index.
     """
     options, json_mode = job_options_from(kwargs, seed=seed)
     config = ComposeConfig(t_iou=t_iou, sources_per_image=sources_per_image,
                            images_per_background=images_per_background, feather_px=feather_px,
-                           harmonise=harmonise, image_format=image_format)
+                           light=light, image_format=image_format, whole_instances=whole_instances)
     result, plan = compose_shards(rectified, backgrounds, out, config, options)
     summary = dict(result.summary, sources_without_objects=plan.sources_without_objects)
-    if plan.sources_without_objects:
-        summary["extra"] = f"{plan.sources_without_objects} sources without objects left out"
+    extra = [f"{plan.sources_without_objects} sources without objects left out"] if plan.sources_without_objects else []
+    if summary.get("complete", True) and summary.get("set_rows", summary.get("rows", 0)):
+        summary.update(skipped_counts(out))
+        if summary["skipped_cut"] or summary["skipped_hole"]:
+            extra.append(f"{summary['skipped_cut']} cut and {summary['skipped_hole']} occluded instances left out")
+    if extra:
+        summary["extra"] = ", ".join(extra)
     report(summary, result.exit_code, json_mode)

@@ -43,6 +43,10 @@ class BackgroundConfig:
         shadow_band: width of the shadow band around each frame's object mask, as a
             fraction of the image width (0.03: 19 px at 640 wide).
         band_bytes: working-set budget of one band of the median (bytes).
+        foreground_iterations: rounds of masking the median with the frames' own foreground
+            (``background_foreground``; 0: only the teacher's objects are masked, as in the paper).
+        busy_share: pixels foreground in at least this share of the frames get their road
+            predicted from the pixels around them (``background_foreground``).
     """
 
     max_frames: int = 200
@@ -52,6 +56,8 @@ class BackgroundConfig:
     fill: bool = True
     shadow_band: float = 0.03
     band_bytes: int = DEFAULT_BAND_BYTES
+    foreground_iterations: int = 2
+    busy_share: float = 0.3
 
     def __post_init__(self):
         if self.max_frames < 1:
@@ -62,6 +68,10 @@ class BackgroundConfig:
             raise ValueError(f"mask_score must be in [0, 1], got {self.mask_score}")
         if not 0.0 <= self.shadow_band < 0.5:
             raise ValueError(f"shadow_band must be in [0, 0.5), got {self.shadow_band}")
+        if self.foreground_iterations < 0:
+            raise ValueError(f"foreground_iterations must be >= 0, got {self.foreground_iterations}")
+        if not 0.0 < self.busy_share <= 1.0:
+            raise ValueError(f"busy_share must be in (0, 1], got {self.busy_share}")
 
     def shadow_band_px(self, width: int) -> int:
         """The shadow band's width in pixels for images ``width`` pixels wide.
@@ -92,7 +102,9 @@ class FrameStack:
 
     ``with FrameStack(T, H, W, with_masks=True) as stack: stack.put(t, frame, mask, shadow)``;
     :meth:`band` reads rows ``r0:r1`` of every frame back. Each pixel's code is ``OBJECT``
-    inside the object mask, else ``SHADOW_BAND`` inside the shadow band, else ``FREE``.
+    inside the object mask, else ``SHADOW_BAND`` inside the shadow band, else ``FREE``
+    (:meth:`put_codes` may add higher bits: any code above ``SHADOW_BAND`` is left out of
+    the median, any code but ``FREE`` out of the loose one).
     Plain file I/O (``os.pwrite`` / ``os.preadv``) rather than a memory map, so the data
     never counts toward the process's resident memory; only the band being reduced does.
     The files are removed on exit.
@@ -122,6 +134,24 @@ class FrameStack:
                 code[mask] = OBJECT
             os.pwrite(self._masks, code.data, t * h * w)
 
+    def frame(self, t: int) -> tuple[np.ndarray, np.ndarray | None]:
+        """Frame ``t`` (H, W, 3) uint8 and its mask codes (H, W) uint8 (None without masks)."""
+        _, h, w = self.shape
+        frame = np.empty((h, w, 3), np.uint8)
+        os.preadv(self._frames, [frame.data], t * h * w * 3)
+        if self._masks is None:
+            return frame, None
+        codes = np.empty((h, w), np.uint8)
+        os.preadv(self._masks, [codes.data], t * h * w)
+        return frame, codes
+
+    def put_codes(self, t: int, codes: np.ndarray) -> None:
+        """Replace the mask codes (H, W) uint8 of frame ``t`` (needs masks)."""
+        _, h, w = self.shape
+        if codes.shape != (h, w) or codes.dtype != np.uint8:
+            raise ValueError(f"codes of frame {t} are {codes.shape} {codes.dtype}, expected {(h, w)} uint8")
+        os.pwrite(self._masks, np.ascontiguousarray(codes).data, t * h * w)
+
     def band(self, r0: int, r1: int) -> tuple[np.ndarray, np.ndarray | None]:
         """Rows ``r0:r1`` of every frame: ``(frames (T, b, W, 3) uint8, mask codes (T, b, W) uint8 or None)``."""
         t, h, w = self.shape
@@ -143,7 +173,8 @@ class FrameStack:
         self._dir.cleanup()
 
 
-def _band_rows(frames: int, width: int, band_bytes: int) -> int:
+def band_rows(frames: int, width: int, band_bytes: int) -> int:
+    """Image rows per band of ``frames`` frames ``width`` wide within ``band_bytes`` of working set."""
     # Working set per image row: the band, one boolean comparison and the mask, each T x W x 3 bytes.
     return max(1, band_bytes // max(1, frames * width * 3 * 3))
 
@@ -216,7 +247,7 @@ def temporal_median(stack: FrameStack, *, use_masks: bool = True, band_bytes: in
     free_frames = np.full((h, w), t, np.int64)
     loose = np.empty((h, w, 3), np.uint8) if with_loose else None
     loose_free = np.full((h, w), t, np.int64) if with_loose else None
-    rows = _band_rows(t, w, band_bytes)
+    rows = band_rows(t, w, band_bytes)
     for r0 in range(0, h, rows):
         r1 = min(h, r0 + rows)
         band, codes = stack.band(r0, r1)  # (T, b, W, 3), (T, b, W)

@@ -3,9 +3,12 @@
 Work item = one camera with its frame locations (:class:`CameraFrames`). Its frames
 (sorted by sample id) are sampled evenly, decoded once into a
 :class:`~sgv3d_data.pipeline.background.FrameStack` with each frame's object mask and
-shadow band, reduced by the (masked) temporal median, and its ghosts (never-free pixels,
+shadow band, reduced by the (masked) temporal median, masked again with the frames' own foreground
+(:mod:`~sgv3d_data.pipeline.background_foreground`), and its ghosts (never-free pixels,
 shadows of standing objects) filled by
-:func:`~sgv3d_data.pipeline.background_fill.fill_ghosts`. A PNG of each background goes
+:func:`~sgv3d_data.pipeline.background_fill.fill_ghosts`. The mean colour of the frames'
+road users against it goes to the provenance (``foreground_rgb``, the new camera's light
+for ``ssdg compose``, :mod:`~sgv3d_data.pipeline.lighting`). A PNG of each background goes
 to ``OUT/_previews/<camera>.png``.
 """
 from __future__ import annotations
@@ -24,6 +27,8 @@ from sgv3d_data.jobs import JobOptions, JobResult, ItemContext, run_shard_job
 from sgv3d_data.outdir import file_stem
 from sgv3d_data.pipeline.background import BackgroundConfig, FrameStack, evenly_sampled, temporal_median
 from sgv3d_data.pipeline.background_fill import fill_ghosts
+from sgv3d_data.pipeline.background_foreground import refine_with_foreground
+from sgv3d_data.pipeline.lighting import foreground_colour
 from sgv3d_data.pipeline.masks import hull_masks
 from sgv3d_data.pipeline.rows import (
     RowLocation,
@@ -85,7 +90,7 @@ def camera_background(frames: list[RowLocation], config: BackgroundConfig) -> tu
                            f"frame {first.sample_id!r} is {w}x{h}")
     fill = config.mask_objects and config.fill
     band_px = config.shadow_band_px(w) if fill else 0
-    with FrameStack(len(chosen), h, w, with_masks=config.mask_objects) as stack:
+    with FrameStack(len(chosen), h, w, with_masks=config.mask_objects or config.foreground_iterations > 0) as stack:
         for t, loc in enumerate(chosen):
             sample = read_row(loc)
             try:
@@ -95,8 +100,14 @@ def camera_background(frames: list[RowLocation], config: BackgroundConfig) -> tu
                 raise Rejected(loc.sample_id, str(err)) from None
             stack.put(t, image, mask, shadow_band(mask, band_px) if band_px else None)
         estimate = temporal_median(stack, use_masks=config.mask_objects, band_bytes=config.band_bytes)
-    filled = fill_ghosts(estimate) if fill else None
-    background = estimate.image if filled is None else filled.image
+        refined = None
+        if config.foreground_iterations:
+            refined = refine_with_foreground(stack, estimate, config.foreground_iterations, config.busy_share,
+                                             config.band_bytes)
+            estimate = refined.estimate
+        filled = fill_ghosts(estimate) if fill else None
+        background = estimate.image if filled is None else filled.image
+        colour_total, colour_pixels = foreground_colour(stack, background)
     row = Sample(
         sample_id=f"background@{first.camera_id}",
         camera_id=first.camera_id,
@@ -120,6 +131,11 @@ def camera_background(frames: list[RowLocation], config: BackgroundConfig) -> tu
             "never_free_fraction": estimate.never_free_fraction,
             "filled_fraction": 0.0 if filled is None else filled.filled_fraction,
             "loose_median_fraction": 0.0 if filled is None else float(filled.from_loose.mean()),
+            "foreground_iterations": config.foreground_iterations,
+            "busy_share": config.busy_share,
+            "busy_fraction": 0.0 if refined is None else float(refined.busy.mean()),
+            "foreground_rgb": (colour_total / colour_pixels).tolist() if colour_pixels else None,
+            "foreground_pixels": colour_pixels,
         },
     )
     return row, estimate.never_free_fraction
@@ -164,6 +180,7 @@ def extract_backgrounds(shards, out, config: BackgroundConfig, options: JobOptio
     work = BackgroundWork(config, Path(out))
     arguments = {"shards": str(shards), "max_frames": config.max_frames, "mask_objects": config.mask_objects,
                  "dilate_px": config.dilate_px, "mask_score": config.mask_score, "fill": config.fill,
-                 "shadow_band": config.shadow_band}
+                 "shadow_band": config.shadow_band, "foreground_iterations": config.foreground_iterations,
+                 "busy_share": config.busy_share}
     return run_shard_job(out, items, work, options=options, command=COMMAND, arguments=arguments,
                          describe=work.describe)

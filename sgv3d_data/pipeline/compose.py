@@ -14,11 +14,12 @@ from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
-from skimage.exposure import match_histograms
 
 from sgv3d_data.geometry.boxes import bev_footprints
 from sgv3d_data.geometry.camera import NEAR_PLANE_M, Camera
 from sgv3d_data.geometry.projection import project_boxes
+from sgv3d_data.pipeline.completeness import whole_picks
+from sgv3d_data.pipeline.lighting import LIGHT_MODES, with_gain
 from sgv3d_data.pipeline.masks import box_window, boxes_from_instance, grown_hull_in_window, occlusion_level
 from sgv3d_data.pipeline.overlap import box_iou, footprints_overlap
 from sgv3d_data.sample import Objects
@@ -39,16 +40,21 @@ class ComposeConfig:
         sources_per_image: at most this many rectified sources (N_s) are drawn per image.
         images_per_background: images per background camera (None: one per N_s sources).
         feather_px: width of the alpha ramp at each pasted instance's inner edge (0 = hard edge).
-        harmonise: match the histogram of each source image to the background before pasting.
+        light: "match" scales each pasted instance's colours by its layer's ``gain`` (the new
+            camera's light, ``lighting``); "none" pastes them unchanged, as the paper does.
         image_format: encoding of the composed images ("png" keeps the background exact).
+        whole_instances: paste only instances that are whole (``completeness.whole_picks``: not cut
+            by a source border inside the image, their source occluders pasted with them);
+            False pastes every accepted instance, as the paper does.
     """
 
     t_iou: float = 0.25
     sources_per_image: int = 3
     images_per_background: int | None = 40
     feather_px: int = 0
-    harmonise: bool = False
+    light: str = "match"
     image_format: str = "png"
+    whole_instances: bool = True
 
     def __post_init__(self):
         if not 0.0 < self.t_iou <= 1.0:
@@ -61,6 +67,8 @@ class ComposeConfig:
             raise ValueError(f"feather_px must be in [0, {MAX_FEATHER_PX}], got {self.feather_px}")
         if self.image_format not in ("png", "jpeg"):
             raise ValueError(f"image_format must be png or jpeg, got {self.image_format!r}")
+        if self.light not in LIGHT_MODES:
+            raise ValueError(f"light must be one of {', '.join(LIGHT_MODES)}, got {self.light!r}")
 
 
 @dataclass(frozen=True)
@@ -73,6 +81,10 @@ class SourceLayer:
         instance: (H, W) uint16, id k = ``objects[k - 1]``.
         objects: its objects (background ground frame).
         depths: (N,) distance of each object from the camera (m).
+        occluders: per object, the objects of this layer hiding part of it in its source
+            (-1: one that cannot be pasted); None when unknown.
+        cut: (N,) bool objects cut by their source's edge inside this image; None when unknown.
+        gain: (3,) per-channel colour gain to the new camera's light (``lighting``); None: none.
     """
 
     image: np.ndarray
@@ -80,6 +92,9 @@ class SourceLayer:
     instance: np.ndarray
     objects: Objects
     depths: np.ndarray
+    occluders: list[list[int]] | None = None
+    cut: np.ndarray | None = None
+    gain: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -92,6 +107,8 @@ class Composite:
         objects: the visible placed objects, ``box2d`` from their visible pixels.
         placed: (source index, object index) of each object in ``objects``.
         rejected_iou, rejected_bev: candidates refused by each gate.
+        skipped_cut, skipped_hole: accepted instances left out as cut by a source border, or
+            as pasted without their source occluder (``whole_instances``).
     """
 
     image: np.ndarray
@@ -100,6 +117,8 @@ class Composite:
     placed: list[tuple[int, int]]
     rejected_iou: int
     rejected_bev: int
+    skipped_cut: int = 0
+    skipped_hole: int = 0
 
 
 def accept_instances(boxes2d, footprints, t_iou: float) -> tuple[np.ndarray, int, int]:
@@ -206,16 +225,14 @@ def pasted(background: np.ndarray, picks: list[Candidate], layers: list[SourceLa
     ``picks[p]`` stays on top, and each pick's pasted pixel count (P,).
     """
     h, w = background.shape[:2]
-    sources = [layer.image for layer in layers]
-    if config.harmonise:
-        for j in {c.layer for c in picks}:
-            sources[j] = match_histograms(layers[j].image, background, channel_axis=-1).astype(np.uint8)
     image = background.copy()
     instance = np.zeros((h, w), np.uint16)
     full = np.zeros(len(picks), np.int64)
     for p, c in enumerate(picks):
         full[p] = c.mask.sum()
-        dst, src = image[c.rows, c.cols], sources[c.layer][c.rows, c.cols]  # views / crops (h', w', 3)
+        dst, src = image[c.rows, c.cols], layers[c.layer].image[c.rows, c.cols]  # views / crops (h', w', 3)
+        if config.light == "match" and layers[c.layer].gain is not None:
+            src = with_gain(src, layers[c.layer].gain)
         if config.feather_px:
             a = _alpha(c.mask, config.feather_px)[..., None]
             dst[c.mask] = np.round(dst * (1 - a) + src * a)[c.mask].astype(np.uint8)
@@ -249,16 +266,22 @@ def compose_layers(background: np.ndarray, layers: list[SourceLayer], config: Co
     """Paste the accepted instances of ``layers`` onto ``background`` (H, W, 3) uint8.
 
     The five stages: :func:`candidates` (shuffled by ``rng`` when given) ->
-    :func:`accepted` by the IoU and BEV gates -> :func:`clipped_to_hulls` (with
+    :func:`accepted` by the IoU and BEV gates (then only whole instances, with
+    ``config.whole_instances``) -> :func:`clipped_to_hulls` (with
     ``camera``, the background's) -> :func:`pasted` far to near -> :func:`visible_objects`
     recomputed. The inputs are not changed.
     """
     h, w = background.shape[:2]
     cands = candidates(layers, h, w, config.feather_px + 1, rng)
     picks, n_iou, n_bev = accepted(cands, layers, config.t_iou)
+    n_cut = n_hole = 0
+    if config.whole_instances:
+        keep, n_cut, n_hole = whole_picks([(c.layer, c.index) for c in picks], [layer.occluders for layer in layers],
+                                          [layer.cut for layer in layers])
+        picks = [picks[p] for p in keep]
     if camera is not None:
         picks = clipped_to_hulls(picks, layers, camera)
     picks = far_to_near(picks, layers)
     image, instance, full = pasted(background, picks, layers, config)
     instance, objects, placed = visible_objects(instance, picks, layers, full)
-    return Composite(image, instance, objects, [(c.layer, c.index) for c in placed], n_iou, n_bev)
+    return Composite(image, instance, objects, [(c.layer, c.index) for c in placed], n_iou, n_bev, n_cut, n_hole)

@@ -19,6 +19,7 @@ from sgv3d_data.errors import DataError, Rejected
 from sgv3d_data.imageio import encode_instance_mask, encode_rgb
 from sgv3d_data.jobs import ItemContext, JobOptions, JobResult, run_shard_job
 from sgv3d_data.pipeline.compose import ComposeConfig, SourceLayer, compose_layers
+from sgv3d_data.pipeline.lighting import layer_gain, source_colours
 from sgv3d_data.pipeline.masks import object_depths
 from sgv3d_data.pipeline.rows import (
     BackgroundRows,
@@ -94,28 +95,29 @@ def plan_items(sources: list[RowLocation], backgrounds: BackgroundRows, config: 
     return ComposePlan(items, without_objects)
 
 
-def layer_of(sample: Sample) -> SourceLayer:
-    """The :class:`SourceLayer` of a rectified row (decoded)."""
+def layer_of(sample: Sample, gain: np.ndarray | None = None) -> SourceLayer:
+    """The :class:`SourceLayer` of a rectified row (decoded), its colours to be scaled by ``gain`` (3,)."""
     instance = decoded_instance_mask(sample)
     if instance is None:
         raise DataError("source has no instance masks; run `ssdg segment` before rectify/compose")
+    cut = sample.provenance.get("cut")
     return SourceLayer(decoded_image(sample), decoded_valid_mask(sample), instance, sample.objects,
-                       object_depths(sample.camera, sample.objects.boxes))
+                       object_depths(sample.camera, sample.objects.boxes), sample.provenance.get("occluders"),
+                       None if cut is None else np.asarray(cut, bool), gain)
 
 
 def compose_image(background: Sample, sources: list[Sample], config: ComposeConfig, rng, index: int,
-                  background_image: np.ndarray | None = None) -> Sample:
+                  background_image: np.ndarray | None = None, source_rgb: dict | None = None) -> Sample:
     """The ``kind=composed`` row made of ``sources`` pasted onto ``background``.
 
-    ``background_image`` is ``background`` decoded, when the caller already has it.
+    ``background_image`` is ``background`` decoded, when the caller already has it;
+    ``source_rgb`` the mean instance colour per source camera (``lighting.source_colours``).
     """
-    layers = []
+    layers, gains = [], []
     for s in sources:
-        if config.harmonise and s.provenance.get("content") == "instances":
-            raise Rejected(s.sample_id, "--harmonise matches whole images, but this rectified row holds only its "
-                                        "objects; rectify with --content full")
+        gains.append(layer_gain(background, s, source_rgb or {}) if config.light == "match" else None)
         try:
-            layers.append(layer_of(s))
+            layers.append(layer_of(s, gains[-1]))
         except DataError as err:
             raise Rejected(s.sample_id, str(err)) from None
     if background_image is None:
@@ -138,9 +140,13 @@ def compose_image(background: Sample, sources: list[Sample], config: ComposeConf
             "t_iou": config.t_iou,
             "sources_per_image": config.sources_per_image,
             "feather_px": config.feather_px,
-            "harmonise": config.harmonise,
+            "light": config.light,
+            "light_gains": [None if g is None else [round(float(v), 4) for v in g] for g in gains],
             "rejected_iou": comp.rejected_iou,
             "rejected_bev": comp.rejected_bev,
+            "whole_instances": config.whole_instances,
+            "skipped_cut": comp.skipped_cut,
+            "skipped_hole": comp.skipped_hole,
         },
     )
 
@@ -152,11 +158,13 @@ class ComposeWork:
     Attributes:
         backgrounds: the cameras' background rows.
         config: the composition settings.
+        source_rgb: mean instance colour (3,) per source camera (``lighting.source_colours``).
         decoded: memo of decoded backgrounds, per process (not configuration).
     """
 
     backgrounds: BackgroundRows
     config: ComposeConfig
+    source_rgb: dict = field(default_factory=dict)
     decoded: Memo = field(default_factory=lambda: Memo(capacity=4), compare=False, repr=False)
 
     def __call__(self, item: ComposeItem, ctx: ItemContext) -> list[Sample]:
@@ -167,7 +175,7 @@ class ComposeWork:
         sources = [read_row(pool[i]) for i in sorted(picked)]
         background = self.backgrounds.row(item.camera_id)
         image = self.decoded.get(item.camera_id, lambda: decoded_image(background))
-        return [compose_image(background, sources, self.config, ctx.rng, item.index, image)]
+        return [compose_image(background, sources, self.config, ctx.rng, item.index, image, self.source_rgb)]
 
     def describe(self, item: ComposeItem) -> str:
         return item.where or f"{item.camera_id} image {item.index}"
@@ -178,11 +186,12 @@ def compose_shards(rectified, backgrounds_path, out, config: ComposeConfig,
     """Compose images from the rectified shard set onto each background; write ``out``."""
     backgrounds = BackgroundRows.open(backgrounds_path)
     plan = plan_items(row_index(ShardSet(rectified)), backgrounds, config)
-    work = ComposeWork(backgrounds, config)
+    work = ComposeWork(backgrounds, config, source_colours(rectified) if config.light == "match" else {})
     arguments = {"rectified": str(rectified), "backgrounds": str(backgrounds_path), "t_iou": config.t_iou,
                  "sources_per_image": config.sources_per_image,
                  "images_per_background": config.images_per_background, "feather_px": config.feather_px,
-                 "harmonise": config.harmonise, "image_format": config.image_format}
+                 "light": config.light, "image_format": config.image_format,
+                 "whole_instances": config.whole_instances}
     result = run_shard_job(out, plan.items, work, options=options, command=COMMAND, arguments=arguments,
                            describe=work.describe)
     return result, plan

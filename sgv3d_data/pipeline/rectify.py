@@ -45,6 +45,7 @@ import numpy as np
 from sgv3d_data.errors import DataError
 from sgv3d_data.geometry.camera import NEAR_PLANE_M, Camera
 from sgv3d_data.geometry.projection import project_boxes
+from sgv3d_data.pipeline.completeness import cut_inside_target, kept_occluders, source_occluders
 from sgv3d_data.pipeline.masks import boxes_from_instance
 from sgv3d_data.sample import Objects
 
@@ -162,6 +163,11 @@ class Rectified:
         instance: (H_dst, W_dst) uint16 instance mask (ids refer to ``objects``) or None.
         objects: the kept objects in the target's ground frame.
         kept: (M,) indices of the kept objects in the source's objects.
+        occluders: per kept object, the kept objects hiding part of it in the source
+            (``completeness.source_occluders``; -1: one that cannot be pasted); None without
+            an instance mask.
+        cut: (M,) bool, kept objects cut by the source's edge inside the target
+            (``completeness.cut_inside_target``); None without an instance mask.
     """
 
     image: np.ndarray
@@ -169,6 +175,8 @@ class Rectified:
     instance: np.ndarray | None
     objects: Objects
     kept: np.ndarray
+    occluders: list[list[int]] | None = None
+    cut: np.ndarray | None = None
 
 
 def warp_image(image: np.ndarray, homography: np.ndarray, dst: Camera) -> np.ndarray:
@@ -303,7 +311,7 @@ def rectify_arrays(image, valid, instance, objects: Objects, src: Camera, dst: C
         valid_w = warp_image(full_valid, homography, dst) == 255
     else:
         valid_w = np.zeros((dst.height, dst.width), bool)
-    new_instance, box2d = None, proj.box2d
+    new_instance, box2d, occluders, cut = None, proj.box2d, None, None
     if instance is not None:
         src_boxes = source_pixel_boxes(instance, objects.box2d)
         depths = np.linalg.norm(dst.ground_to_cam(boxes_or_0[:, :3]), axis=-1)
@@ -312,10 +320,12 @@ def rectify_arrays(image, valid, instance, objects: Objects, src: Camera, dst: C
                                            (warped, valid_w))
         keep &= np.isfinite(box2d).all(axis=1)
         kept = np.flatnonzero(keep)
+        occluders = kept_occluders(source_occluders(instance, objects, src, src_boxes), kept)
+        cut = cut_inside_target(instance, valid, homographies, kept, dst.width, dst.height)
         if len(kept) < len(objects):  # renumber the kept objects' pixels 1..M
             remap = np.zeros(len(objects) + 1, np.uint16)
             remap[kept + 1] = np.arange(1, len(kept) + 1)
             new_instance = remap[new_instance]
     kept = np.flatnonzero(keep)
     out = objects.select(kept).replace(boxes=boxes[kept], box2d=box2d[kept], truncated=proj.truncation[kept])
-    return Rectified(warped, valid_w, new_instance, out, kept)
+    return Rectified(warped, valid_w, new_instance, out, kept, occluders, cut)

@@ -78,9 +78,11 @@ def test_extract_bg_command_masked_median_removes_a_stopped_truck(tmp_path):
     empty, _ = render(CAM)
     runner = CliRunner()
     results = {}
-    for flag in ("--mask-objects", "--no-mask-objects"):
-        out = tmp_path / f"bg{flag}"
-        res = runner.invoke(ssdg, ["extract-bg", str(frames), str(out), flag, "--json", "--quiet"])
+    settings = {"masked": ["--mask-objects"], "plain": ["--no-mask-objects", "--foreground-iterations", "0"],
+                "own foreground": ["--no-mask-objects"]}
+    for name, flags in settings.items():
+        out = tmp_path / f"bg-{name.replace(' ', '-')}"
+        res = runner.invoke(ssdg, ["extract-bg", str(frames), str(out), *flags, "--json", "--quiet"])
         assert res.exit_code == 0, res.output
         assert json.loads(res.output)["rows"] == 1
         (row,) = list(ShardSet(out))
@@ -88,13 +90,13 @@ def test_extract_bg_command_masked_median_removes_a_stopped_truck(tmp_path):
         assert np.allclose(row.cam_from_ground, CAM.cam_from_ground)
         assert row.provenance["frames"] == [f"f{t:03d}" for t in range(10)]
         assert (out / "_previews" / "cam0.png").exists()
-        results[flag] = decode_rgb(row.image)
+        results[name] = decode_rgb(row.image)
     truck = render(CAM, [[19.0, -2.5, 1.5, 7.0, 2.4, 3.0, -0.1]], [(30, 40, 220)])[1] > 0
-    burnt_plain = (np.abs(results["--no-mask-objects"].astype(int) - empty).max(-1) > 10)[truck].mean()
-    burnt_masked = (np.abs(results["--mask-objects"].astype(int) - empty).max(-1) > 10)[truck].mean()
-    assert burnt_plain > 0.9  # the truck is in 7 of 10 frames: the plain median keeps it
-    assert burnt_masked < 0.01
-    assert psnr(results["--mask-objects"], empty) > 35
+    burnt = {name: (np.abs(image.astype(int) - empty).max(-1) > 10)[truck].mean() for name, image in results.items()}
+    assert burnt["plain"] > 0.9  # the truck is in 7 of 10 frames: the plain median keeps it
+    assert burnt["masked"] < 0.01
+    assert burnt["own foreground"] < 0.05  # no labels: the frames' own foreground masks it
+    assert psnr(results["masked"], empty) > 35
 
 
 def test_extract_bg_rejects_a_camera_with_frames_of_two_sizes(tmp_path):

@@ -122,18 +122,6 @@ def test_feathering_stays_inside_the_instance():
     assert not np.array_equal(comp.image[~outside], background[~outside])
 
 
-def test_harmonise_shifts_the_instance_colours_toward_the_background():
-    background, _ = render(CAM)
-    dark = layer(*SOURCES["s0"])
-    dark = SourceLayer((dark.image // 3).astype(np.uint8), dark.valid, dark.instance, dark.objects, dark.depths)
-    plain = compose_layers(background, [dark], ComposeConfig())
-    matched = compose_layers(background, [dark], ComposeConfig(harmonise=True))
-    inside = plain.instance > 0
-    assert np.array_equal(plain.instance, matched.instance)
-    assert np.array_equal(matched.image[~inside], background[~inside])
-    assert matched.image[inside].mean() > plain.image[inside].mean() + 20  # brightened like the background
-
-
 def test_compose_config_validates():
     with pytest.raises(ValueError, match="feather_px"):
         ComposeConfig(feather_px=4)
@@ -212,15 +200,3 @@ def test_compose_plans_only_sources_with_objects(tmp_path):
     for row in ShardSet(out):
         assert not any(s.startswith("empty") for s in row.provenance["sources"])
         assert len(row.objects) > 0
-
-
-def test_harmonise_refuses_sources_that_hold_only_their_objects(tmp_path):
-    rows = [r.with_changes(provenance={"content": "instances"}) for r in rectified_rows()]
-    rect = write_shard_set(tmp_path / "rect", rows)
-    bg = write_shard_set(tmp_path / "bg", [toy_sample("background@cam0", CAM, [], [], kind="background")])
-    out = tmp_path / "out"
-    res = CliRunner().invoke(ssdg, ["compose", str(rect), str(bg), str(out), "--images-per-background", "1",
-                                    "--harmonise", "--quiet"])
-    assert res.exit_code == 1, res.output
-    (reject,) = map(json.loads, (out / "_rejected.jsonl").read_text().splitlines())
-    assert "--content full" in reject["reason"]
