@@ -3,8 +3,9 @@
 Prints, side by side, the figures of docs/ssdg.md:
 
 1. background PSNR and ghost share (pixels more than 30 grey levels off the rendered empty
-   road) of the new camera per method (plain median, masked median, filled), with the
-   world's truth given as pseudo-labels at score 0.9, and without labels;
+   road) of the new camera per method (plain median, masked median, filled, filled and
+   masked with the frames' own foreground: the default), with the world's truth given as
+   pseudo-labels at score 0.9, and without labels (plain median, own foreground);
 2. mean mask IoU per segmenter;
 3. height transfer per ``--height-mode`` (shift, ray) against a render of the same scene
    from a camera at another height: label corner error (px), mask IoU and PSNR inside the
@@ -13,16 +14,30 @@ Prints, side by side, the figures of docs/ssdg.md:
    levels off the rendered empty road, i.e. road users no label covers) per background
    method, and the compose invariants.
 
-The world is ``ssdg synth --scenes 3 --frames 30 --size 640x360 --seed 5`` by default
-(scene2 is the new camera); every SSDG step runs as its ``ssdg`` command::
+The world of 1-4 is ``ssdg synth --scenes 3 --frames 30 --size 640x360 --seed 5`` by
+default (scene2 is the new camera); every SSDG step runs as its ``ssdg`` command. The
+look figures (:func:`look_report`) run the user's steps on ``ssdg synth W --scenes 3
+--frames 36 --size 640x360 --seed 0 --frame-interval 10`` twice, with the paper's
+settings and with the defaults, and score them against the world's truth:
+
+5. pastes with a hole (part of the source silhouette hidden by something not pasted with
+   it) or a cut edge (the source truncation exceeds the truncation in the new image);
+6. the pasted colours against the same objects re-rendered under the new camera's light,
+   and the gain per source camera against the true light ratio;
+7. the new camera's background without a teacher (ghost share, PSNR), and the labelled
+   cameras' backgrounds (labels as teacher) for what the ghost fix costs there.
+
+::
 
     nice .venv/bin/python bench/ssdg_quality.py [--size 640x360] [--frames 30] [--seed 5] [--images DIR]
+        [--parts steps,look] [--results docs/results/ssdg_look.json]
 
-``--images DIR`` also writes the two pictures of docs/ssdg.md.
+``--images DIR`` also writes the pictures of docs/ssdg.md; ``--results`` the look figures as JSON.
 """
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 import tempfile
@@ -38,20 +53,29 @@ from sgv3d_data.geometry.boxes import bev_footprints, box_corners
 from sgv3d_data.geometry.projection import project_boxes
 from sgv3d_data.imageio import decode_instance_mask, decode_rgb
 from sgv3d_data.pipeline.compose import HULL_TOLERANCE_PX
+from sgv3d_data.pipeline.lighting import light_gain, source_colours
 from sgv3d_data.pipeline.masks import grown_hull_in_window, hull_masks
 from sgv3d_data.pipeline.overlap import box_iou, footprints_overlap
 from sgv3d_data.pipeline.rectify import rectify_arrays
 from sgv3d_data.pipeline.segment import segment_arrays
 from sgv3d_data.pipeline.segmenters import create_segmenter
+from sgv3d_data.shards import METADATA_COLUMNS
 from sgv3d_data.shards.reader import ShardSet
 from sgv3d_data.synth import SceneRenderer, SynthConfig, generate, make_scene
+from sgv3d_data.synth.meshes import pose
+from sgv3d_data.synth.raster import rasterize
+from sgv3d_data.synth.render import project_triangles
+from sgv3d_data.synth.scene import source_mount_height
+from sgv3d_data.synth.traffic import TrafficConfig
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the repository root, for the test helpers
 from tests.pipeline.synth_frames import frame_sample, moved_view, turned_view  # noqa: E402
 from tests.pipeline.toy_world import iou, psnr  # noqa: E402
 
 NEW_CAMERA = "scene2"
-BACKGROUND_METHODS = {"plain": ["--no-mask-objects"], "masked": ["--no-fill"], "filled": []}
+BACKGROUND_METHODS = {"plain": ["--no-mask-objects", "--foreground-iterations", "0"],
+                      "masked": ["--no-fill", "--foreground-iterations", "0"], "filled": ["--foreground-iterations", "0"],
+                      "default": []}
 
 
 def ssdg_run(*args) -> dict:
@@ -91,11 +115,13 @@ def background_report(paths: dict[str, Path], root: Path) -> dict[str, np.ndarra
         print(f"  truth as pseudo-labels (0.9), {method:7s}: PSNR {psnr(images[method], truth):5.1f} dB, ghost "
               f"{100 * ghost:.3f} %  (never free {100 * p['never_free_fraction']:.2f} %, "
               f"filled {100 * p.get('filled_fraction', 0.0):.2f} %)")
-    ssdg_run("extract-bg", paths["unlabeled"], root / "bg-nolabel")
-    (row,) = [s for s in ShardSet(root / "bg-nolabel") if s.camera_id == NEW_CAMERA]
-    image = decode_rgb(row.image)
-    print(f"  no labels (every method is the plain median): PSNR {psnr(image, truth):5.1f} dB, ghost "
-          f"{100 * background_ghost_share(image, truth):.3f} %")
+    for name, flags in (("plain median", ["--foreground-iterations", "0"]), ("own foreground (default)", [])):
+        out = root / f"bg-nolabel-{name.split()[0]}"
+        ssdg_run("extract-bg", paths["unlabeled"], out, *flags)
+        (row,) = [s for s in ShardSet(out) if s.camera_id == NEW_CAMERA]
+        image = decode_rgb(row.image)
+        print(f"  no labels, {name}: PSNR {psnr(image, truth):5.1f} dB, ghost "
+              f"{100 * background_ghost_share(image, truth):.3f} %")
     images["truth"] = truth
     return images
 
@@ -253,14 +279,314 @@ def write_background_picture(path: Path, images: dict[str, np.ndarray]):
     print(f"  wrote {path} (upper half of the new camera's background: masked median | filled | truth)")
 
 
+# --- the new camera's look: whole instances, its light, ghost-free background without a teacher -----------------
+
+LOOK_WORLD = dict(scenes=3, frames=36, seed=0, frame_interval=10.0)
+#: A paste has a hole when at least this share of its source silhouette was hidden by something not pasted with it:
+#: a fifth (KITTI's occlusion level 1, what the source label calls occluded), and the stricter 5 %.
+HOLE_SHARES = (0.2, 0.05)
+#: A paste has a cut edge when its source truncation exceeds its truncation in the new image by more than this.
+CUT_SHARE = 0.02
+#: What a look the renderer re-lights a source frame with: the new camera's light, haze and sensor.
+LIGHT_FIELDS = ("sun_azimuth", "sun_elevation", "sun", "ambient", "tint", "haze_m", "sky_horizon", "noise_sigma",
+                "blur_sigma")
+LOOK_SETTINGS = {
+    "paper": {"extract-bg": ["--foreground-iterations", "0"], "compose": ["--allow-incomplete", "--light", "none"]},
+    "new": {"extract-bg": [], "compose": []},
+}
+
+
+def luminance(rgb) -> np.ndarray:
+    """Rec. 601 luma of RGB values (..., 3)."""
+    return np.asarray(rgb, np.float64) @ np.array([0.299, 0.587, 0.114])
+
+
+def look_world(root: Path, width: int, height: int) -> tuple[Path, SynthConfig, dict[str, Path]]:
+    """The issue's check world, imported: ``ssdg synth W --scenes 3 --frames 36 --seed 0 --frame-interval 10``."""
+    world = root / "W"
+    config = SynthConfig(scenes=LOOK_WORLD["scenes"], frames=LOOK_WORLD["frames"], width=width, height=height,
+                         seed=LOOK_WORLD["seed"], traffic=TrafficConfig(frame_interval_s=LOOK_WORLD["frame_interval"]))
+    generate(world, config)
+    paths = {"labeled": root / "lab", "unlabeled": root / "unl"}
+    ssdg_run("import", world, paths["labeled"], "--split", "train", "--allow-empty-labels")
+    ssdg_run("import", world, paths["unlabeled"], "--split", "unlabeled", "--kind", "unlabeled")
+    return world, config, paths
+
+
+def look_steps(root: Path, paths: dict[str, Path], name: str) -> dict[str, Path]:
+    """The user's steps with one setting of ``LOOK_SETTINGS``: extract-bg of both sets, segment, rectify, compose."""
+    flags = LOOK_SETTINGS[name]
+    out = {k: root / f"{name}-{k}" for k in ("bg-lab", "bg-new", "segmented", "rectified", "composed")}
+    ssdg_run("extract-bg", paths["labeled"], out["bg-lab"], *flags["extract-bg"])
+    ssdg_run("extract-bg", paths["unlabeled"], out["bg-new"], *flags["extract-bg"])
+    ssdg_run("segment", paths["labeled"], out["segmented"], "--segmenter", "bgdiff", "--backgrounds", out["bg-lab"])
+    ssdg_run("rectify", out["segmented"], out["bg-new"], out["rectified"], "--height-mode", "ray")
+    out["summary"] = ssdg_run("compose", out["rectified"], out["bg-new"], out["composed"], "--t-iou", "0.25",
+                              *flags["compose"])
+    return out
+
+
+def world_scenes(config: SynthConfig) -> list:
+    """The world's scenes, built as ``ssdg synth`` builds them (held-out cameras on the source poles)."""
+    sources = config.scenes - config.heldout_scenes
+    scenes = []
+    for i in range(config.scenes):
+        domain = config.domain(i)
+        mount = (source_mount_height(config.seed, (i - sources) % sources, config.width, config.height)
+                 if domain == "target" and sources > 0 else None)
+        scenes.append(make_scene(i, domain=domain, seed=config.seed, width=config.width, height=config.height,
+                                 frames=config.frames, traffic=config.traffic, mount_height_m=mount))
+    return scenes
+
+
+def relit(scene, new_scene):
+    """``scene`` with ``new_scene``'s light, haze and sensor (its own surfaces and road users)."""
+    look = dataclasses.replace(scene.look, **{k: getattr(new_scene.look, k) for k in LIGHT_FIELDS})
+    return dataclasses.replace(scene, look=look)
+
+
+def silhouette_pixels(renderer: SceneRenderer, t: int, track_id: int) -> np.ndarray:
+    """(H, W) bool: every pixel road user ``track_id`` covers in frame ``t``, hidden or not (in the image)."""
+    view = renderer.view
+    (state,) = [s for s in renderer.scene.traffic.states(t) if s.track_id == track_id]
+    mesh = renderer._actor_mesh(state).transformed(pose((state.x, state.y, 0.0), yaw=state.yaw))
+    uvt, dep, _ = project_triangles(view, mesh.triangles)
+    frags = rasterize(uvt, dep, view.width, view.height)
+    mask = np.zeros(view.width * view.height, bool)
+    mask[frags.pixel] = True
+    return mask.reshape(view.height, view.width)
+
+
+class SourceTruth:
+    """What the world's truth says about the source objects of composed rows (``origin`` = ``sid#index``)."""
+
+    def __init__(self, world: Path, config: SynthConfig, labeled: Path):
+        self.world = world
+        self.objects = json.loads((world / "truth" / "objects.json").read_text())
+        self.rows = {s.sample_id: s for s in ShardSet(labeled).iter_samples(columns=METADATA_COLUMNS)}
+        self.scenes = world_scenes(config)
+        self.renderers = {s.name: SceneRenderer(s) for s in self.scenes}
+        self.relit = {s.name: SceneRenderer(relit(s, self.scenes[-1])) for s in self.scenes[:-1]}
+        self._cache: dict = {}
+
+    def entry(self, sid: str, index: int) -> dict:
+        """The ``truth/objects.json`` entry of object ``index`` of labelled row ``sid`` (label line index + 1)."""
+        (entry,) = [o for o in self.objects[sid]["objects"] if o["label_line"] == index + 1]
+        assert np.allclose(entry["box"], self.rows[sid].objects.boxes[index], atol=1e-3), (sid, index)
+        return entry
+
+    def instance(self, sid: str) -> np.ndarray:
+        return cv2.imread(str(self.world / "truth" / "instance_mask" / f"{sid}.png"), cv2.IMREAD_UNCHANGED)
+
+    def hidden_by(self, sid: str, index: int) -> tuple[float, set[int]]:
+        """Share of the object's silhouette hidden in its source frame, and who hid it (-1: scenery)."""
+        key = ("hidden", sid, index)
+        if key not in self._cache:
+            entry, scene = self.entry(sid, index), self.objects[sid]["scene"]
+            sil = silhouette_pixels(self.renderers[scene], self.objects[sid]["t"], entry["track_id"])
+            inst = self.instance(sid)
+            hidden = sil & (inst != index + 1)
+            owners = {int(k) - 1 if k else -1 for k in np.unique(inst[hidden])}
+            self._cache[key] = (hidden.sum() / max(sil.sum(), 1), owners)
+        return self._cache[key]
+
+    def relit_pixels(self, sid: str, index: int) -> np.ndarray:
+        """(n, 3) the object's visible pixels of its source frame rendered under the new camera's light."""
+        key = ("relit", sid)
+        if key not in self._cache:
+            self._cache[key] = self.relit[self.objects[sid]["scene"]].render(self.objects[sid]["t"]).image
+        return self._cache[key][self.instance(sid) == index + 1]
+
+
+def whole_scores(composed: Path, truth: SourceTruth) -> dict:
+    """Shares of pasted objects with a hole (hidden >= each of HOLE_SHARES by what is not pasted) or a cut edge."""
+    n = cut = 0
+    hole = dict.fromkeys(HOLE_SHARES, 0)
+    either = dict.fromkeys(HOLE_SHARES, 0)
+    for row in ShardSet(composed).iter_samples(columns=METADATA_COLUMNS):
+        pasted = set(row.objects.origin)
+        for m, origin in enumerate(row.objects.origin):
+            sid, index = origin.rsplit("#", 1)
+            index = int(index)
+            share, owners = truth.hidden_by(sid, index)
+            missing = any(j < 0 or f"{sid}#{j}" not in pasted for j in owners)
+            has_cut = truth.rows[sid].objects.truncated[index] - row.objects.truncated[m] > CUT_SHARE
+            n += 1
+            cut += has_cut
+            for limit in HOLE_SHARES:
+                hole[limit] += share >= limit and missing
+                either[limit] += (share >= limit and missing) or has_cut
+    out = {"pasted": n, "cut": cut / n}
+    for limit in HOLE_SHARES:
+        out[f"hole_{round(100 * limit)}pct"] = hole[limit] / n
+        out[f"hole_{round(100 * limit)}pct_or_cut"] = either[limit] / n
+    return out
+
+
+def light_scores(composed: Path, truth: SourceTruth) -> dict:
+    """Mean RGB of the pasted pixels against the same objects rendered under the new camera's light.
+
+    Per object, its reference is the mean of its source-frame pixels re-rendered under the
+    new light, weighted by its pasted pixel count.
+    """
+    pasted, reference, count = np.zeros(3), np.zeros(3), 0
+    for row in ShardSet(composed):
+        image, inst = decode_rgb(row.image), decode_instance_mask(row.instance_mask)
+        for m, origin in enumerate(row.objects.origin):
+            sid, index = origin.rsplit("#", 1)
+            mine = inst == m + 1
+            ref = truth.relit_pixels(sid, int(index))
+            if not mine.any() or not len(ref):
+                continue
+            pasted += image[mine].sum(axis=0)
+            reference += ref.mean(axis=0) * mine.sum()
+            count += int(mine.sum())
+    pasted, reference = pasted / count, reference / count
+    return {"pasted_rgb": pasted.round(1).tolist(), "true_rgb": reference.round(1).tolist(),
+            "luminance_ratio": float(luminance(pasted) / luminance(reference)),
+            "rgb_ratio": (pasted / reference).round(3).tolist()}
+
+
+def gain_scores(truth: SourceTruth, rectified: Path, bg_new: Path, world: Path) -> dict:
+    """Per source camera: the true light ratio, the gain ``ssdg compose`` uses, and a road-to-road ratio."""
+    scenes = truth.scenes
+    new = scenes[-1]
+    (bg_row,) = list(ShardSet(bg_new))
+    colours = source_colours(rectified)
+    true_bg = {s.name: load_rgb(truth_background_path(world, s.name)) for s in scenes}
+    frames = {s.name: [sid for sid, o in truth.objects.items() if o["scene"] == s.name] for s in scenes}
+
+    def road(name):  # the empty road where the scene's road users stand (bottom rows of their masks)
+        feet = np.zeros(true_bg[name].shape[:2], bool)
+        for sid in frames[name]:
+            inst = truth.instance(sid)
+            below = np.zeros_like(feet)
+            below[1:] = inst[:-1] > 0
+            feet |= below & (inst == 0)
+        return np.median(true_bg[name][feet], axis=0)
+
+    new_own = np.concatenate([load_rgb(world / "training" / "image_2" / f"{sid}.jpg")[truth.instance(sid) > 0]
+                              for sid in frames[new.name]]).mean(axis=0)
+    out = {"new_camera": {"foreground_rgb_estimated": np.round(bg_row.provenance["foreground_rgb"], 1).tolist(),
+                          "road_user_rgb_true": new_own.round(1).tolist(), "road_rgb": road(new.name).tolist()}}
+    for s in scenes[:-1]:
+        src, lit = [], []
+        for sid in frames[s.name]:
+            inst = truth.instance(sid) > 0
+            src.append(truth.renderers[s.name].render(truth.objects[sid]["t"]).image[inst])
+            lit.append(truth.relit[s.name].render(truth.objects[sid]["t"]).image[inst])
+        src, lit = np.concatenate(src).mean(axis=0), np.concatenate(lit).mean(axis=0)
+        out[s.name] = {"true_gain": (lit / src).round(3).tolist(),
+                       "compose_gain": light_gain(bg_row.provenance["foreground_rgb"], colours[s.name]).round(3).tolist(),
+                       "road_to_road": (road(new.name) / road(s.name)).round(3).tolist()}
+    return out
+
+
+def ghost_scores(out: dict[str, Path], world: Path) -> dict:
+    """Ghost share and PSNR of each background against the rendered empty scene."""
+    scores = {}
+    for key in ("bg-new", "bg-lab"):
+        for row in ShardSet(out[key]):
+            truth = load_rgb(truth_background_path(world, row.camera_id))
+            image = decode_rgb(row.image)
+            scores[row.camera_id] = {"ghost": background_ghost_share(image, truth), "psnr_db": psnr(image, truth),
+                                     "teacher": key == "bg-lab"}
+    return scores
+
+
+def busy_share_sweep(root: Path, paths: dict[str, Path], world: Path, new_camera: str) -> dict:
+    """The new camera's background without a teacher per ``--busy-share`` (1.0: the masked median rounds alone)."""
+    truth = load_rgb(truth_background_path(world, new_camera))
+    out = {}
+    for share in (0.15, 0.2, 0.25, 0.3, 1.0):
+        bg = root / f"bg-busy-{share}"
+        ssdg_run("extract-bg", paths["unlabeled"], bg, "--busy-share", share)
+        image = decode_rgb(next(iter(ShardSet(bg))).image)
+        out[str(share)] = {"ghost": background_ghost_share(image, truth), "psnr_db": psnr(image, truth)}
+    print("  no teacher, per --busy-share: " + ", ".join(
+        f"{k}: {100 * v['ghost']:.3f} % / {v['psnr_db']:.2f} dB" for k, v in out.items()))
+    return out
+
+
+def write_look_pictures(images_dir: Path, runs: dict, world: Path, new_camera: str):
+    """Backgrounds (paper | new | truth, upper half) and a crop of composed images (paper | new)."""
+    truth = load_rgb(truth_background_path(world, new_camera))
+    tiles = [decode_rgb(next(iter(ShardSet(runs[name]["bg-new"]))).image) for name in ("paper", "new")] + [truth]
+    h = truth.shape[0]
+    sheet = np.concatenate([np.pad(t[: h // 2], ((0, 4), (0, 0), (0, 0)), constant_values=255) for t in tiles], axis=0)
+    cv2.imwrite(str(images_dir / "ssdg_background_no_teacher.png"), cv2.cvtColor(sheet, cv2.COLOR_RGB2BGR))
+    composed = [decode_rgb(next(iter(ShardSet(runs[name]["composed"]))).image) for name in ("paper", "new")]
+    sheet = np.concatenate([np.pad(c, ((0, 4), (0, 0), (0, 0)), constant_values=255) for c in composed], axis=0)
+    cv2.imwrite(str(images_dir / "ssdg_composed_look.png"), cv2.cvtColor(sheet, cv2.COLOR_RGB2BGR))
+    print(f"  wrote {images_dir}/ssdg_background_no_teacher.png (no teacher: plain median | foreground-masked | "
+          f"truth) and ssdg_composed_look.png (composed image 0: paper | new)")
+
+
+def look_report(width: int, height: int, images_dir: Path | None, results: Path | None) -> dict:
+    """The issue's check, paper settings against the new defaults, scored against the world's truth."""
+    with tempfile.TemporaryDirectory(prefix="ssdg-look-") as tmp:
+        root = Path(tmp)
+        world, config, paths = look_world(root, width, height)
+        runs = {name: look_steps(root, paths, name) for name in LOOK_SETTINGS}
+        truth = SourceTruth(world, config, paths["labeled"])
+        new_camera = truth.scenes[-1].name
+        report = {"world": f"ssdg synth W --scenes 3 --frames 36 --size {width}x{height} --seed 0 --frame-interval 10",
+                  "settings": {k: v for k, v in LOOK_SETTINGS.items()}}
+        print(f"[look] {report['world']}; paper = extract-bg --foreground-iterations 0, compose --allow-incomplete "
+              f"--light none; new = the defaults")
+        for name, out in runs.items():
+            summary = out["summary"]
+            report[name] = {"background": ghost_scores(out, world), "whole": whole_scores(out["composed"], truth),
+                            "light": light_scores(out["composed"], truth),
+                            "skipped_cut": summary.get("skipped_cut", 0), "skipped_hole": summary.get("skipped_hole", 0)}
+        report["gain"] = gain_scores(truth, runs["new"]["rectified"], runs["new"]["bg-new"], world)
+        report["busy_share"] = busy_share_sweep(root, paths, world, new_camera)
+        for name in LOOK_SETTINGS:
+            r = report[name]
+            bg = r["background"]
+            print(f"  {name:5s}: new camera without teacher: ghost {100 * bg[new_camera]['ghost']:.3f} %, "
+                  f"PSNR {bg[new_camera]['psnr_db']:.2f} dB; labelled cameras (labels as teacher): " + ", ".join(
+                      f"{cam} {100 * v['ghost']:.3f} % / {v['psnr_db']:.2f} dB" for cam, v in bg.items() if v["teacher"]))
+            w = r["whole"]
+            print(f"         {w['pasted']} pasted: {100 * w['hole_20pct_or_cut']:.1f} % with a hole (>= 20 % hidden by "
+                  f"what is not pasted with it) or a cut edge (hole {100 * w['hole_20pct']:.1f} %, cut "
+                  f"{100 * w['cut']:.1f} %); with holes from 5 % hidden: {100 * w['hole_5pct_or_cut']:.1f} % (hole "
+                  f"{100 * w['hole_5pct']:.1f} %); compose left out {r['skipped_cut']} cut and "
+                  f"{r['skipped_hole']} occluded")
+            li = r["light"]
+            print(f"         light: pasted RGB {tuple(li['pasted_rgb'])} vs true render under the new light "
+                  f"{tuple(li['true_rgb'])}: luminance ratio {li['luminance_ratio']:.3f}, RGB ratio "
+                  f"{tuple(li['rgb_ratio'])}")
+        g = report["gain"]
+        print(f"  new camera's road users: estimated from its foreground {tuple(g['new_camera']['foreground_rgb_estimated'])}"
+              f", true {tuple(g['new_camera']['road_user_rgb_true'])}")
+        for cam, v in g.items():
+            if cam != "new_camera":
+                print(f"  gain {cam} -> {new_camera}: true {tuple(v['true_gain'])}, compose {tuple(v['compose_gain'])}, "
+                      f"road to road {tuple(v['road_to_road'])}")
+        if images_dir is not None:
+            write_look_pictures(images_dir, runs, world, new_camera)
+    if results is not None:
+        results.write_text(json.dumps(report, indent=1, sort_keys=True) + "\n")
+        print(f"  wrote {results}")
+    return report
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--size", default="640x360")
     parser.add_argument("--frames", type=int, default=30)
     parser.add_argument("--seed", type=int, default=5)
     parser.add_argument("--images", type=Path, default=None, help="write the pictures of docs/ssdg.md here")
+    parser.add_argument("--parts", default="steps,look", help="steps (figures 1-4), look (5-7), or both")
+    parser.add_argument("--results", type=Path, default=None, help="write the look figures (JSON) here")
     args = parser.parse_args()
     width, height = (int(v) for v in args.size.split("x"))
+    parts = set(args.parts.split(","))
+    if "look" in parts:
+        look_report(width, height, args.images, args.results)
+    if "steps" not in parts:
+        return
     with tempfile.TemporaryDirectory(prefix="ssdg-quality-") as tmp:
         root = Path(tmp)
         paths = make_world(root, width, height, args.frames, args.seed)

@@ -29,7 +29,7 @@ from sgv3d_data.pipeline.background_step import extract_backgrounds
 @click.option("--foreground-iterations", type=click.IntRange(min=0), default=2, show_default=True,
               help="Rounds of masking the median with the frames' own foreground (0: the teacher's objects only, "
                    "as in the paper).")
-@click.option("--busy-share", type=click.FloatRange(0.0, 1.0, min_open=True), default=0.3, show_default=True,
+@click.option("--busy-share", type=click.FloatRange(0.0, 1.0, min_open=True), default=0.25, show_default=True,
               help="Pixels foreground in at least this share of the frames get the road seen around them.")
 @job_options
 @guarded(out="out", inputs=("shards",))

@@ -57,7 +57,7 @@ class BackgroundConfig:
     shadow_band: float = 0.03
     band_bytes: int = DEFAULT_BAND_BYTES
     foreground_iterations: int = 2
-    busy_share: float = 0.3
+    busy_share: float = 0.25
 
     def __post_init__(self):
         if self.max_frames < 1:

@@ -8,23 +8,26 @@ of it. :func:`refine_with_foreground` iterates, ``iterations`` times::
 
     foreground_t = blobs of |frame_t - background| > 20 levels      (opened by 1 px, grown by GROW_PX)
     background   = median over the frames, leaving out foreground_t (and the teacher's objects)
-    busy         = pixels that are foreground in at least ``busy_share`` of the frames (grown by 2 px)
+    busy         = pixels foreground (outside the teacher's objects) in at least ``busy_share``
+                   of the frames (grown by 2 px)
     road         = background inpainted over ``busy`` from the road around it (OpenCV Telea)
     background   = over ``busy``: median of the frames within 30 levels of ``road``
-                   (``road`` itself where no frame is that close)
+                   (the masked median stays where no frame is that close)
 
 The first two lines are the masked median of the frames' own foreground; they remove
 what stands in less than half of the frames but leaves traces (edges, blur) in a plain
-median. A pixel busy in a third of the frames or more is where the median is unsafe:
+median. A pixel busy in a quarter of the frames or more is where the median is unsafe:
 there the road predicted from the pixels around it picks, among the frames, the ones
 that show the road, and the median of those keeps its real texture (lane markings,
 stains) where inpainting alone would smear it.
 
 Measured on the synthetic world (``ssdg synth --scenes 3 --frames 36 --size 640x360
 --seed 0 --frame-interval 10``, the new camera's 24 unlabelled frames, no teacher;
-``bench/ssdg_quality.py``, ``docs/ssdg.md``): the levels (20), the busy share (0.3) and
-the road tolerance (30) were chosen there; a plain median that keeps the queues
-scores 31.2 dB against the rendered empty road, this one about 35 dB.
+``bench/ssdg_quality.py``, ``docs/ssdg.md``): the levels (20), the busy share (0.25) and
+the road tolerance (30) were chosen there (the bench prints the ghost share per busy
+share; 1.0 is the masked median rounds alone, which do not help there: the queue covers
+its pixels in most frames, so the frames that show the road are the ones that differ
+from the median).
 
 Memory stays bounded like the median's (:mod:`~sgv3d_data.pipeline.background`): frames
 are read one at a time from the :class:`FrameStack` for the foreground, band by band for

@@ -8,7 +8,8 @@ so the (H, W) uint16 instance mask (id k = object k - 1) holds what is visible o
 Objects with visible pixels get their 2D box from them; every object in view gets its
 occlusion level from the share of its projected-cuboid hull that nearer objects' hulls
 leave visible (an amodal measure that does not depend on whether a segmenter returns
-whole or visible silhouettes). Objects keep their rows either way.
+whole or visible silhouettes), or its label's level when that is higher (a label also
+knows what scenery hides). Objects keep their rows either way.
 """
 from __future__ import annotations
 
@@ -46,6 +47,7 @@ def segment_arrays(segmenter: Segmenter, image, objects: Objects, camera, backgr
     hull_full = hulls.reshape(n, h * w).sum(axis=1)
     out = objects.replace(
         box2d=np.where((visible > 0)[:, None], box2d, objects.box2d),
-        occluded=np.where(hull_full > 0, occlusion_level(hull_visible, hull_full), objects.occluded),
+        occluded=np.where(hull_full > 0, np.maximum(objects.occluded, occlusion_level(hull_visible, hull_full)),
+                          objects.occluded),
     )
     return instance, out, result.scores
