@@ -8,7 +8,8 @@ blocks). Prints seconds, peak RSS and the ratios side by side::
 
 ``--command`` instead writes the frames as a shard set of JPEG rows (with a few boxes
 each, so the masked median runs) and times ``ssdg extract-bg`` on it, with the command's
-peak RSS.
+peak RSS, without the foreground rounds (``--foreground-iterations 0``) and with them
+(the default).
 """
 from __future__ import annotations
 
@@ -23,6 +24,9 @@ import numpy as np
 
 
 _BASE: dict = {}
+#: Runs argv[1:] and prints its peak RSS (KiB).
+_CHILD_RSS = ("import resource, subprocess, sys; subprocess.run(sys.argv[1:], check=True); "
+              "print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)")
 
 
 def make_frame(t: int, width: int, height: int) -> np.ndarray:
@@ -94,13 +98,16 @@ def run_command(frames: int, width: int, height: int) -> None:
                 rows = []
         write_manifest(shards, build_manifest(records, command="bench", arguments={}, rejected=0))
         ssdg = Path(sys.executable).with_name("ssdg")
-        t0 = time.perf_counter()
-        subprocess.run([str(ssdg), "extract-bg", str(shards), str(Path(tmp) / "bg"), "--max-frames", str(frames),
-                        "--quiet"], check=True)
-        wall = time.perf_counter() - t0
-        rss = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
-    print(f"ssdg extract-bg --mask-objects on {frames} JPEG frames {width}x{height}: {wall:.1f} s wall, "
-          f"peak RSS {rss:.0f} MB")
+        for name, flags in (("--foreground-iterations 0", ["--foreground-iterations", "0"]), ("default", [])):
+            t0 = time.perf_counter()
+            # a child of its own per run, so each peak RSS is that run's
+            res = subprocess.run([sys.executable, "-c", _CHILD_RSS, str(ssdg), "extract-bg", str(shards),
+                                  str(Path(tmp) / f"bg-{len(flags)}"), "--max-frames", str(frames), "--quiet", *flags],
+                                 check=True, capture_output=True, text=True)
+            wall = time.perf_counter() - t0
+            rss = int(res.stdout.split()[-1]) / 1024
+            print(f"ssdg extract-bg --mask-objects ({name}) on {frames} JPEG frames {width}x{height}: {wall:.1f} s wall, "
+                  f"peak RSS {rss:.0f} MB")
 
 
 def main():

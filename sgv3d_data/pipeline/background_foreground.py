@@ -6,10 +6,10 @@ no teacher box (below ``--mask-score``, or no teacher at all) says where it is. 
 frames themselves do: where they differ from the background, something stands in front
 of it. :func:`refine_with_foreground` iterates, ``iterations`` times::
 
-    foreground_t = blobs of |frame_t - background| > 20 levels      (opened by 1 px, grown by GROW_PX)
+    foreground_t = blobs of |frame_t - background| > 20 levels      (opened by 1 px, grown by GROW_PX),
+                   outside the teacher's objects and their shadow bands (those are masked already)
     background   = median over the frames, leaving out foreground_t (and the teacher's objects)
-    busy         = pixels foreground (outside the teacher's objects) in at least ``busy_share``
-                   of the frames (grown by 2 px)
+    busy         = pixels foreground in at least ``busy_share`` of the frames (grown by 2 px)
     road         = background inpainted over ``busy`` from the road around it (OpenCV Telea)
     background   = over ``busy``: median of the frames within 30 levels of ``road``
                    (the masked median stays where no frame is that close)
@@ -45,7 +45,7 @@ import numpy as np
 from sgv3d_data.pipeline.background import (
     DEFAULT_BAND_BYTES,
     BackgroundEstimate,
-    OBJECT,
+    FREE,
     FrameStack,
     band_rows,
     lower_median_uint8,
@@ -88,15 +88,18 @@ def foreground_of(frame: np.ndarray, background: np.ndarray, levels: int) -> np.
 def mark_foreground(stack: FrameStack, background: np.ndarray, levels: int) -> np.ndarray:
     """Store each frame's :func:`foreground_of` ``background`` as the ``FOREGROUND`` bit of its codes.
 
-    Replaces the bit of an earlier round. Returns (H, W) the number of frames in which
-    each pixel is foreground and not inside a teacher's object (foreground no box explains).
+    Only where the code is ``FREE``: inside a teacher's object or its shadow band the
+    teacher has said already what is there (marking its shadow band too would leave a
+    labelled camera's median fewer frames to choose from). Replaces the bit of an earlier
+    round. Returns (H, W) the number of frames in which each pixel is foreground.
     """
     t, h, w = stack.shape
     count = np.zeros((h, w), np.int32)
     for i in range(t):
         frame, codes = stack.frame(i)
-        fg = foreground_of(frame, background, levels)
-        count += fg & ((codes & ~np.uint8(FOREGROUND)) < OBJECT)
+        base = codes & ~np.uint8(FOREGROUND)
+        fg = foreground_of(frame, background, levels) & (base == FREE)
+        count += fg
         stack.put_codes(i, np.where(fg, codes | FOREGROUND, codes & ~np.uint8(FOREGROUND)))
     return count
 

@@ -36,8 +36,8 @@ import cv2
 import numpy as np
 
 from sgv3d_data.geometry.camera import Camera
-from sgv3d_data.pipeline.masks import box_window, grown_hull_in_window, object_depths
 from sgv3d_data.geometry.projection import project_boxes
+from sgv3d_data.pipeline.masks import box_window, grown_hull_in_window, object_depths
 from sgv3d_data.sample import Objects
 from sgv3d_data.shards import METADATA_COLUMNS, ShardSet
 

@@ -14,6 +14,9 @@ its background (:func:`foreground_mask`, stored by ``ssdg extract-bg`` as
 its rows (``ssdg rectify`` stores each row's sum as ``instance_rgb_sum``;
 :func:`source_colours` pools them per source camera). Colour values are display values
 (0-255 RGB); a display-space gain is a linear-light gain under any power-law response.
+The foreground threshold (16 levels) and closing (0.03 of the width) were chosen on the
+synthetic world, where the new camera's road users' mean colour comes out within 3 % of
+the mean over their true masks (``bench/ssdg_quality.py``).
 
 Not the road's colour: the road of another place has another surface (asphalt here,
 concrete there), so a gain from road to road transfers the surface's colour too
