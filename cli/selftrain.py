@@ -38,6 +38,7 @@ from pathlib import Path
 import cv2
 
 from sgv3d_cli.predictions import PredictConfig, predict_rows
+from sgv3d_cli.sgv3d_eval import result_document
 from sgv3d_cli.steps import Steps
 from sgv3d_cli.viz import EVAL_CLASSES, draw_ap_per_round
 from sgv3d_data.atomic import write_text_atomic
@@ -223,8 +224,7 @@ def predict_pseudo_labels(checkpoint: Path, unlabeled: Path, out: Path, device: 
 def evaluate_to_file(gt: Path, pred: Path, out_json: Path) -> int:
     """Score ``pred`` against ``gt`` (``sgv3d eval`` defaults) into ``out_json``; returns 0."""
     result = evaluate(load_frames(gt, predictions=False), load_frames(pred, predictions=True))
-    result.update(gt=str(gt), pred=str(pred), split=None)
-    write_text_atomic(out_json, json.dumps(result, indent=2, sort_keys=True) + "\n")
+    write_text_atomic(out_json, result_document(result, gt, pred))
     return 0
 
 

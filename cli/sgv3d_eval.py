@@ -9,6 +9,7 @@ import click
 
 from sgv3d_cli.options import guarded, overwrite_option
 from sgv3d_data.atomic import write_text_atomic
+from sgv3d_data.output_guard import check_file_output
 from sgv3d_data.evaluation import (
     FRAMES,
     PROTOCOLS,
@@ -24,15 +25,32 @@ from sgv3d_data.evaluation import (
 from sgv3d_data.evaluation.report import format_table
 
 
-def _check_out(out_path: Path | None, overwrite: bool) -> None:
+COMMAND = "sgv3d eval"
+
+
+def result_document(result: dict, gt, pred, split=None) -> str:
+    """The JSON text ``--out`` writes: ``result`` with its inputs and ``"command": "sgv3d eval"``,
+    the stamp by which a later ``--overwrite`` recognises the file (:func:`is_eval_result`)."""
+    document = dict(result, gt=str(gt), pred=str(pred), split=None if split is None else str(split), command=COMMAND)
+    return json.dumps(document, indent=2, sort_keys=True) + "\n"
+
+
+def is_eval_result(path: Path) -> bool:
+    """True when ``path`` holds a JSON object written by :func:`result_document`."""
+    try:
+        document = json.loads(Path(path).read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+        return False
+    return isinstance(document, dict) and document.get("command") == COMMAND
+
+
+def _check_out(out_path: Path | None, inputs: list, overwrite: bool) -> None:
     if out_path is None:
         return
     if not out_path.resolve().parent.is_dir():
         raise click.BadParameter(f"folder {out_path.parent} does not exist", param_hint="--out")
-    if out_path.is_dir():
-        raise click.BadParameter(f"{out_path} is a folder; give a file name", param_hint="--out")
-    if out_path.exists() and not overwrite:
-        raise click.BadParameter(f"{out_path} exists; add --overwrite to replace it", param_hint="--out")
+    check_file_output(out_path, inputs, overwrite=overwrite, written_by_us=is_eval_result,
+                      what="a result of sgv3d eval")
 
 
 @click.command("eval")
@@ -55,16 +73,19 @@ def _check_out(out_path: Path | None, overwrite: bool) -> None:
               help="Evaluate only the frames listed in this file (one id per line, e.g. ImageSets/val.txt) "
                    "[default: every frame].")
 @click.option("--bootstrap", "resamples", type=click.IntRange(min=0), default=0, show_default=True,
-              help="Add 95 %% bootstrap intervals (ci95) from this many frame resamples (0: none; 1000 is usual).")
+              help="Add 95 % bootstrap intervals (ci95) from this many frame resamples (0: none; 1000 is usual).")
 @click.option("--bootstrap-seed", type=int, default=0, show_default=True, help="Seed of the bootstrap draws.")
 @click.option("--json", "json_mode", is_flag=True, help="Print the result as JSON.")
 @click.option("--out", "out_path", type=click.Path(path_type=Path), default=None,
-              help="Also write the JSON result to this file (atomically; an existing one needs --overwrite) "
-                   "[default: none].")
+              help="Also write the JSON result to this file (atomically; not inside an input; an existing one "
+                   "needs --overwrite and must be a result of sgv3d eval) [default: none].")
+@click.option("--allow-partial", is_flag=True,
+              help="Score a KITTI prediction folder that sgv3d predict did not finish (its missing frames count "
+                   "as frames without detections) [default: refuse it, exit 2].")
 @overwrite_option
 @guarded(input_errors=(EvalInputSetError,))
 def command(gt_path, pred_path, protocol, frame_kind, rules_name, roi_dir, split_path, resamples, bootstrap_seed,
-            json_mode, out_path, overwrite):
+            json_mode, out_path, allow_partial, overwrite):
     """Score predictions PRED against ground truth GT (AP|R40, both IoU threshold sets).
 
     Frames without a prediction file count as frames without detections and are
@@ -72,13 +93,14 @@ def command(gt_path, pred_path, protocol, frame_kind, rules_name, roi_dir, split
     in GT, or a frame without the plane, calib or ROI mask it needs exit 1 with the
     file named; usage errors, an existing --out without --overwrite, and an input set
     that cannot be read (incomplete or damaged shard set, no label files, no ROI masks)
-    exit 2.
+    exit 2, as does a prediction folder that sgv3d predict did not finish (unless
+    --allow-partial).
     """
-    _check_out(out_path, overwrite)
+    _check_out(out_path, [gt_path, pred_path, roi_dir, split_path], overwrite)
     try:
         roi_masks = RoiMasks.from_folder(roi_dir) if roi_dir is not None else None
         gt = load_frames(gt_path, predictions=False, intrinsics=roi_masks is not None)
-        pred = load_frames(pred_path, predictions=True)
+        pred = load_frames(pred_path, predictions=True, allow_partial=allow_partial)
         if split_path is not None:
             gt, pred = restrict_frames(gt, pred, read_frame_list(split_path), split_source=str(split_path))
         result = evaluate_with_intervals(gt, pred, protocol=protocol, frame=frame_kind, rules=RULES[rules_name],
@@ -88,14 +110,12 @@ def command(gt_path, pred_path, protocol, frame_kind, rules_name, roi_dir, split
     except EvalInputError as err:
         click.echo(f"sgv3d eval: error: {err}", err=True)
         sys.exit(1)
-    result["gt"], result["pred"] = str(gt_path), str(pred_path)
-    result["split"] = None if split_path is None else str(split_path)
-    text = json.dumps(result, indent=2, sort_keys=True)
+    text = result_document(result, gt_path, pred_path, split_path)
     if out_path is not None:
-        write_text_atomic(out_path, text + "\n")
+        write_text_atomic(out_path, text)
     missing = result["missing_predictions"]
     if missing:
         shown = ", ".join(missing[:5]) + (", ..." if len(missing) > 5 else "")
         click.echo(f"sgv3d eval: warning: {len(missing)} frame(s) without predictions, counted as no "
                    f"detections: {shown}", err=True)
-    click.echo(text if json_mode else format_table(result))
+    click.echo(text.rstrip("\n") if json_mode else format_table(result))

@@ -11,7 +11,9 @@ import click
 from sgv3d_cli.options import guarded, json_option, overwrite_option, report
 from sgv3d_det.config import ImageSize
 from sgv3d_det.export.extra import OnnxUnavailable
-from sgv3d_det.export.onnx_export import DEFAULT_OPSET, MIN_OPSET, ExportCheckError, ExportSettingsError, export_onnx
+from sgv3d_data.output_guard import check_file_output
+from sgv3d_det.export.onnx_export import (DEFAULT_OPSET, MIN_OPSET, ExportCheckError, ExportSettingsError, export_onnx,
+                                         is_sgv3d_onnx)
 from sgv3d_det.model.detector import Detector
 from sgv3d_det.train.checkpoint import CheckpointError
 
@@ -45,9 +47,9 @@ def command(checkpoint, out, image_size, opset, overwrite, json_mode):
     checks itself: onnxruntime must match PyTorch on random cameras and images, or the
     command fails (exit 1) and writes nothing. Needs `pip install 'sgv3d[onnx]'`.
     """
-    if out.exists() and not overwrite:
-        raise click.UsageError(f"{out} exists; pass --overwrite to replace it")
     try:
+        check_file_output(out, [checkpoint], overwrite=overwrite, written_by_us=is_sgv3d_onnx,
+                          what="an ONNX file of sgv3d export-onnx")
         model = Detector.from_checkpoint(checkpoint, device="cpu")
         logging.getLogger("torch.onnx").setLevel(logging.ERROR)  # the exporter's notes on absent torchvision ops
         result = export_onnx(model, out, image_size=image_size, opset=opset)

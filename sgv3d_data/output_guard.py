@@ -10,11 +10,15 @@ Two checks, made before anything is removed or written:
   job and every staged output folder) or ``_manifest.json`` (every shard set). An
   empty folder may always be replaced.
 
-Both raise :class:`UnsafeOutputError`; commands report it as a usage error (exit 2).
+* :func:`check_file_output`: the same rules for an output *file* (``sgv3d eval --out``,
+  ``sgv3d export-onnx``): not inside an input set, and ``--overwrite`` only replaces a
+  file this project wrote, recognised by its content (the command's own check).
+
+All raise :class:`UnsafeOutputError`; commands report it as a usage error (exit 2).
 """
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 
 #: Files whose presence says "this folder was written by sgv3d".
@@ -78,3 +82,25 @@ def check_removable(out, markers: Iterable[str] = OWNER_MARKERS) -> None:
         raise UnsafeOutputError(
             f"{out} was not written by sgv3d (it has no {' or '.join(markers)}); --overwrite only replaces "
             "sgv3d outputs: remove it yourself or choose another output")
+
+
+def check_file_output(out, inputs: Iterable, *, overwrite: bool, written_by_us: Callable[[Path], bool],
+                      what: str) -> None:
+    """Raise UnsafeOutputError unless the output file ``out`` may be written.
+
+    ``out`` must not equal, contain or lie inside any of ``inputs`` (:func:`refuse_overlap`:
+    ``--out GT/_manifest.json`` would replace a manifest the output was computed from) nor be
+    a folder. An existing ``out`` needs ``overwrite``, and is replaced only when
+    ``written_by_us(out)``; ``what`` names such a file in the message ("an eval result of sgv3d").
+    """
+    refuse_overlap(out, inputs)
+    out = Path(out)
+    if out.is_dir():
+        raise UnsafeOutputError(f"{out} is a folder; give a file name")
+    if not out.exists():
+        return
+    if not overwrite:
+        raise UnsafeOutputError(f"{out} exists; pass --overwrite to replace it")
+    if not written_by_us(out):
+        raise UnsafeOutputError(f"{out} is not {what}; --overwrite only replaces a file sgv3d wrote: "
+                                "remove it yourself or choose another output")

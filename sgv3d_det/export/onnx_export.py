@@ -47,6 +47,18 @@ METADATA_CHECK = "sgv3d.export_check"
 DEFAULT_TOLERANCE = (1e-3, 1e-3)  # (atol, rtol): max |diff| <= atol + rtol * max |output|, per output
 
 
+def is_sgv3d_onnx(path) -> bool:
+    """True when ``path`` is an ONNX file this module wrote (its ``sgv3d.format`` metadata is
+    :data:`ONNX_FORMAT`): what ``sgv3d export-onnx --overwrite`` may replace. Reads the file's
+    metadata with ``onnx`` (the ``[onnx]`` extra); False for anything it cannot parse."""
+    onnx, = require("onnx", purpose="sgv3d export-onnx")
+    try:
+        proto = onnx.load(str(path), load_external_data=False)
+    except Exception:  # noqa: BLE001 - any parse failure means "not our file"
+        return False
+    return any(p.key == METADATA_FORMAT and p.value == ONNX_FORMAT for p in proto.metadata_props)
+
+
 class ExportSettingsError(ValueError):
     """An input size or opset the export cannot use."""
 

@@ -89,3 +89,43 @@ def test_check_removable_accepts_empty_and_marked_folders_only(tmp_path):
     (tmp_path / "file.txt").write_text("x")
     with pytest.raises(UnsafeOutputError, match="is a file"):
         check_removable(tmp_path / "file.txt")
+
+
+def _eval(gt, out, *extra):
+    return CliRunner().invoke(sgv3d, ["eval", "--gt", str(gt), "--pred", str(gt), "--out", str(out), *extra])
+
+
+def test_eval_out_inside_an_input_is_refused_and_the_input_kept(tmp_path):
+    gt = write_shard_set(tmp_path / "gt", mixed_samples()[:2])
+    manifest = (gt / "_manifest.json").read_bytes()
+    for extra in ([], ["--overwrite"]):
+        result = _eval(gt, gt / "_manifest.json", *extra)
+        assert result.exit_code == 2, result.output
+        assert "lies inside" in result.output
+        result = _eval(gt, gt / "result.json", *extra)
+        assert result.exit_code == 2 and "lies inside" in result.output, result.output
+    assert (gt / "_manifest.json").read_bytes() == manifest and not (gt / "result.json").exists()
+
+
+def test_eval_overwrite_replaces_only_its_own_result(tmp_path):
+    gt = write_shard_set(tmp_path / "gt", mixed_samples()[:2])
+    notes = tmp_path / "notes.txt"
+    notes.write_text("my notes")
+    result = _eval(gt, notes, "--overwrite")
+    assert result.exit_code == 2 and "not a result of sgv3d eval" in result.output, result.output
+    assert notes.read_text() == "my notes"
+    out = tmp_path / "metrics.json"
+    assert _eval(gt, out).exit_code == 0
+    again = _eval(gt, out)
+    assert again.exit_code == 2 and "pass --overwrite" in again.output
+    assert _eval(gt, out, "--overwrite").exit_code == 0
+
+
+def test_export_onnx_overwrite_leaves_a_file_it_did_not_write(tmp_path):
+    checkpoint = tmp_path / "last.pt"
+    checkpoint.write_bytes(b"refused before it is read")
+    userfile = tmp_path / "userfile.txt"
+    userfile.write_text("mine")
+    result = CliRunner().invoke(sgv3d, ["export-onnx", str(checkpoint), str(userfile), "--overwrite"])
+    assert result.exit_code == 2, result.output
+    assert "not an ONNX file of sgv3d export-onnx" in result.output and userfile.read_text() == "mine"

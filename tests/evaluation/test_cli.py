@@ -228,6 +228,10 @@ def test_out_is_not_overwritten_without_overwrite(kitti_pair, tmp_path):
     r = run("--gt", gt, "--pred", pred, "--out", out)
     assert r.exit_code == 2 and "--overwrite" in r.output and out.read_text() == "keep me\n"
     r = run("--gt", gt, "--pred", pred, "--out", out, "--overwrite")
+    assert r.exit_code == 2 and "not a result of sgv3d eval" in r.output and out.read_text() == "keep me\n"
+    out.unlink()
+    assert run("--gt", gt, "--pred", pred, "--out", out).exit_code == 0
+    r = run("--gt", gt, "--pred", pred, "--out", out, "--overwrite")  # its own result: replaced
     assert r.exit_code == 0 and json.loads(out.read_text())["num_frames"] == N_FRAMES
     assert run("--gt", gt, "--pred", pred, "--out", tmp_path).exit_code == 2  # a folder
 
