@@ -9,8 +9,15 @@ image, a camera that sees no ground, an id unusable as a file name). Layout of `
                       (scores kept, 2D box and truncation from the projection, no mask)
     --format kitti    OUT/<sample_id>.txt: one 16-column KITTI line per box, score last
                       (Rope3D convention; classes Car/Pedestrian/Cyclist, or the fine
-                      names with fine_classes); the runner's bookkeeping in OUT/_job/
+                      names with fine_classes); the runner's bookkeeping in OUT/_job/;
+                      OUT/_finished.json once every file is in place
     both              OUT/_rejected.jsonl; OUT/viz/<id>.png and <id>_bev.png with viz
+
+Nothing half-done is visible: label files and pictures are written under a hidden
+staging folder (``_job/_staged/`` for kitti, ``_staged/`` in a shard set) and moved into
+``OUT`` only once every chunk has finished, so an interrupted run leaves no label file
+that ``sgv3d eval`` could take for a finished prediction; the same command rerun
+completes it.
 
 The label lines come from ``sgv3d_data.export_kitti.label_texts``, as ``ssdg export-kitti``
 writes them. The per-item work :class:`PredictRow` is a picklable object holding its
@@ -18,6 +25,7 @@ config; the model is loaded once per process (:func:`load_model`).
 """
 from __future__ import annotations
 
+import json
 import operator
 import shutil
 from dataclasses import dataclass, replace
@@ -29,7 +37,8 @@ import numpy as np
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
-from sgv3d_data.atomic import write_text_atomic
+from sgv3d_data.atomic import write_bytes_atomic, write_text_atomic
+from sgv3d_data.evaluation.inputs import PREDICT_FINISHED_NAME, PREDICT_JOB_DIR
 from sgv3d_data.export_kitti import label_texts
 from sgv3d_data.geometry.camera import Camera, GeometryError
 from sgv3d_data.geometry.ground import GroundPlaneError
@@ -49,8 +58,9 @@ from sgv3d_det.predict import Prediction, predict_image
 
 COMMAND = "sgv3d predict"
 FORMATS = ("kitti", "shards")
-JOB_DIR = "_job"
+JOB_DIR = PREDICT_JOB_DIR
 VIZ_DIR = "viz"
+STAGED_DIR = "_staged"
 
 
 @dataclass(frozen=True)
@@ -112,12 +122,13 @@ def predicted_objects(prediction: Prediction, camera: Camera) -> Objects:
 class PredictRow:
     """Per-item work: one shard row -> its predicted sample (``shards``) or label file (``kitti``).
 
-    Holds only its config and output folder, so it pickles; the model comes from
+    Holds only its config and staging folder (label files and pictures go there until the
+    job has finished, :func:`publish`), so it pickles; the model comes from
     :func:`load_model` (once per process).
     """
 
-    def __init__(self, config: PredictConfig, out: Path):
-        self.config, self.out = config, Path(out)
+    def __init__(self, config: PredictConfig, staged: Path):
+        self.config, self.out = config, Path(staged)
 
     def __call__(self, location: RowLocation, ctx: ItemContext) -> list[Sample]:
         cfg = self.config
@@ -146,18 +157,32 @@ class PredictRow:
         if cfg.format == "shards":
             return [predicted]
         fine, evaluated = label_texts(predicted, camera, scores=True)
+        self.out.mkdir(parents=True, exist_ok=True)
         write_text_atomic(self.out / f"{stem}.txt", fine if cfg.fine_classes else evaluated)
         return []
 
     def _write_viz(self, stem: str, image: np.ndarray, sample: Sample, grid) -> None:
         folder = self.out / VIZ_DIR
-        folder.mkdir(exist_ok=True)
+        folder.mkdir(parents=True, exist_ok=True)
         objects = sample.objects
         picture = draw(image, objects.boxes, sample.K, sample.cam_from_ground, labels=objects.category,
                        scores=objects.score)
-        cv2.imwrite(str(folder / f"{stem}.png"), cv2.cvtColor(picture, cv2.COLOR_RGB2BGR))
         bev = draw_bev(grid, [(objects.boxes, (0, 255, 0))])
-        cv2.imwrite(str(folder / f"{stem}_bev.png"), cv2.cvtColor(bev, cv2.COLOR_RGB2BGR))
+        for name, rgb in ((f"{stem}.png", picture), (f"{stem}_bev.png", bev)):
+            write_bytes_atomic(folder / name, cv2.imencode(".png", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))[1].tobytes())
+
+
+def publish(staged: Path, out: Path) -> None:
+    """Move every file under ``staged`` to the same place under ``out`` (renames; folders
+    made as needed), then remove ``staged`` (with any hidden temporary file a stopped writer
+    left). Rerun after an interruption, it moves the rest."""
+    if not staged.is_dir():
+        return
+    for path in sorted(p for p in staged.rglob("*") if p.is_file() and not p.name.startswith(".")):
+        target = out / path.relative_to(staged)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        path.replace(target)
+    shutil.rmtree(staged)
 
 
 def count_boxes(out: Path, fmt: str) -> int:
@@ -184,22 +209,27 @@ def predict_rows(shards, out, config: PredictConfig, options: JobOptions) -> tup
         check_removable(out, (*OWNER_MARKERS, f"{JOB_DIR}/{JOB_FILE}"))
     load_model(config.model, config.device)  # a bad model fails before any output exists
     items = row_index(ShardSet(shards))
-    work = PredictRow(config, out)
     describe = operator.attrgetter("sample_id")
     arguments = {"shards": str(shards), **config.arguments}
     if config.format == "shards":
-        result = run_shard_job(out, items, work, options=options, command=COMMAND, arguments=arguments,
-                               describe=describe)
+        result = run_shard_job(out, items, PredictRow(config, out / STAGED_DIR), options=options, command=COMMAND,
+                               arguments=arguments, describe=describe)
+        if result.complete:
+            publish(out / STAGED_DIR, out)
     else:
         if out.exists() and options.overwrite:
             shutil.rmtree(out)
         elif out.exists() and not (out / JOB_DIR / JOB_FILE).exists():
             raise OutputExistsError(f"{out} exists and was not written by {COMMAND}; pass --overwrite to replace it")
-        job = run_shard_job(out / JOB_DIR, items, work, options=replace(options, overwrite=False), command=COMMAND,
-                            arguments=arguments, describe=describe)
+        job = run_shard_job(out / JOB_DIR, items, PredictRow(config, out / JOB_DIR / STAGED_DIR),
+                            options=replace(options, overwrite=False), command=COMMAND, arguments=arguments,
+                            describe=describe)
         set_rows = None
         if job.complete:
+            publish(out / JOB_DIR / STAGED_DIR, out)
             write_text_atomic(out / REJECTED_NAME, (out / JOB_DIR / REJECTED_NAME).read_text())
             set_rows = sum(1 for _ in out.glob("*.txt"))
+            write_text_atomic(out / PREDICT_FINISHED_NAME,
+                              json.dumps({"command": COMMAND, "frames": set_rows}, sort_keys=True) + "\n")
         result = replace(job, out=out, rows=job.items - len(job.rejected), set_rows=set_rows)
     return result, count_boxes(out, config.format) if result.complete else None

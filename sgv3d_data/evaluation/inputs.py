@@ -16,6 +16,11 @@ Sources, detected by :func:`load_frames`:
   beside it); one frame per file, id = file stem. A ``denorm/<id>.txt`` file holds the
   ground plane ``a b c d`` in C; a ground-truth ``calib/<id>.txt`` (``P2:`` line) gives
   the frame's intrinsics, read only when asked (the ROI-mask filter needs them).
+
+A KITTI prediction folder written by ``sgv3d predict`` keeps its bookkeeping in
+``_job/`` and gets ``_finished.json`` once every label file is in place; such a folder
+without it (the run was interrupted or is still running) is refused unless
+``allow_partial``.
 """
 from __future__ import annotations
 
@@ -42,7 +47,25 @@ class EvalInputError(DataError):
 
 
 class EvalInputSetError(EvalInputError):
-    """An evaluation input that cannot be read at all (no label files, no ROI masks)."""
+    """An evaluation input that cannot be read at all (no label files, no ROI masks, an
+    unfinished prediction folder)."""
+
+
+#: Bookkeeping folder of a KITTI prediction folder written by ``sgv3d predict``.
+PREDICT_JOB_DIR = "_job"
+#: Written last into such a folder, once every label file is in place.
+PREDICT_FINISHED_NAME = "_finished.json"
+
+
+def refuse_unfinished_predictions(root, partial_option: str | None = None) -> None:
+    """EvalInputSetError when ``root`` is a KITTI prediction folder that ``sgv3d predict`` did
+    not finish; the message offers ``partial_option`` (the command's way to take it anyway)."""
+    root = Path(root)
+    if (root / PREDICT_JOB_DIR).is_dir() and not (root / PREDICT_FINISHED_NAME).exists():
+        anyway = f", or pass {partial_option} to use the frames it has" if partial_option else ""
+        raise EvalInputSetError(
+            f"{root}: unfinished prediction folder (sgv3d predict was interrupted or is still running; no "
+            f"{PREDICT_FINISHED_NAME}): rerun the same sgv3d predict to finish it{anyway}")
 
 
 @dataclass
@@ -212,16 +235,21 @@ def load_shard_set(root, *, predictions: bool) -> dict[str, EvalFrame]:
     return frames
 
 
-def load_frames(root, *, predictions: bool, intrinsics: bool = False) -> dict[str, EvalFrame]:
+def load_frames(root, *, predictions: bool, intrinsics: bool = False,
+                allow_partial: bool = False) -> dict[str, EvalFrame]:
     """Frames of a shard set or a KITTI label directory, keyed by frame id.
 
     ``intrinsics``: also read ground-truth calib files (KITTI; shard rows always carry K).
+    ``allow_partial``: score an unfinished ``sgv3d predict`` folder's label files
+    (:func:`refuse_unfinished_predictions` otherwise).
     """
     root = Path(root)
     if not root.is_dir():
         raise EvalInputError(f"{root}: not a directory")
     if (root / MANIFEST_NAME).exists() or any(root.glob("part-*.parquet")):
         return load_shard_set(root, predictions=predictions)
+    if predictions and not allow_partial:
+        refuse_unfinished_predictions(root, "--allow-partial")
     return load_kitti_dir(root, predictions=predictions, intrinsics=intrinsics)
 
 

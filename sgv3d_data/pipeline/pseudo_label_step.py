@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from sgv3d_data.errors import DataError, Rejected
+from sgv3d_data.evaluation.inputs import refuse_unfinished_predictions
 from sgv3d_data.geometry.kitti_label import LabelFormatError
 from sgv3d_data.jobs import ItemContext, JobOptions, JobResult, run_shard_job
 from sgv3d_data.pipeline.pseudo_label import PseudoLabelConfig, confident, objects_from_kitti_file, with_projection
@@ -48,6 +49,7 @@ class Predictions:
             return Predictions(path, {}, {loc.sample_id: loc for loc in row_index(ShardSet(path))}, True)
         if not path.is_dir():
             raise DataError(f"{path}: predictions must be a folder of KITTI label files or a shard set")
+        refuse_unfinished_predictions(path)
         return Predictions(path, {p.stem: p for p in sorted(path.glob("*.txt"))}, {})
 
     @property

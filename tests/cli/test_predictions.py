@@ -9,6 +9,7 @@ from click.testing import CliRunner
 
 from sgv3d_cli.predictions import JOB_DIR, PredictConfig, PredictRow, load_model, predict_rows
 from sgv3d_cli.sgv3d import sgv3d
+from sgv3d_cli.ssdg import ssdg as sgv3d_ssdg
 from sgv3d_data.evaluation import load_frames
 from sgv3d_data.export_kitti import label_texts
 from sgv3d_data.jobs import ItemContext, JobOptions
@@ -162,3 +163,33 @@ def test_incomplete_input_set_is_a_usage_error(trained_tiny, tmp_path):
     (tmp_path / "s").mkdir()
     res = CliRunner().invoke(sgv3d, ["predict", str(trained_tiny.checkpoint), str(tmp_path / "s"), str(tmp_path / "p")])
     assert res.exit_code == 2 and "_manifest.json" in res.output and "Traceback" not in res.output
+
+
+def test_ctrl_c_leaves_no_label_file_and_eval_refuses_the_folder(trained_tiny, tmp_path, monkeypatch):
+    from sgv3d_data.evaluation.inputs import PREDICT_FINISHED_NAME
+
+    out, cfg = tmp_path / "pred", PredictConfig(str(trained_tiny.checkpoint), "kitti", viz=True)
+    real, calls = PredictRow.__call__, []
+
+    def interrupted(self, location, ctx):
+        calls.append(location)
+        if len(calls) == 3:
+            raise KeyboardInterrupt  # Ctrl-C while the third row is predicted
+        return real(self, location, ctx)
+
+    monkeypatch.setattr(PredictRow, "__call__", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        predict_rows(trained_tiny.shards, out, cfg, _options(items_per_part=1))
+    monkeypatch.undo()
+    assert len(list((out / JOB_DIR / "_progress").glob("chunk-*.json"))) == 2  # two rows were finished ...
+    assert not list(out.glob("*.txt")) and not (out / "viz").exists()  # ... and none of them is visible
+    eval_args = ["eval", "--gt", str(trained_tiny.shards), "--pred", str(out)]
+    refused = CliRunner().invoke(sgv3d, eval_args)
+    assert refused.exit_code == 2 and "unfinished prediction folder" in refused.output, refused.output
+    assert CliRunner().invoke(sgv3d, [*eval_args, "--allow-partial"]).exit_code == 0
+    pseudo = CliRunner().invoke(sgv3d_ssdg, ["pseudo-label", str(trained_tiny.shards), str(out), str(tmp_path / "ps")])
+    assert pseudo.exit_code == 2 and "unfinished prediction folder" in pseudo.output, pseudo.output
+    result, _ = predict_rows(trained_tiny.shards, out, cfg, _options(items_per_part=1))
+    assert result.complete and result.chunks_resumed == 2 and len(_texts(out)) == 4
+    assert (out / PREDICT_FINISHED_NAME).is_file() and len(list((out / "viz").glob("*.png"))) == 8
+    assert CliRunner().invoke(sgv3d, eval_args).exit_code == 0
