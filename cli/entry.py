@@ -18,14 +18,28 @@ import click
 EXIT_INTERRUPTED = 130
 
 
+def how_to_resume(prog_name: str, args: list[str]) -> str:
+    """What to run to complete an interrupted command: ``sgv3d train`` continues with ``--resume``,
+    every other command when rerun as it was.
+
+    >>> how_to_resume("sgv3d", ["train", "masked", "--out", "runs/tiny"])
+    'rerun it with --resume to continue from its last checkpoint'
+    >>> how_to_resume("ssdg", ["import", "data/synth", "shards/train"])
+    'rerun the same command to complete it'
+    """
+    if prog_name == "sgv3d" and args[:1] == ["train"] and "--resume" not in args:
+        return "rerun it with --resume to continue from its last checkpoint"
+    return "rerun the same command to complete it"
+
+
 def run(group: click.Group, prog_name: str) -> None:
     """Run ``group`` on ``sys.argv`` and exit with the code of the table above."""
     signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         rv = group.main(prog_name=prog_name, standalone_mode=False)
     except click.Abort:
-        click.echo(f"{prog_name}: interrupted; finished work is kept: rerun the same command to complete it "
-                   "(`sgv3d train`: with --resume)", err=True)
+        click.echo(f"{prog_name}: interrupted; finished work is kept: {how_to_resume(prog_name, sys.argv[1:])}",
+                   err=True)
         sys.exit(EXIT_INTERRUPTED)
     except click.ClickException as err:
         err.show()

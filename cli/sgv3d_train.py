@@ -24,11 +24,12 @@ from sgv3d_det.data.shards import ShardReader, ShardSetError
 from sgv3d_det.model.backbones.resnet import WeightsError
 from sgv3d_det.model.lift import CalibrationError
 from sgv3d_det.model.pretrained import MissingWeightsError, check_backbone_weights
-from sgv3d_det.train.checkpoint import CheckpointError, last_checkpoint, read_checkpoint
+from sgv3d_det.train.checkpoint import CheckpointError, last_checkpoint
 from sgv3d_det.train.loop import RunExistsError, train
+from sgv3d_det.train.run_record import RunMismatchError, run_config
 
 #: Files that say a folder is a run of `sgv3d train` (what --overwrite may replace).
-RUN_MARKERS = ("metrics.jsonl", "checkpoints")
+RUN_MARKERS = ("run.json", "metrics.jsonl", "checkpoints")
 
 
 #: ``--seg-loss`` choices: our cross-entropy, or the official focal loss with its weight and two scales.
@@ -68,18 +69,24 @@ def build_config(preset: str, epochs, seed, batch_size, lr, no_bsm: bool, fg_thr
 @overwrite_option
 @quiet_option
 @json_option
-@guarded(out="run", inputs=("shards",), input_errors=(ShardSetError, CheckpointError, CalibrationError, WeightsError))
+@guarded(out="run", inputs=("shards",),
+         input_errors=(ShardSetError, CheckpointError, CalibrationError, WeightsError, RunMismatchError))
 def command(shards, run, preset, epochs, seed, resume, batch_size, lr, no_bsm, fg_threshold, no_pose_aug,
             backbone_weights, from_scratch, seg_loss, device, overwrite, quiet, json_mode):
-    """Train on the shard sets SHARDS (multi-process: launch with torchrun)."""
+    """Train on the shard sets SHARDS (multi-process: launch with torchrun).
+
+    --resume continues RUN from its last checkpoint on the same shard sets (other data:
+    exit 2), restarts a run stopped before its first checkpoint, and says so and exits 0
+    when RUN has trained all its epochs.
+    """
     given = (seed, batch_size, lr, no_bsm, fg_threshold, backbone_weights, from_scratch, seg_loss, no_pose_aug)
     if resume and any(v not in (None, False) for v in given):
         raise click.UsageError("--resume continues the run's stored config; only --epochs may be given with it")
     ShardReader(list(shards))  # a missing or damaged input stops here, before RUN is made
     if overwrite and not resume and os.path.isdir(run) and os.listdir(run):
         check_removable(run, RUN_MARKERS)
-    if resume and preset is not None:
-        read_checkpoint(last_checkpoint(run), preset=preset)
+    if resume and preset is not None and run_config(run).preset != preset:
+        raise click.UsageError(f"{run} was trained with preset {run_config(run).preset!r}, not {preset!r}")
     cfg = build_config(preset or DEFAULT_PRESET, epochs, seed, batch_size, lr, no_bsm, fg_threshold,
                        backbone_weights=backbone_weights, scratch=from_scratch, seg_loss=seg_loss,
                        pose_aug=not no_pose_aug)
@@ -89,7 +96,7 @@ def command(shards, run, preset, epochs, seed, resume, batch_size, lr, no_bsm, f
         except MissingWeightsError as err:
             raise click.UsageError(str(err)) from None
     if resume and epochs is None:
-        cfg = replace(cfg, train=replace(cfg.train, epochs=_stored_epochs(run)))
+        cfg = replace(cfg, train=replace(cfg.train, epochs=run_config(run).train.epochs))
     try:
         result = train(list(shards), run, cfg, resume=resume, overwrite=overwrite, progress=not quiet, device=device)
     except RunExistsError as err:
@@ -101,12 +108,15 @@ def command(shards, run, preset, epochs, seed, resume, batch_size, lr, no_bsm, f
                "checkpoint": str(last_checkpoint(run))}
     if int(os.environ.get("RANK", "0")) != 0:  # torchrun: only rank 0 reports
         sys.exit(0 if finite else 1)
+    if result.finished_before:
+        summary["finished_before"] = True
+        if json_mode:
+            report(summary, 0, True)
+        click.echo(f"sgv3d train: {run} is finished ({result.epoch} epochs, {result.step} steps, last epoch's loss "
+                   f"{result.loss:.4f}); nothing to do: pass a larger --epochs to train on -> {last_checkpoint(run)}")
+        sys.exit(0)
     if json_mode:
         report(summary, 0 if finite else 1, True)
     click.echo(f"sgv3d train: {result.epoch} epochs, {result.step} steps, loss {result.loss:.4f}, "
                f"{result.images_per_second:.2f} img/s -> {last_checkpoint(run)}")
     sys.exit(0 if finite else 1)
-
-
-def _stored_epochs(run) -> int:
-    return int(read_checkpoint(last_checkpoint(run))["config"]["train"]["epochs"])

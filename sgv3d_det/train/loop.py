@@ -26,6 +26,7 @@ from sgv3d_det.model.pretrained import check_backbone_weights, file_sha256
 from sgv3d_det.train.checkpoint import (last_checkpoint, load_model_state, read_checkpoint, save_checkpoint,
                                        stored_config)
 from sgv3d_det.train.curves import write_loss_png
+from sgv3d_det.train.run_record import check_same_data, read_run_record, recorded_config, write_run_record
 from sgv3d_det.train.ddp import (DistInfo, barrier, cleanup_distributed, device_for, mean_over_processes,
                                  setup_distributed)
 
@@ -37,7 +38,9 @@ class RunExistsError(FileExistsError):
 @dataclass
 class TrainResult:
     """Summary of a run: ``run`` directory, final ``step`` and ``epoch``, last total loss,
-    wall ``seconds`` of this invocation and training ``images_per_second``."""
+    wall ``seconds`` of this invocation and training ``images_per_second``. ``loss`` is the
+    mean total loss of the last epoch trained; ``finished_before``: a resumed run that had
+    already trained all its epochs (nothing was done; ``loss`` is its last epoch's)."""
 
     run: str
     step: int
@@ -45,6 +48,7 @@ class TrainResult:
     loss: float
     seconds: float
     images_per_second: float
+    finished_before: bool = False
 
 
 def lr_lambda(total_steps: int, warmup_fraction: float):
@@ -108,6 +112,35 @@ def _prepare_run(out: Path, resume: bool, overwrite: bool, is_main: bool) -> Non
         out.mkdir(parents=True, exist_ok=True)
 
 
+def trim_metrics(path: Path, step: int, epoch: int) -> None:
+    """Drop the records of ``metrics.jsonl`` written after the checkpoint of ``step`` / ``epoch``
+    (the steps an interrupted run made past it, which a resumed run makes again)."""
+    if not path.is_file():
+        return
+    kept = [line for line in path.read_text().splitlines(keepends=True) if line.strip()
+            and _before(json.loads(line), step, epoch)]
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text("".join(kept))
+    tmp.replace(path)
+
+
+def _before(record: dict, step: int, epoch: int) -> bool:
+    if record.get("type") == "epoch":
+        return record["epoch"] <= epoch
+    return record["step"] <= step
+
+
+def last_epoch_loss(path: Path) -> float:
+    """The loss of the last epoch record in ``metrics.jsonl`` (NaN when there is none)."""
+    loss = float("nan")
+    if path.is_file():
+        for line in path.read_text().splitlines():
+            record = json.loads(line) if line.strip() else {}
+            if record.get("type") == "epoch":
+                loss = record["loss"]
+    return loss
+
+
 def _to(batch: dict, device) -> dict:
     return {k: v.to(device) if isinstance(v, torch.Tensor) else v for k, v in batch.items()}
 
@@ -116,14 +149,25 @@ def train(shards, out, config: DetectorConfig, *, resume: bool = False, overwrit
           progress: bool = True, device: str | None = None, stop_after_epochs: int | None = None) -> TrainResult:
     """Train a detector on shard sets ``shards`` into the run directory ``out``.
 
-    Writes ``out/checkpoints/last.pt`` after every epoch, ``out/metrics.jsonl`` (one
-    JSON object per step and per epoch) and ``out/loss.png``. With ``resume`` the run's
-    stored config is used (only ``train.epochs`` is taken from ``config``).
-    ``stop_after_epochs`` ends this invocation early (the run can be resumed). A backbone
-    that expects pretrained weights and has none raises
+    Writes ``out/run.json`` first (config and data, :mod:`~sgv3d_det.train.run_record`),
+    ``out/checkpoints/last.pt`` after every epoch, ``out/metrics.jsonl`` (one JSON object
+    per step and per epoch; an epoch's loss is the mean over its steps) and
+    ``out/loss.png``. With ``resume`` the run's stored config is used (only
+    ``train.epochs`` is taken from ``config``); the records past the checkpoint are
+    dropped; a run interrupted before its first checkpoint starts again; a run started on
+    other data raises RunMismatchError; a run that has trained all its epochs returns at
+    once (``finished_before``). ``stop_after_epochs`` ends this invocation early (the run
+    can be resumed). A backbone that expects pretrained weights and has none raises
     :class:`~sgv3d_det.model.pretrained.MissingWeightsError` before anything is written.
     """
     out = Path(out)
+    record = read_run_record(out) if resume else None
+    if record is not None:
+        check_same_data(out, record, shards)
+        if not last_checkpoint(out).is_file():  # stopped before its first checkpoint: nothing to continue
+            stored = recorded_config(record)
+            config = replace(stored, train=replace(stored.train, epochs=config.train.epochs))
+            resume, overwrite = False, True
     if not resume and not config.train.init_from:
         check_backbone_weights(config.backbone)
     info = setup_distributed()
@@ -135,6 +179,13 @@ def train(shards, out, config: DetectorConfig, *, resume: bool = False, overwrit
             state = read_checkpoint(last_checkpoint(out))
             stored = stored_config(state, last_checkpoint(out))
             config = replace(stored, train=replace(stored.train, epochs=config.train.epochs))
+            if state["epoch"] >= config.train.epochs:
+                return TrainResult(str(out), state["step"], state["epoch"], last_epoch_loss(out / "metrics.jsonl"),
+                                   0.0, 0.0, finished_before=True)
+            if info.is_main:
+                trim_metrics(out / "metrics.jsonl", state["step"], state["epoch"])
+        elif info.is_main:
+            write_run_record(out, config, shards)
         session = _build(shards, config, state, info, device, source=last_checkpoint(out))
         return _run(session, out, progress, stop_after_epochs)
     finally:
@@ -204,11 +255,12 @@ def _train_step(s: _Session, batch: dict) -> tuple[dict[str, float], float]:
     return mean_over_processes({k: v.detach() for k, v in losses.items()}, s.info), float(grad_norm)
 
 
-def _end_epoch(s: _Session, out: Path, epoch: int, metrics, last_loss: float) -> None:
-    """Main process: checkpoint, epoch record, loss curve; then every process waits."""
+def _end_epoch(s: _Session, out: Path, epoch: int, metrics, epoch_loss: float) -> None:
+    """Main process: checkpoint, epoch record (``epoch_loss``: the mean total loss of its
+    steps), loss curve; then every process waits."""
     if s.info.is_main:
         save_checkpoint(last_checkpoint(out), s.config, s.model, s.optimizer, s.scheduler, s.step, epoch + 1)
-        metrics.write(json.dumps({"type": "epoch", "epoch": epoch + 1, "step": s.step, "loss": last_loss}) + "\n")
+        metrics.write(json.dumps({"type": "epoch", "epoch": epoch + 1, "step": s.step, "loss": epoch_loss}) + "\n")
         metrics.flush()
         write_loss_png(out / "metrics.jsonl", out / "loss.png")
     barrier(s.info)
@@ -227,15 +279,17 @@ def _run(s: _Session, out: Path, progress: bool, stop_after_epochs: int | None) 
             loader = torch.utils.data.DataLoader(s.dataset, batch_sampler=batches, collate_fn=collate,
                                                  num_workers=tc.num_workers)
             s.model.train()
+            losses = []
             for batch in loader:
                 logged, grad_norm = _train_step(s, batch)
                 images += len(batch["sample_id"]) * info.world_size
-                last_loss = logged["total"]
+                losses.append(logged["total"])
                 if metrics is not None:
                     rec = {"type": "step", "step": s.step, "epoch": epoch, "lr": s.scheduler.get_last_lr()[0],
                            "grad_norm": grad_norm, **{f"loss_{k}": v for k, v in logged.items()}}
                     metrics.write(json.dumps(rec) + "\n")
-                bar.update(s.step, f"epoch {epoch + 1}/{tc.epochs} loss {last_loss:.3f}")
+                bar.update(s.step, f"epoch {epoch + 1}/{tc.epochs} loss {losses[-1]:.3f}")
+            last_loss = sum(losses) / len(losses)
             _end_epoch(s, out, epoch, metrics, last_loss)
     finally:
         bar.close()

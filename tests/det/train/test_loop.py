@@ -109,3 +109,86 @@ def test_init_from_starts_training_from_a_checkpoints_weights(shards, tmp_path):
         initialised_from(frozen, tmp_path / "junk.pt")
     with pytest.raises(CheckpointError, match="preset"):
         initialised_from(replace(frozen, preset="r50"), teacher)
+
+
+def _interrupt_at_step(monkeypatch, n):
+    """Make the n-th optimisation step of the next train() raise KeyboardInterrupt (Ctrl-C)."""
+    import sgv3d_det.train.loop as loop
+
+    real, calls = loop._train_step, []
+
+    def step(s, batch):
+        calls.append(1)
+        if len(calls) == n:
+            raise KeyboardInterrupt
+        return real(s, batch)
+
+    monkeypatch.setattr(loop, "_train_step", step)
+
+
+def _records(run):
+    return [json.loads(x) for x in (run / "metrics.jsonl").read_text().splitlines()]
+
+
+def test_resume_before_the_first_checkpoint_restarts_the_run(shards, tmp_path, monkeypatch):
+    train([shards], tmp_path / "full", micro_config(epochs=1), progress=False)
+    _interrupt_at_step(monkeypatch, 2)
+    with pytest.raises(KeyboardInterrupt):
+        train([shards], tmp_path / "part", micro_config(epochs=1, lr=1e-3), progress=False)
+    monkeypatch.undo()
+    assert not (tmp_path / "part" / "checkpoints" / "last.pt").exists()
+    with pytest.raises(RunExistsError, match="--resume"):
+        train([shards], tmp_path / "part", micro_config(epochs=1, lr=1e-3), progress=False)
+    # --resume with the command line's defaults: the run's own config (lr 1e-3) is the one restarted.
+    result = train([shards], tmp_path / "part", micro_config(epochs=1), progress=False, resume=True)
+    assert result.step == 2 and _state(tmp_path / "part")["config"]["train"]["lr"] == 1e-3
+    assert [r["step"] for r in _records(tmp_path / "part") if r["type"] == "step"] == [1, 2]
+
+
+def test_resume_on_other_data_is_refused(shards, tmp_path):
+    from sgv3d_det.train.run_record import RunMismatchError
+
+    other = synthetic_shards(tmp_path / "other", n_images=6, size=(96, 64), seed=7)  # its manifest differs
+    train([shards], tmp_path / "run", micro_config(epochs=2), progress=False, stop_after_epochs=1)
+    with pytest.raises(RunMismatchError, match="was trained on"):
+        train([other], tmp_path / "run", micro_config(epochs=2), progress=False, resume=True)
+    from click.testing import CliRunner
+
+    from sgv3d_cli.sgv3d import sgv3d
+
+    cli = CliRunner().invoke(sgv3d, ["train", str(other), "--out", str(tmp_path / "run"), "--resume", "--quiet"])
+    assert cli.exit_code == 2 and "was trained on" in cli.output, cli.output
+    assert _state(tmp_path / "run")["step"] == 2  # untouched
+
+
+def test_resume_drops_the_records_after_the_checkpoint(shards, tmp_path, monkeypatch):
+    train([shards], tmp_path / "full", micro_config(epochs=2), progress=False)
+    train([shards], tmp_path / "part", micro_config(epochs=2), progress=False, stop_after_epochs=1)
+    _interrupt_at_step(monkeypatch, 2)  # the second step of epoch 2: one step past the checkpoint logged
+    with pytest.raises(KeyboardInterrupt):
+        train([shards], tmp_path / "part", micro_config(epochs=2), progress=False, resume=True)
+    monkeypatch.undo()
+    assert [r["step"] for r in _records(tmp_path / "part") if r["type"] == "step"] == [1, 2, 3]
+    train([shards], tmp_path / "part", micro_config(epochs=2), progress=False, resume=True)
+    assert _records(tmp_path / "part") == _records(tmp_path / "full")
+
+
+def test_epoch_loss_is_the_mean_over_its_steps(shards, tmp_path):
+    result = train([shards], tmp_path / "run", micro_config(epochs=1), progress=False)
+    records = _records(tmp_path / "run")
+    steps = [r["loss_total"] for r in records if r["type"] == "step"]
+    assert len(steps) == 2 and steps[0] != steps[1]
+    assert records[-1]["loss"] == pytest.approx(sum(steps) / 2) == result.loss
+
+
+def test_resume_of_a_finished_run_says_so_and_succeeds(shards, tmp_path):
+    from click.testing import CliRunner
+
+    from sgv3d_cli.sgv3d import sgv3d
+
+    train([shards], tmp_path / "run", micro_config(epochs=1), progress=False)
+    result = train([shards], tmp_path / "run", micro_config(epochs=1), progress=False, resume=True)
+    assert result.finished_before and result.step == 2 and result.loss == result.loss
+    cli = CliRunner().invoke(sgv3d, ["train", str(shards), "--out", str(tmp_path / "run"), "--resume", "--quiet"])
+    assert cli.exit_code == 0, cli.output
+    assert "is finished (1 epochs, 2 steps" in cli.output and "nan" not in cli.output
