@@ -27,7 +27,8 @@ are background; ``pseudo_frames=True`` adds them anyway (STAC-style).
 
 The BSM learns from instance masks, so every training set is segmented first.
 Every artefact lives under ``DIR``; each step is skipped when it finished before
-(``<output>.done``, see :mod:`sgv3d_cli.steps`), and a step interrupted halfway resumes.
+(``<output>.done``, see :mod:`sgv3d_cli.steps`), a step interrupted halfway resumes, and a
+step whose arguments or inputs changed runs again (with every step after it).
 """
 from __future__ import annotations
 
@@ -242,8 +243,9 @@ def train_step(sources: list, run: Path, config: DetectorConfig, device: str | N
 def evaluate_model(steps: Steps, run: Path, val: Path, out_dir: Path, device: str | None) -> dict:
     """Predict ``val`` with ``run``'s checkpoint and score it; returns ``{class: AP3D}``."""
     pred, eval_json = out_dir / "val-predictions", out_dir / "eval.json"
-    steps.run("predict val", pred, lambda _: predict_kitti(checkpoint_of(run), val, pred, device))
-    steps.run("eval", eval_json, lambda _: evaluate_to_file(val, pred, eval_json))
+    steps.run("predict val", pred, lambda _: predict_kitti(checkpoint_of(run), val, pred, device),
+              {"score_threshold": PREDICTION_SCORE_THRESHOLD}, inputs=[run, val])
+    steps.run("eval", eval_json, lambda _: evaluate_to_file(val, pred, eval_json), inputs=[val, pred])
     return read_ap(eval_json)
 
 
@@ -255,16 +257,21 @@ def self_train(labeled: Path, unlabeled: Path, val: Path, out: Path, config: Sel
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "config.json").write_text(json.dumps(asdict(config), indent=2, default=str) + "\n")
+    write_text_atomic(out / "config.json", json.dumps(asdict(config), indent=2, default=str) + "\n")
     steps = Steps(out / "steps.log", quiet)
     jobs = JobOptions(seed=config.seed, workers=config.workers, progress=False)
     segmenter = config.segment.create()
 
+    def ssdg(part) -> dict:  # what an SSDG step's output depends on besides its inputs
+        return {"seed": config.seed, "config": part}
+
     def extract_bg(shards, bg):
-        steps.run("extract-bg", bg, lambda _: extract_backgrounds(shards, bg, config.background, jobs).exit_code)
+        steps.run("extract-bg", bg, lambda _: extract_backgrounds(shards, bg, config.background, jobs).exit_code,
+                  ssdg(config.background), inputs=[shards])
 
     def segment(shards, bg, masked):
-        steps.run("segment", masked, lambda _: segment_shards(shards, masked, segmenter, jobs, bg).exit_code)
+        steps.run("segment", masked, lambda _: segment_shards(shards, masked, segmenter, jobs, bg).exit_code,
+                  ssdg(config.segment), inputs=[shards, bg])
 
     bg_labeled, masked = out / "backgrounds" / "labeled", out / "labeled-masked"
     bg_labeled.parent.mkdir(exist_ok=True)
@@ -272,7 +279,8 @@ def self_train(labeled: Path, unlabeled: Path, val: Path, out: Path, config: Sel
     segment(labeled, bg_labeled, masked)
     teacher = out / "round-0" / "teacher"
     teacher.parent.mkdir(exist_ok=True)
-    steps.run("train teacher", teacher, train_step([masked], teacher, config.teacher, config.device))
+    steps.run("train teacher", teacher, train_step([masked], teacher, config.teacher, config.device),
+              config.teacher, inputs=[masked])
     table = [{"round": 0, "model": "teacher", **evaluate_model(steps, teacher, val, teacher.parent, config.device)}]
     bg_new = out / "backgrounds" / "unlabeled"
     for k in range(1, config.rounds + 1):
@@ -280,25 +288,31 @@ def self_train(labeled: Path, unlabeled: Path, val: Path, out: Path, config: Sel
         rd.mkdir(exist_ok=True)
         pred, pseudo, pseudo_masked = rd / "predictions", rd / "pseudo", rd / "pseudo-masked"
         steps.run("predict", pred, lambda _: predict_pseudo_labels(checkpoint_of(teacher), unlabeled, pred,
-                                                                   config.device))
+                                                                   config.device),
+                  {"score_threshold": PREDICTION_SCORE_THRESHOLD}, inputs=[teacher, unlabeled])
         steps.run("pseudo-label", pseudo, lambda _: pseudo_label_shards(unlabeled, pred, pseudo, config.pseudo_label,
-                                                                        jobs)[0].exit_code)
+                                                                        jobs)[0].exit_code,
+                  ssdg(config.pseudo_label), inputs=[unlabeled, pred])
         if k == 1:  # the new camera's background is made once, from the first teacher's detections
             boxes = rd / "background-boxes"
+            boxes_config = PseudoLabelConfig(t_conf=config.background_t_conf)
             steps.run("background boxes", boxes, lambda _: pseudo_label_shards(
-                unlabeled, pred, boxes, PseudoLabelConfig(t_conf=config.background_t_conf), jobs)[0].exit_code)
+                unlabeled, pred, boxes, boxes_config, jobs)[0].exit_code, ssdg(boxes_config), inputs=[unlabeled, pred])
             extract_bg(boxes, bg_new)
         segment(pseudo, bg_new, pseudo_masked)
         rectified, composed = rd / "rectified", rd / "composed"
         steps.run("rectify", rectified, lambda _: rectify_shards([masked, pseudo_masked], bg_new, rectified,
-                                                                 config.rectify, jobs)[0].exit_code)
+                                                                 config.rectify, jobs)[0].exit_code,
+                  ssdg(config.rectify), inputs=[masked, pseudo_masked, bg_new])
         steps.run("compose", composed, lambda _: compose_shards(rectified, bg_new, composed, config.compose,
-                                                                jobs)[0].exit_code)
+                                                                jobs)[0].exit_code,
+                  ssdg(config.compose), inputs=[rectified, bg_new])
         student = rd / "student"
         student_config = (initialised_from(config.student, checkpoint_of(teacher))
                           if config.student_init == "teacher" else config.student)
-        steps.run("train student", student, train_step(student_sources(masked, composed, pseudo_masked, config),
-                                                       student, student_config, config.device))
+        sources = student_sources(masked, composed, pseudo_masked, config)
+        steps.run("train student", student, train_step(sources, student, student_config, config.device),
+                  config.student, inputs=[*sources, *([teacher] if config.student_init == "teacher" else [])])
         table.append({"round": k, "model": "student", **evaluate_model(steps, student, val, rd, config.device)})
         teacher = student
     (out / "ap_per_round.json").write_text(json.dumps(table, indent=2) + "\n")

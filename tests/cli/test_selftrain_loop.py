@@ -1,6 +1,7 @@
 """The self-training loop end to end on a tiny synthetic world: library calls, done markers, resume."""
 from __future__ import annotations
 
+import json
 import shutil
 from dataclasses import replace
 
@@ -80,3 +81,19 @@ def test_one_round_runs_as_library_calls_and_resumes_from_its_markers(tmp_path, 
                quiet=True)
     stored = read_checkpoint(checkpoint_of(out / "round-1" / "student"))["config"]["train"]
     assert stored["init_from"] == str(checkpoint_of(out / "round-0" / "teacher").resolve())
+
+    # Another T_conf and height mode: the teacher and its predictions stay; pseudo-label and every
+    # later step run again, and config.json describes what is then on disk.
+    teacher_weights = checkpoint_of(out / "round-0" / "teacher").read_bytes()
+    done = len((out / "steps.log").read_text().splitlines())
+    changed = replace(config, student_init="teacher", pseudo_label=replace(config.pseudo_label, t_conf=0.05),
+                      rectify=replace(config.rectify, height_mode="shift"))
+    self_train(world["train"], world["unlabeled"], world["val"], out, changed, quiet=True)
+    rerun = [line.split("\t")[2].split(" -> ")[0] for line in (out / "steps.log").read_text().splitlines()[done:]]
+    assert rerun[0] == "pseudo-label" and "train teacher" not in rerun and "predict" not in rerun
+    assert {"rectify", "compose", "train student", "eval"} <= set(rerun)
+    assert checkpoint_of(out / "round-0" / "teacher").read_bytes() == teacher_weights
+    stored = json.loads((out / "config.json").read_text())
+    assert stored["pseudo_label"]["t_conf"] == 0.05 and stored["rectify"]["height_mode"] == "shift"
+    again = [o for s in ShardSet(out / "round-1" / "pseudo") for o in s.objects.score]
+    assert len(again) > len(pseudo) and min(again) > 0.05  # the pseudo-labels on disk are T_conf 0.05's

@@ -45,7 +45,7 @@ def test_rerun_over_an_unfinished_output_is_told_it_resumes(tmp_path):
 def test_exit_1_counts_as_done_an_input_error_fails_and_a_bug_propagates(tmp_path):
     steps = Steps(tmp_path / "log", quiet=True)
     assert steps.run("make", tmp_path / "x", recording([], code=1))
-    assert (tmp_path / "x.done").read_text() == "1\n"
+    assert json.loads((tmp_path / "x.done").read_text())["code"] == 1
 
     def bad_input(resuming):
         raise DataError("labels.txt: NaN in line 3")
@@ -55,6 +55,52 @@ def test_exit_1_counts_as_done_an_input_error_fails_and_a_bug_propagates(tmp_pat
     assert not (tmp_path / "y.done").exists()
     with pytest.raises(ZeroDivisionError):
         steps.run("make", tmp_path / "z", lambda resuming: 1 / 0)
+
+
+def _make(out: Path, calls: list, text: str = "x"):
+    """A step call writing ``text`` to ``out`` (a file) and recording the output's name."""
+    def call(resuming):
+        calls.append(out.name)
+        out.write_text(text)
+        return 0
+    return call
+
+
+def test_a_step_whose_arguments_changed_runs_again_with_every_later_step(tmp_path, capsys):
+    source = tmp_path / "in"
+    source.mkdir()
+    (source / "_manifest.json").write_text('{"files": []}')
+
+    def chain(t_conf, calls, quiet=True):
+        steps = Steps(tmp_path / "steps.log", quiet=quiet)
+        a, b, c = tmp_path / "a", tmp_path / "b", tmp_path / "c"
+        steps.run("first", a, _make(a, calls), {"seed": 0}, inputs=[source])
+        steps.run("second", b, _make(b, calls, str(t_conf)), {"t_conf": t_conf}, inputs=[a])
+        steps.run("third", c, _make(c, calls), None, inputs=[b])
+        return calls
+
+    assert chain(0.7, []) == ["a", "b", "c"]
+    assert chain(0.7, []) == []  # nothing changed: nothing runs
+    assert chain(0.5, [], quiet=False) == ["b", "c"]  # the first step does not depend on t_conf
+    assert "second -> " in capsys.readouterr().err and "t_conf: 0.7 -> 0.5" in (tmp_path / "steps.log").read_text()
+    assert (tmp_path / "b").read_text() == "0.5"
+    (source / "_manifest.json").write_text('{"files": [], "other": 1}')  # the input set was rewritten
+    assert chain(0.5, []) == ["a", "b", "c"]
+
+
+def test_a_changed_step_removes_the_later_outputs_before_it_runs(tmp_path):
+    seen = {}
+
+    def second(resuming):
+        seen["later"] = (tmp_path / "c").exists(), (tmp_path / "c.done").exists()
+        return 0
+
+    steps = Steps(tmp_path / "steps.log", quiet=True)
+    steps.run("first", tmp_path / "b", second, {"v": 1})
+    steps.run("later", tmp_path / "c", _make(tmp_path / "c", []), None, inputs=[tmp_path / "b"])
+    steps = Steps(tmp_path / "steps.log", quiet=True)
+    steps.run("first", tmp_path / "b", second, {"v": 2})
+    assert seen["later"] == (False, False)  # gone while the changed step ran: no stale output beside it
 
 
 def test_ap_table_and_plot(tmp_path):
