@@ -7,11 +7,10 @@ from operator import attrgetter
 from pathlib import Path
 
 import numpy as np
-import pyarrow.parquet as pq
 
 from sgv3d_data.jobs import JobOptions, JobResult, RejectLog, run_shard_job
 from sgv3d_data.readers import WARN_GROUND_GAP_M, FrameRef, ImportConfig, list_dataset, load_frame
-from sgv3d_data.shards.reader import ShardSet, reading_part
+from sgv3d_data.shards.reader import ShardSet, read_part_table, reading_part
 
 
 def _load(ref: FrameRef, ctx, config: ImportConfig):
@@ -50,7 +49,7 @@ def off_ground_warnings(out: Path, threshold_m: float = WARN_GROUND_GAP_M) -> li
     shards = ShardSet(out)
     for path in shards.files:
         with reading_part(path):
-            table = pq.read_table(path, columns=["sample_id", "objects"])
+            table = read_part_table(path, columns=["sample_id", "objects"])
         objects = table.column("objects").combine_chunks()
         flat = objects.flatten()
         bottoms = np.abs(flat.field("z").to_numpy(zero_copy_only=False)

@@ -22,7 +22,7 @@ import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
 from sgv3d_data.categories import CATEGORIES
-from sgv3d_data.shards.reader import ShardSet, reading_part
+from sgv3d_data.shards.reader import ShardSet, read_part_table, reading_part
 
 NO_SPLIT = "(none)"
 _COLUMNS = ["camera_id", "kind", "split", "width", "height", "camera_height", "objects", "instance_mask", "valid_mask"]
@@ -39,7 +39,7 @@ def summarize_shard_set(path) -> dict:
     for file in shards.files:
         with reading_part(file):
             meta = pq.read_metadata(file).metadata or {}
-            table = pq.read_table(file, columns=_COLUMNS)
+            table = read_part_table(file, columns=_COLUMNS)
         versions.append(int(meta.get(b"sgv3d.schema_version", b"0")))
         by = meta.get(b"sgv3d.created_by", b"").decode()
         if by not in created_by:

@@ -20,12 +20,11 @@ from functools import lru_cache
 import numpy as np
 import pyarrow as pa
 import pyarrow.compute as pc
-import pyarrow.parquet as pq
 
 from sgv3d_data.errors import DataError
 from sgv3d_data.imageio import decode_instance_mask, decode_rgb, decode_valid_mask
 from sgv3d_data.sample import Sample
-from sgv3d_data.shards.reader import ShardSet, reading_part
+from sgv3d_data.shards.reader import ShardSet, open_part, reading_part
 from sgv3d_data.shards.schema import sample_from_row
 
 
@@ -65,7 +64,7 @@ def row_index(shards: ShardSet) -> list[RowLocation]:
     out = []
     for path in shards.files:
         with reading_part(path):
-            pf = pq.ParquetFile(path)
+            pf = open_part(path)
         for g in range(pf.num_row_groups):
             with reading_part(path):
                 table = pf.read_row_group(g, columns=_INDEX_COLUMNS + ["instance_mask", "objects"])
@@ -81,7 +80,7 @@ def row_index(shards: ShardSet) -> list[RowLocation]:
 @lru_cache(maxsize=2)
 def _row_group(file: str, group: int) -> pa.Table:
     with reading_part(file):
-        return pq.ParquetFile(file).read_row_group(group)
+        return open_part(file).read_row_group(group)
 
 
 def read_row(location: RowLocation) -> Sample:

@@ -3,9 +3,11 @@
 Opening a set checks what is cheap: the manifest, and for every part file listed in it
 that it exists, has the byte size the manifest records and a readable Parquet footer
 with the recorded row count (a truncated or replaced part fails here, named).
-:meth:`ShardSet.verify` also compares every part's SHA-256 with the manifest (a flipped
-bit of the same size); it reads every byte, so only ``ssdg inspect --verify`` runs it.
-A part that fails while being read later raises ShardSetError naming the part.
+Every data page is read with its CRC-32 checked (:func:`open_part`; the writer stores
+one per page), so a flipped bit in any row that is read, image bytes included, raises
+ShardSetError naming the part. :meth:`ShardSet.verify` also compares every part's
+SHA-256 with the manifest (the footer and every page, whether read or not); it reads
+every byte, so only ``ssdg inspect --verify`` runs it.
 """
 from __future__ import annotations
 
@@ -38,6 +40,16 @@ def reading_part(path: Path):
     except (pa.ArrowException, OSError) as err:
         first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
         raise ShardSetError(f"{path}: damaged part file ({first}); {_RERUN}") from None
+
+
+def open_part(path) -> pq.ParquetFile:
+    """A part file opened for reading with every data page's checksum verified."""
+    return pq.ParquetFile(path, page_checksum_verification=True)
+
+
+def read_part_table(path, columns: list[str] | None = None) -> pa.Table:
+    """``columns`` of a whole part file, pages checksum-verified (:func:`open_part`)."""
+    return open_part(path).read(columns=columns)
 
 
 def check_part(path: Path, entry: dict) -> None:
@@ -100,7 +112,7 @@ class ShardSet:
         """
         for path in self.files:
             with reading_part(path):
-                pf = pq.ParquetFile(path)
+                pf = open_part(path)
             for g in range(pf.num_row_groups):
                 with reading_part(path):
                     rows = pf.read_row_group(g, columns=columns).to_pylist()
@@ -115,7 +127,7 @@ class ShardSet:
         out = []
         for path in self.files:
             with reading_part(path):
-                table = pq.read_table(path, columns=["sample_id", "camera_id", "kind"])
+                table = read_part_table(path, columns=["sample_id", "camera_id", "kind"])
             out += list(zip(*(table.column(c).to_pylist() for c in ("sample_id", "camera_id", "kind"))))
         return out
 

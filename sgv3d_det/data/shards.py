@@ -28,6 +28,11 @@ class ShardSetError(InputError):
     """A directory that is not a complete, readable shard set."""
 
 
+def _open(path) -> pq.ParquetFile:
+    """A part file with every data page's CRC-32 checked when read (the writer stores one per page)."""
+    return pq.ParquetFile(path, page_checksum_verification=True)
+
+
 @contextmanager
 def _reading(path: Path):
     """pyarrow's errors while reading ``path`` -> one ShardSetError naming the part."""
@@ -145,7 +150,7 @@ class ShardReader:
         for path in paths:
             for f in shard_files(path):
                 with _reading(f):
-                    meta = pq.ParquetFile(f).metadata
+                    meta = _open(f).metadata
                 for g in range(meta.num_row_groups):
                     self._index += [(f, g, r) for r in range(meta.row_group(g).num_rows)]
         if not self._index:
@@ -161,7 +166,7 @@ class ShardReader:
         f, g, r = self._index[n]
         if self._cached_key != (f, g):
             with _reading(f):
-                pf = pq.ParquetFile(f)
+                pf = _open(f)
                 cols = [c for c in _COLUMNS if c in pf.schema_arrow.names]
                 self._cached_rows = pf.read_row_group(g, columns=cols).to_pylist()
             self._cached_key = (f, g)
