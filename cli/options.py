@@ -166,13 +166,22 @@ def job_options_from(kwargs: dict, seed: int = 0, **overrides) -> tuple[JobOptio
     return options, values["json_mode"]
 
 
+def plural(n: int, word: str) -> str:
+    """``n`` and ``word``, in the plural unless ``n`` is 1.
+
+    >>> plural(1, "row"), plural(3, "row"), plural(0, "frame")
+    ('1 row', '3 rows', '0 frames')
+    """
+    return f"{n} {word}" if n == 1 else f"{n} {word}s"
+
+
 def summary_line(summary: dict) -> str:
     """``ssdg import: 120 rows from 123 items, 3 rejected -> out/labeled`` (one terminal line)."""
-    parts = [f"{summary.get('rows', 0)} rows from {summary.get('items', 0)} items"]
+    parts = [f"{plural(summary.get('rows', 0), 'row')} from {plural(summary.get('items', 0), 'item')}"]
     if summary.get("rejected"):
         parts.append(f"{summary['rejected']} rejected (see _rejected.jsonl)")
     if summary.get("chunks_resumed"):
-        parts.append(f"{summary['chunks_resumed']} parts resumed")
+        parts.append(f"{plural(summary['chunks_resumed'], 'part')} resumed")
     if "complete" in summary and not summary["complete"]:
         parts.append("incomplete until the other --shard-index pieces finish")
     extra = summary.get("extra")

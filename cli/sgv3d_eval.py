@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from sgv3d_cli.options import guarded, overwrite_option
+from sgv3d_cli.options import guarded, overwrite_option, plural
 from sgv3d_data.atomic import write_text_atomic
 from sgv3d_data.output_guard import check_file_output
 from sgv3d_data.evaluation import (
@@ -116,6 +116,6 @@ def command(gt_path, pred_path, protocol, frame_kind, rules_name, roi_dir, split
     missing = result["missing_predictions"]
     if missing:
         shown = ", ".join(missing[:5]) + (", ..." if len(missing) > 5 else "")
-        click.echo(f"sgv3d eval: warning: {len(missing)} frame(s) without predictions, counted as no "
+        click.echo(f"sgv3d eval: warning: {plural(len(missing), 'frame')} without predictions, counted as no "
                    f"detections: {shown}", err=True)
     click.echo(text.rstrip("\n") if json_mode else format_table(result))

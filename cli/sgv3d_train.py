@@ -9,6 +9,7 @@ import click
 
 from sgv3d_cli.options import (
     DEFAULT_PRESET,
+    InputSetError,
     backbone_weights_options,
     detector_options,
     device_option,
@@ -20,6 +21,8 @@ from sgv3d_cli.options import (
 )
 from sgv3d_cli.selftrain import detector_config
 from sgv3d_data.output_guard import check_removable
+from sgv3d_data.shards.folder_kinds import folder_kind
+from sgv3d_data.shards.schema import MANIFEST_NAME
 from sgv3d_det.data.shards import ShardReader, ShardSetError
 from sgv3d_det.model.backbones.resnet import WeightsError
 from sgv3d_det.model.lift import CalibrationError
@@ -82,6 +85,9 @@ def command(shards, run, preset, epochs, seed, resume, batch_size, lr, no_bsm, f
     given = (seed, batch_size, lr, no_bsm, fg_threshold, backbone_weights, from_scratch, seg_loss, no_pose_aug)
     if resume and any(v not in (None, False) for v in given):
         raise click.UsageError("--resume continues the run's stored config; only --epochs may be given with it")
+    for path in shards:  # a folder of another kind (a synthetic world, a run, ...) is named as what it is
+        if not os.path.exists(os.path.join(path, MANIFEST_NAME)) and folder_kind(path):
+            raise InputSetError(f"{path}: {folder_kind(path)}")
     ShardReader(list(shards))  # a missing or damaged input stops here, before RUN is made
     if overwrite and not resume and os.path.isdir(run) and os.listdir(run):
         check_removable(run, RUN_MARKERS)

@@ -10,7 +10,7 @@ import json
 
 import click
 
-from sgv3d_cli.options import InputSetError, guarded, json_option
+from sgv3d_cli.options import InputSetError, guarded, json_option, plural
 from sgv3d_data.shards.reader import ShardSet
 from sgv3d_data.summary import format_summary, summarize_shard_set
 
@@ -30,4 +30,10 @@ def command(shards, verify, json_mode):
     summary = summarize_shard_set(shards)
     if verify:
         summary["verified"] = True
-    click.echo(json.dumps(summary, indent=2, sort_keys=True) if json_mode else format_summary(summary))
+    if json_mode:
+        click.echo(json.dumps(summary, indent=2, sort_keys=True))
+        return
+    click.echo(format_summary(summary))
+    if verify:
+        parts = len(ShardSet(shards).files)
+        click.echo(f"verified   every part's SHA-256 matches the manifest ({plural(parts, 'part')})")

@@ -7,7 +7,7 @@ import importlib
 import pytest
 
 MODULES = ["sgv3d_data.errors", "sgv3d_data.engines", "sgv3d_data.sample", "sgv3d_data.outdir", "sgv3d_cli.selftrain",
-           "sgv3d_cli.entry"]
+           "sgv3d_cli.entry", "sgv3d_data.readers"]
 
 
 @pytest.mark.parametrize("name", MODULES)

@@ -58,3 +58,40 @@ def test_inspect_refuses_an_incomplete_set_with_exit_2(tmp_path):
     assert "incomplete shard set" in result.output
     missing = CliRunner().invoke(ssdg, ["inspect", str(tmp_path / "nothing")])
     assert missing.exit_code == 2
+
+
+def test_inspect_says_what_a_folder_of_another_kind_is_and_what_to_run(tmp_path):
+    from sgv3d_data.evaluation.inputs import PREDICT_JOB_DIR
+    from sgv3d_data.jobs import JOB_FILE
+    from sgv3d_data.synth import SynthConfig, generate
+    from sgv3d_det.train.run_record import RUN_RECORD
+
+    generate(tmp_path / "world", SynthConfig(scenes=1, heldout_scenes=0, frames=1, width=64, height=48))
+    (tmp_path / "pred" / PREDICT_JOB_DIR).mkdir(parents=True)
+    (tmp_path / "pred" / PREDICT_JOB_DIR / JOB_FILE).write_text('{"command": "sgv3d predict"}')
+    (tmp_path / "run").mkdir()
+    (tmp_path / "run" / RUN_RECORD).write_text("{}")
+    expected = {"world": "synthetic world written by ssdg synth", "pred": "KITTI prediction files",
+                "run": "a training run of sgv3d train"}
+    runs = {"world": "ssdg import", "pred": "sgv3d eval --gt GT --pred", "run": "sgv3d predict MODEL"}
+    for name, what in expected.items():
+        result = CliRunner().invoke(ssdg, ["inspect", str(tmp_path / name)])
+        assert result.exit_code == 2, result.output
+        assert what in result.output and runs[name] in result.output and "incomplete" not in result.output
+    shards = write_shard_set(tmp_path / "s", mixed_samples()[:2])
+    (shards / MANIFEST_NAME).unlink()  # a shard job stopped before its manifest: said so, with its command
+    result = CliRunner().invoke(ssdg, ["inspect", str(shards)])
+    assert result.exit_code == 2 and "incomplete shard set" in result.output
+
+
+def test_inspect_verify_says_that_the_check_passed(tmp_path):
+    shards = write_shard_set(tmp_path / "s", mixed_samples()[:2])
+    result = CliRunner().invoke(ssdg, ["inspect", str(shards), "--verify"])
+    assert result.exit_code == 0 and "verified   every part's SHA-256 matches the manifest (1 part)" in result.output
+
+
+def test_summary_line_says_1_row():
+    from sgv3d_cli.options import summary_line
+
+    line = summary_line({"command": "ssdg import", "rows": 1, "items": 1, "chunks_resumed": 1, "out": "o"})
+    assert line == "ssdg import: 1 row from 1 item, 1 part resumed -> o"

@@ -90,6 +90,30 @@ def list_dataset(root: Path, config: ImportConfig) -> DatasetListing:
     return listing
 
 
+#: The principal point must lie within this share of the image size from its centre (each axis).
+PRINCIPAL_POINT_SPREAD = 0.2
+
+
+def check_principal_point(K, width: int, height: int, image) -> None:
+    """FrameError naming ``image`` when K's principal point lies far from the image centre
+    (beyond :data:`PRINCIPAL_POINT_SPREAD` of the size on either axis): a calibration made for
+    another image size (for 320x180 on a 640x360 image it sits at a quarter of the width).
+    Real roadside and KITTI cameras have it within 2 % of the centre.
+
+    >>> import numpy as np
+    >>> check_principal_point(np.array([[300., 0, 322], [0, 300, 178], [0, 0, 1]]), 640, 360, "a.jpg")
+    >>> check_principal_point(np.array([[150., 0, 160], [0, 150, 90], [0, 0, 1]]), 640, 360, "a.jpg")
+    Traceback (most recent call last):
+    ...
+    sgv3d_data.readers.frames.FrameError: a.jpg: the image is 640x360 but its calibration's principal point (160, 90) is far from the image centre: the calibration looks made for a 320x180 image
+    """
+    cx, cy = float(K[0, 2]), float(K[1, 2])
+    if abs(cx - width / 2) > PRINCIPAL_POINT_SPREAD * width or abs(cy - height / 2) > PRINCIPAL_POINT_SPREAD * height:
+        raise FrameError(image, f"the image is {width}x{height} but its calibration's principal point ({cx:.0f}, "
+                                f"{cy:.0f}) is far from the image centre: the calibration looks made for a "
+                                f"{2 * cx:.0f}x{2 * cy:.0f} image")
+
+
 def load_frame(ref: FrameRef, config: ImportConfig) -> Sample:
     """Read one frame into a Sample; raise FrameError naming the bad file."""
     if not ref.image.exists():
@@ -114,6 +138,7 @@ def load_frame(ref: FrameRef, config: ImportConfig) -> Sample:
                                       unknown_as_other=config.unknown_as_other,
                                       allow_empty=config.allow_empty_labels) if ref.labels else Objects())
         ground_source = f"the ground plane of {ref.calib['denorm']}"
+    check_principal_point(camera.K, width, height, ref.image)
     gap = ground_gap_m(objects.boxes)
     if config.max_ground_gap_m is not None and gap > config.max_ground_gap_m:
         raise FrameError(ref.labels, f"box bottoms lie {gap:.2f} m from {ground_source} (median over "

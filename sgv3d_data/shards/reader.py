@@ -21,6 +21,7 @@ import pyarrow.parquet as pq
 
 from sgv3d_data.errors import DataError
 from sgv3d_data.sample import Sample
+from sgv3d_data.shards.folder_kinds import folder_kind
 from sgv3d_data.shards.manifest import sha256_of
 from sgv3d_data.shards.schema import MANIFEST_NAME, SCHEMA_VERSION, sample_from_row
 
@@ -77,9 +78,13 @@ class ShardSet:
         if not self.path.is_dir():
             raise ShardSetError(f"{self.path}: not a directory")
         if not manifest_path.exists():
+            kind = folder_kind(self.path)
+            if kind is not None:
+                raise ShardSetError(f"{self.path}: {kind}")
             raise ShardSetError(
-                f"{self.path}: incomplete shard set (no {MANIFEST_NAME}); the run that writes it was "
-                "interrupted or is still running; rerun it with the same arguments to complete it"
+                f"{self.path}: no {MANIFEST_NAME}: an incomplete shard set (its run was interrupted or is still "
+                "running: rerun it with the same arguments to complete it), or not a shard set at all (ssdg import "
+                "and the other ssdg steps write them)"
             )
         try:
             self.manifest = json.loads(manifest_path.read_text())

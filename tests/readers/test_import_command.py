@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import json
 
+import cv2
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
@@ -50,6 +51,8 @@ BAD_INPUTS = {
     "negative dimension": lambda root, i: (root / "training/label_2" / f"{i}.txt").write_text(
         "car 0 0 0 1 2 3 4 1.5 -1.8 4 1 5 30 0\n"),
     "empty label file": lambda root, i: (root / "training/label_2" / f"{i}.txt").write_text(""),
+    "image of another size than its calibration": lambda root, i: (root / "training/image_2" / f"{i}.jpg").write_bytes(
+        cv2.imencode(".jpg", np.zeros((2 * fake.HEIGHT, 2 * fake.WIDTH, 3), np.uint8))[1].tobytes()),
     "unknown category": lambda root, i: (root / "training/label_2" / f"{i}.txt").write_text(
         "spaceship 0 0 0 1 2 3 4 1.5 1.8 4 1 5 30 0\n"),
 }
