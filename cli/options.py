@@ -66,13 +66,14 @@ max_height_diff_option = click.option(
     help="Rectify, --height-mode shift: skip sources whose camera height differs from the target's by more (m).")
 
 
-def height_mode_option(default: str):
-    """``--height-mode shift|ray`` with ``default`` (the rectify command keeps Eq. 11's ``shift``,
-    `sgv3d selftrain` the measured better ``ray``)."""
-    return click.option(
-        "--height-mode", type=click.Choice(HEIGHT_MODES), default=default, show_default=True,
-        help="Rectify: shift = z += H_bg - H_src (Eq. 11, gated by --max-height-diff); ray = slide each object "
-             "along its viewing ray onto the new camera's ground (every source usable).")
+# One default for `ssdg rectify` and `sgv3d selftrain`: ray, measured better on the synthetic world (docs/ssdg.md).
+height_mode_option = click.option(
+    "--height-mode", type=click.Choice(HEIGHT_MODES), default=RectifyConfig().height_mode, show_default=True,
+    help="Rectify: ray = slide each object along its viewing ray onto the new camera's ground (every source "
+         "usable); shift = z += H_bg - H_src (the paper's Eq. 11, gated by --max-height-diff).")
+sources_per_image_option = click.option(
+    "--sources-per-image", type=click.IntRange(min=1), default=ComposeConfig().sources_per_image, show_default=True,
+    help="Compose: rectified sources drawn per image (N_s).")
 images_per_background_option = click.option(
     "--images-per-background", type=click.IntRange(min=1), default=ComposeConfig().images_per_background,
     show_default=True, help="Compose: images per background camera.")
@@ -90,19 +91,24 @@ def with_options(func, decorators: list):
 
 
 def detector_options(func):
-    """Decorate a command with the model options of `sgv3d train` and `sgv3d selftrain`:
-    ``--preset`` (None: :data:`DEFAULT_PRESET`, or a resumed run's own), ``--no-bsm``,
-    ``--fg-threshold``, ``--no-pose-aug``. Imports the detector (torch) only when such a command is built."""
+    """Decorate a command with the model and training options of `sgv3d train` and `sgv3d selftrain`:
+    ``--preset`` (None: :data:`DEFAULT_PRESET`), ``--no-bsm``, ``--fg-threshold``,
+    ``--no-pose-aug``, ``--batch-size``, ``--lr`` (None: the preset's). Imports the detector
+    (torch) only when such a command is built."""
     from sgv3d_det.presets import PRESETS
 
     decorators = [
         click.option("--preset", type=click.Choice(sorted(PRESETS)), default=None,
-                     help=f"Model/training preset [default: {DEFAULT_PRESET}; on --resume: the run's own]."),
+                     help=f"Model/training preset [default: {DEFAULT_PRESET}]."),
         click.option("--no-bsm", is_flag=True, help="BEVHeight baseline: no Background-Suppressed Module."),
         click.option("--fg-threshold", type=click.FloatRange(0, 1, min_open=True, max_open=True),
                      help="BSM foreground threshold T_fg [default: the preset's, 0.55]."),
         click.option("--no-pose-aug", is_flag=True,
                      help="No camera-pose / brightness augmentation [default: the preset's, on]."),
+        click.option("--batch-size", type=click.IntRange(min=1), help="Images per step and process [default: the "
+                                                                       "preset's]."),
+        click.option("--lr", type=click.FloatRange(min=0, min_open=True),
+                     help="Peak AdamW learning rate [default: the preset's]."),
     ]
     return with_options(func, decorators)
 

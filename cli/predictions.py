@@ -34,7 +34,6 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-import pyarrow.compute as pc
 
 from sgv3d_data.atomic import write_bytes_atomic, write_text_atomic
 from sgv3d_data.evaluation.inputs import PREDICT_FINISHED_NAME, PREDICT_JOB_DIR
@@ -48,7 +47,7 @@ from sgv3d_data.outdir import file_stem
 from sgv3d_data.output_guard import OWNER_MARKERS, check_removable, refuse_overlap
 from sgv3d_data.pipeline.rows import RowLocation, decoded_image, read_row, row_index
 from sgv3d_data.sample import Objects, Sample
-from sgv3d_data.shards.reader import ShardSet, read_part_table
+from sgv3d_data.shards.reader import ShardSet
 from sgv3d_data.shards.schema import REJECTED_NAME
 from sgv3d_det.draw import draw, draw_bev
 from sgv3d_det.model.detector import Detector
@@ -188,8 +187,7 @@ def count_boxes(out: Path, fmt: str) -> int:
     """Boxes written to a finished output ``out`` (label lines, or objects of the shard set)."""
     if fmt == "kitti":
         return sum(len(p.read_text().splitlines()) for p in Path(out).glob("*.txt"))
-    return sum(int(pc.sum(pc.list_value_length(read_part_table(f, columns=["objects"])["objects"])).as_py() or 0)
-               for f in ShardSet(out).files)
+    return ShardSet(out).num_objects()
 
 
 def predict_rows(shards, out, config: PredictConfig, options: JobOptions) -> tuple[JobResult, int | None]:

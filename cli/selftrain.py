@@ -90,6 +90,8 @@ class SelfTrainConfig:
         pseudo_frames: also train each student on the pseudo-labelled frames themselves.
         student_init: ``"imagenet"``: every student starts from the preset's initialisation (the
             paper's self-training); ``"teacher"``: from its teacher's weights (fine-tuning).
+        score_threshold: the predictions of every model (for the pseudo-labels and on the
+            validation set) keep boxes scoring above this (``sgv3d predict --score-threshold``).
         workers: local worker processes of every SSDG step.
         device: torch device of training and prediction (None: CUDA when available).
     """
@@ -101,11 +103,12 @@ class SelfTrainConfig:
     background_t_conf: float = 0.3
     background: BackgroundConfig = field(default_factory=BackgroundConfig)
     segment: SegmentConfig = field(default_factory=SegmentConfig)
-    rectify: RectifyConfig = field(default_factory=lambda: RectifyConfig(height_mode="ray", include_own_camera=True))
+    rectify: RectifyConfig = field(default_factory=lambda: RectifyConfig(include_own_camera=True))
     compose: ComposeConfig = field(default_factory=ComposeConfig)
     seed: int = 0
     pseudo_frames: bool = False
     student_init: str = "imagenet"
+    score_threshold: float = PREDICTION_SCORE_THRESHOLD
     workers: int = 1
     device: str | None = None
 
@@ -120,11 +123,12 @@ STUDENT_INITS = ("imagenet", "teacher")
 
 def detector_config(preset: str, *, epochs: int | None = None, seed: int | None = 0, bsm: bool = True,
                     t_fg: float | None = None, backbone_weights=None, from_scratch: bool = False,
-                    pose_aug: bool = True, bsm_rule: str = "predicted") -> DetectorConfig:
+                    pose_aug: bool = True, bsm_rule: str = "predicted", batch_size: int | None = None,
+                    lr: float | None = None) -> DetectorConfig:
     """The preset's config with the loop's overrides; ``t_fg`` and ``bsm_rule`` apply only with
     the BSM; ``backbone_weights`` / ``from_scratch`` as ``sgv3d train --backbone-weights /
     --from-scratch``; ``pose_aug=False`` switches the camera-pose augmentation (and its
-    brightness shift) off; ``epochs`` / ``seed`` None keep the preset's. ``sgv3d train`` and
+    brightness shift) off; ``epochs`` / ``seed`` / ``batch_size`` / ``lr`` None keep the preset's. ``sgv3d train`` and
     ``sgv3d selftrain`` both build their models with it.
 
     >>> cfg = detector_config("tiny", epochs=3, bsm=False, t_fg=0.4)
@@ -132,7 +136,8 @@ def detector_config(preset: str, *, epochs: int | None = None, seed: int | None 
     (3, False, True)
     """
     cfg = PRESETS[preset]()
-    overrides = {k: v for k, v in dict(epochs=epochs, seed=seed).items() if v is not None}
+    overrides = {k: v for k, v in dict(epochs=epochs, seed=seed, batch_size=batch_size, lr=lr).items()
+                 if v is not None}
     cfg = replace(cfg, train=replace(cfg.train, **overrides))
     if backbone_weights is not None:
         cfg = with_backbone_weights(cfg, backbone_weights)
@@ -149,22 +154,25 @@ def detector_config(preset: str, *, epochs: int | None = None, seed: int | None 
 def selftrain_config(*, rounds: int = 5, preset: str = "tiny", epochs: int | None = None,
                      student_epochs: int | None = None, t_conf: float = PseudoLabelConfig().t_conf,
                      background_t_conf: float = SelfTrainConfig.background_t_conf,
-                     t_iou: float = ComposeConfig().t_iou, segmenter: str = "bgdiff", height_mode: str = "ray",
+                     t_iou: float = ComposeConfig().t_iou, segmenter: str = "bgdiff", height_mode: str = RectifyConfig().height_mode,
                      max_height_diff: float = RectifyConfig().max_height_diff,
                      images_per_background: int = ComposeConfig().images_per_background,
                      seed: int = 0, bsm: bool = True, pseudo_frames: bool = False, t_fg: float | None = None,
                      workers: int = 1, device: str | None = None, backbone_weights=None,
                      from_scratch: bool = False, pose_aug: bool = True, bsm_rule: str = "predicted",
-                     student_init: str = "imagenet") -> SelfTrainConfig:
+                     student_init: str = "imagenet", batch_size: int | None = None, lr: float | None = None,
+                     sources_per_image: int = ComposeConfig().sources_per_image,
+                     score_threshold: float = PREDICTION_SCORE_THRESHOLD) -> SelfTrainConfig:
     """A :class:`SelfTrainConfig` from the loop's command-line knobs (``sgv3d selftrain``).
 
     ``epochs`` (None: the preset's) trains the teacher, ``student_epochs`` (None: as
-    ``epochs``) each student; ``bsm=False`` trains the BEVHeight baseline.
+    ``epochs``) each student; ``bsm=False`` trains the BEVHeight baseline; ``batch_size`` and
+    ``lr`` (None: the preset's) apply to every model.
     """
     def model(n_epochs):
         return detector_config(preset, epochs=n_epochs, seed=seed, bsm=bsm, t_fg=t_fg,
                                backbone_weights=backbone_weights, from_scratch=from_scratch,
-                               pose_aug=pose_aug, bsm_rule=bsm_rule)
+                               pose_aug=pose_aug, bsm_rule=bsm_rule, batch_size=batch_size, lr=lr)
 
     return SelfTrainConfig(
         rounds=rounds,
@@ -174,7 +182,9 @@ def selftrain_config(*, rounds: int = 5, preset: str = "tiny", epochs: int | Non
         background_t_conf=background_t_conf,
         segment=SegmentConfig(segmenter=segmenter),
         rectify=RectifyConfig(height_mode=height_mode, max_height_diff=max_height_diff, include_own_camera=True),
-        compose=ComposeConfig(t_iou=t_iou, images_per_background=images_per_background),
+        compose=ComposeConfig(t_iou=t_iou, images_per_background=images_per_background,
+                              sources_per_image=sources_per_image),
+        score_threshold=score_threshold,
         seed=seed,
         pseudo_frames=pseudo_frames,
         student_init=student_init,
@@ -200,7 +210,7 @@ def read_ap(eval_json: Path, metric: str = "AP3D", thresholds: str = "loose", di
 
 
 def predict_kitti(checkpoint: Path, shards: Path, out: Path, device: str | None = None, *,
-                  fine_classes: bool = False) -> int:
+                  fine_classes: bool = False, score_threshold: float = PREDICTION_SCORE_THRESHOLD) -> int:
     """KITTI label files (``sgv3d predict --format kitti``) of ``checkpoint`` for every row of ``shards``.
 
     The loop's one call into prediction, the library function behind the command
@@ -209,17 +219,18 @@ def predict_kitti(checkpoint: Path, shards: Path, out: Path, device: str | None 
     pseudo-labels, composed images and their BSM classes keep them) instead of evaluation
     classes. Returns the job's exit code (1 when rows were rejected).
     """
-    config = PredictConfig(model=str(checkpoint), format="kitti", score_threshold=PREDICTION_SCORE_THRESHOLD,
+    config = PredictConfig(model=str(checkpoint), format="kitti", score_threshold=score_threshold,
                            device=device, fine_classes=fine_classes)
     result, _ = predict_rows(shards, out, config, JobOptions(progress=False))
     return result.exit_code
 
 
-def predict_pseudo_labels(checkpoint: Path, unlabeled: Path, out: Path, device: str | None = None) -> int:
+def predict_pseudo_labels(checkpoint: Path, unlabeled: Path, out: Path, device: str | None = None,
+                          score_threshold: float = PREDICTION_SCORE_THRESHOLD) -> int:
     """The teacher's predictions on the new camera, for the pseudo-labels: with fine classes, so
     vans, trucks and buses stay what they are in the pseudo-labels, the composed images and
     their BSM classes (predictions on the validation set keep the evaluation classes)."""
-    return predict_kitti(checkpoint, unlabeled, out, device, fine_classes=True)
+    return predict_kitti(checkpoint, unlabeled, out, device, fine_classes=True, score_threshold=score_threshold)
 
 
 def evaluate_to_file(gt: Path, pred: Path, out_json: Path) -> int:
@@ -240,11 +251,13 @@ def train_step(sources: list, run: Path, config: DetectorConfig, device: str | N
     return call
 
 
-def evaluate_model(steps: Steps, run: Path, val: Path, out_dir: Path, device: str | None) -> dict:
+def evaluate_model(steps: Steps, run: Path, val: Path, out_dir: Path, device: str | None,
+                   score_threshold: float = PREDICTION_SCORE_THRESHOLD) -> dict:
     """Predict ``val`` with ``run``'s checkpoint and score it; returns ``{class: AP3D}``."""
     pred, eval_json = out_dir / "val-predictions", out_dir / "eval.json"
-    steps.run("predict val", pred, lambda _: predict_kitti(checkpoint_of(run), val, pred, device),
-              {"score_threshold": PREDICTION_SCORE_THRESHOLD}, inputs=[run, val])
+    steps.run("predict val", pred, lambda _: predict_kitti(checkpoint_of(run), val, pred, device,
+                                                           score_threshold=score_threshold),
+              {"score_threshold": score_threshold}, inputs=[run, val])
     steps.run("eval", eval_json, lambda _: evaluate_to_file(val, pred, eval_json), inputs=[val, pred])
     return read_ap(eval_json)
 
@@ -281,15 +294,16 @@ def self_train(labeled: Path, unlabeled: Path, val: Path, out: Path, config: Sel
     teacher.parent.mkdir(exist_ok=True)
     steps.run("train teacher", teacher, train_step([masked], teacher, config.teacher, config.device),
               config.teacher, inputs=[masked])
-    table = [{"round": 0, "model": "teacher", **evaluate_model(steps, teacher, val, teacher.parent, config.device)}]
+    table = [{"round": 0, "model": "teacher", **evaluate_model(steps, teacher, val, teacher.parent, config.device,
+                                                               config.score_threshold)}]
     bg_new = out / "backgrounds" / "unlabeled"
     for k in range(1, config.rounds + 1):
         rd = out / f"round-{k}"
         rd.mkdir(exist_ok=True)
         pred, pseudo, pseudo_masked = rd / "predictions", rd / "pseudo", rd / "pseudo-masked"
         steps.run("predict", pred, lambda _: predict_pseudo_labels(checkpoint_of(teacher), unlabeled, pred,
-                                                                   config.device),
-                  {"score_threshold": PREDICTION_SCORE_THRESHOLD}, inputs=[teacher, unlabeled])
+                                                                   config.device, config.score_threshold),
+                  {"score_threshold": config.score_threshold}, inputs=[teacher, unlabeled])
         steps.run("pseudo-label", pseudo, lambda _: pseudo_label_shards(unlabeled, pred, pseudo, config.pseudo_label,
                                                                         jobs)[0].exit_code,
                   ssdg(config.pseudo_label), inputs=[unlabeled, pred])
@@ -313,7 +327,8 @@ def self_train(labeled: Path, unlabeled: Path, val: Path, out: Path, config: Sel
         sources = student_sources(masked, composed, pseudo_masked, config)
         steps.run("train student", student, train_step(sources, student, student_config, config.device),
                   config.student, inputs=[*sources, *([teacher] if config.student_init == "teacher" else [])])
-        table.append({"round": k, "model": "student", **evaluate_model(steps, student, val, rd, config.device)})
+        table.append({"round": k, "model": "student", **evaluate_model(steps, student, val, rd, config.device,
+                                                                       config.score_threshold)})
         teacher = student
     (out / "ap_per_round.json").write_text(json.dumps(table, indent=2) + "\n")
     cv2.imwrite(str(out / "ap_per_round.png"), draw_ap_per_round(table))

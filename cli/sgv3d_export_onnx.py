@@ -8,7 +8,7 @@ from pathlib import Path
 
 import click
 
-from sgv3d_cli.options import guarded, json_option, overwrite_option, report
+from sgv3d_cli.options import guarded, json_option, overwrite_option, quiet_option, report
 from sgv3d_det.config import ImageSize
 from sgv3d_det.export.extra import OnnxUnavailable
 from sgv3d_data.output_guard import check_file_output
@@ -36,9 +36,10 @@ def parse_image_size(ctx, param, value: str | None) -> ImageSize | None:
 @click.option("--opset", type=click.IntRange(min=MIN_OPSET), default=DEFAULT_OPSET, show_default=True,
               help="ONNX opset version.")
 @overwrite_option
+@quiet_option
 @json_option
 @guarded(out="out", inputs=("checkpoint",), input_errors=(CheckpointError,))
-def command(checkpoint, out, image_size, opset, overwrite, json_mode):
+def command(checkpoint, out, image_size, opset, overwrite, quiet, json_mode):
     """Export CHECKPOINT as one ONNX graph OUT: image, K and cam_from_ground in, head outputs out.
 
     Every step runs in the graph (backbone, FPN, HeightNet, BSM, lift from the given
@@ -52,7 +53,8 @@ def command(checkpoint, out, image_size, opset, overwrite, json_mode):
                           what="an ONNX file of sgv3d export-onnx")
         model = Detector.from_checkpoint(checkpoint, device="cpu")
         logging.getLogger("torch.onnx").setLevel(logging.ERROR)  # the exporter's notes on absent torchvision ops
-        result = export_onnx(model, out, image_size=image_size, opset=opset)
+        stages = None if quiet else (lambda stage: click.echo(f"sgv3d export-onnx: {stage} ...", err=True))
+        result = export_onnx(model, out, image_size=image_size, opset=opset, on_stage=stages)
     except (OnnxUnavailable, ExportSettingsError) as err:
         raise click.UsageError(str(err)) from None
     except ExportCheckError as err:

@@ -22,6 +22,7 @@ from sgv3d_cli.options import (
     seed_option,
     segmenter_name,
     segmenter_option,
+    sources_per_image_option,
     t_conf_option,
     t_iou_option,
 )
@@ -53,9 +54,13 @@ _shards = click.Path(exists=True, file_okay=False, path_type=Path)
               "background median (looser than --t-conf: a missed road user stays in every composed image).")
 @t_iou_option
 @segmenter_option
-@height_mode_option(SelfTrainConfig().rectify.height_mode)
+@height_mode_option
 @max_height_diff_option
+@sources_per_image_option
 @images_per_background_option
+@click.option("--score-threshold", type=click.FloatRange(0, 1), default=SelfTrainConfig.score_threshold,
+              show_default=True, help="Every model's predictions (pseudo-labels and validation) keep boxes scoring "
+                                      "above this (as sgv3d predict --score-threshold).")
 @click.option("--student-init", type=click.Choice(STUDENT_INITS), default=SelfTrainConfig.student_init,
               show_default=True, help="Where each student starts: the preset's (ImageNet) weights, as in the paper, "
               "or its teacher's.")
@@ -69,9 +74,10 @@ _shards = click.Path(exists=True, file_okay=False, path_type=Path)
 @quiet_option
 @json_option
 @guarded(out="out", inputs=("labeled", "unlabeled", "val"))
-def command(labeled, unlabeled, val, out, rounds, preset, no_bsm, fg_threshold, no_pose_aug, backbone_weights,
-            from_scratch, epochs, student_epochs, t_conf, background_t_conf, t_iou, segmenter, height_mode,
-            max_height_diff, images_per_background, student_init, pseudo_frames, seed, workers, device, overwrite, quiet, json_mode):
+def command(labeled, unlabeled, val, out, rounds, preset, no_bsm, fg_threshold, no_pose_aug, batch_size, lr,
+            backbone_weights, from_scratch, epochs, student_epochs, t_conf, background_t_conf, t_iou, segmenter,
+            height_mode, max_height_diff, sources_per_image, images_per_background, score_threshold, student_init,
+            pseudo_frames, seed, workers, device, overwrite, quiet, json_mode):
     """Self-train a detector for new cameras: teacher, SSDG, student (paper section 3.2).
 
     Round 0 trains the teacher on LABELED; each round predicts UNLABELED, keeps
@@ -91,7 +97,8 @@ def command(labeled, unlabeled, val, out, rounds, preset, no_bsm, fg_threshold, 
                                   seed=seed, bsm=not no_bsm, pseudo_frames=pseudo_frames, t_fg=fg_threshold,
                                   workers=workers, device=device, backbone_weights=backbone_weights,
                                   from_scratch=from_scratch, pose_aug=not no_pose_aug,
-                                  student_init=student_init)
+                                  student_init=student_init, batch_size=batch_size, lr=lr,
+                                  sources_per_image=sources_per_image, score_threshold=score_threshold)
         check_backbone_weights(config.teacher.backbone)
     except (MissingWeightsError, WeightsError) as err:
         raise click.UsageError(str(err)) from None

@@ -47,9 +47,8 @@ def build_config(preset: str, epochs, seed, batch_size, lr, no_bsm: bool, fg_thr
     is checked by a strict load and its sha256 recorded), then batch size, learning rate and
     segmentation loss."""
     cfg = detector_config(preset, epochs=epochs, seed=seed, bsm=not no_bsm, t_fg=fg_threshold,
-                          backbone_weights=backbone_weights, from_scratch=scratch, pose_aug=pose_aug)
-    overrides = {k: v for k, v in dict(batch_size=batch_size, lr=lr).items() if v is not None}
-    cfg = replace(cfg, train=replace(cfg.train, **overrides))
+                          backbone_weights=backbone_weights, from_scratch=scratch, pose_aug=pose_aug,
+                          batch_size=batch_size, lr=lr)
     return cfg if seg_loss is None else replace(cfg, bsm=replace(cfg.bsm, **SEG_LOSSES[seg_loss]))
 
 
@@ -60,10 +59,8 @@ def build_config(preset: str, epochs, seed, batch_size, lr, no_bsm: bool, fg_thr
 @click.option("--epochs", type=click.IntRange(min=1),
               help="Epochs (total, also when resuming) [default: the preset's].")
 @click.option("--seed", type=int, help="Seed of initialisation, data order and augmentation [default: the preset's].")
-@click.option("--resume", is_flag=True, help="Continue RUN from checkpoints/last.pt.")
-@click.option("--batch-size", type=click.IntRange(min=1), help="Images per step and process [default: the preset's].")
-@click.option("--lr", type=click.FloatRange(min=0, min_open=True),
-              help="Peak AdamW learning rate [default: the preset's].")
+@click.option("--resume", is_flag=True,
+              help="Continue RUN from checkpoints/last.pt with the run's own preset and settings.")
 @backbone_weights_options
 @click.option("--seg-loss", type=click.Choice(sorted(SEG_LOSSES)),
               help="BSM segmentation loss: cross_entropy (x 1, one scale) or focal (the official: "

@@ -13,6 +13,7 @@ from sgv3d_cli.options import (
     job_options_from,
     report,
     seed_option,
+    sources_per_image_option,
     t_iou_option,
 )
 from sgv3d_data.pipeline.compose import MAX_FEATHER_PX, ComposeConfig
@@ -24,8 +25,7 @@ from sgv3d_data.pipeline.compose_step import compose_shards
 @click.argument("backgrounds", type=click.Path(exists=True, file_okay=False, path_type=Path))
 @click.argument("out", type=click.Path(path_type=Path))
 @t_iou_option
-@click.option("--sources-per-image", type=click.IntRange(min=1), default=3, show_default=True,
-              help="Rectified sources drawn per image (N_s).")
+@sources_per_image_option
 @images_per_background_option
 @click.option("--feather-px", type=click.IntRange(0, MAX_FEATHER_PX), default=0, show_default=True,
               help="Soft inner edge of pasted instances.")

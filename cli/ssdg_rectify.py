@@ -21,7 +21,7 @@ from sgv3d_data.pipeline.rectify_step import rectify_shards
 @click.argument("shards", nargs=-1, required=True, type=click.Path(exists=True, file_okay=False, path_type=Path))
 @click.argument("backgrounds", type=click.Path(exists=True, file_okay=False, path_type=Path))
 @click.argument("out", type=click.Path(path_type=Path))
-@height_mode_option(RectifyConfig().height_mode)
+@height_mode_option
 @max_height_diff_option
 @click.option("--include-own-camera", is_flag=True, help="Also rectify each source into its own camera.")
 @click.option("--image-format", type=click.Choice(["jpeg", "png"]), default=RectifyConfig().image_format,

@@ -59,7 +59,7 @@ def trained_tiny(tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def exported_tiny(trained_tiny, tmp_path_factory):
-    """``trained_tiny`` exported by ``sgv3d export-onnx --json``: ``(path, summary)``."""
+    """``trained_tiny`` exported by ``sgv3d export-onnx --json``: ``(path, summary, stderr)``."""
     import json
 
     from click.testing import CliRunner
@@ -70,4 +70,4 @@ def exported_tiny(trained_tiny, tmp_path_factory):
     path = tmp_path_factory.mktemp("onnx") / "tiny.onnx"
     res = CliRunner().invoke(sgv3d, ["export-onnx", str(trained_tiny.checkpoint), str(path), "--json"])
     assert res.exit_code == 0, res.output
-    return path, json.loads(res.output)
+    return path, json.loads(res.stdout), res.stderr

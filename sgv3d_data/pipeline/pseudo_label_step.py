@@ -116,6 +116,14 @@ class PseudoLabelWork:
         return item.frame.sample_id
 
 
+def count_predictions(predictions_path) -> int:
+    """Predicted boxes in a prediction folder (label lines) or shard set (objects)."""
+    predictions = Predictions.open(predictions_path)
+    if predictions.shard_set:
+        return ShardSet(predictions_path).num_objects()
+    return sum(1 for path in predictions.kitti_files.values() for line in path.read_text().splitlines() if line.strip())
+
+
 def pseudo_label_shards(shards, predictions_path, out, config: PseudoLabelConfig,
                         options: JobOptions) -> tuple[JobResult, int]:
     """Write pseudo rows for every frame of ``shards``; returns the result and the number of unmatched predictions."""

@@ -58,8 +58,9 @@ class RectifyConfig:
     """How ``ssdg rectify`` maps sources into background cameras.
 
     Attributes:
-        height_mode: "shift" (Eq. 11, gated by ``max_height_diff``) or "ray" (objects slide
-            along their viewing rays onto the target's ground; every source usable).
+        height_mode: "ray" (objects slide along their viewing rays onto the target's ground;
+            every source usable; measured better on the synthetic world, docs/ssdg.md) or
+            "shift" (the paper's Eq. 11, gated by ``max_height_diff``).
         max_height_diff: in shift mode, skip a source whose camera height differs from the
             target's by more (m).
         include_own_camera: also rectify a source into its own camera's background.
@@ -69,7 +70,7 @@ class RectifyConfig:
             0 and invalid), "full" the whole warped image.
     """
 
-    height_mode: str = "shift"
+    height_mode: str = "ray"
     max_height_diff: float = 0.5
     include_own_camera: bool = False
     image_format: str = "jpeg"

@@ -17,6 +17,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 import pyarrow as pa
+import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
 from sgv3d_data.errors import DataError
@@ -109,6 +110,15 @@ class ShardSet:
 
     def __len__(self) -> int:
         return int(self.manifest["total_rows"])
+
+    def num_objects(self) -> int:
+        """Objects over every row (reads only the ``objects`` column)."""
+        total = 0
+        for path in self.files:
+            with reading_part(path):
+                column = read_part_table(path, columns=["objects"])["objects"]
+            total += int(pc.sum(pc.list_value_length(column)).as_py() or 0)
+        return total
 
     def iter_samples(self, columns: list[str] | None = None) -> Iterator[Sample]:
         """Yield samples in manifest order, reading one row group at a time.

@@ -23,6 +23,7 @@ import json
 import os
 import time
 import warnings
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -45,6 +46,9 @@ METADATA_IMAGE_SIZE = "sgv3d.image_size"
 METADATA_SCORE_THRESHOLD = "sgv3d.score_threshold"
 METADATA_CHECK = "sgv3d.export_check"
 DEFAULT_TOLERANCE = (1e-3, 1e-3)  # (atol, rtol): max |diff| <= atol + rtol * max |output|, per output
+#: What :func:`export_onnx` reports to ``on_stage``, in order.
+EXPORT_STAGES = ("1/3 tracing and exporting the graph", "2/3 checking onnxruntime against PyTorch",
+                 "3/3 writing the file")
 
 
 def is_sgv3d_onnx(path) -> bool:
@@ -179,11 +183,13 @@ def to_onnx_proto(graph: DetectorGraph, example: dict[str, np.ndarray], opset: i
 
 
 def export_onnx(model, path, *, image_size: ImageSize | None = None, opset: int = DEFAULT_OPSET,
-                tolerance: tuple[float, float] = DEFAULT_TOLERANCE, seed: int = 0) -> ExportReport:
+                tolerance: tuple[float, float] = DEFAULT_TOLERANCE, seed: int = 0,
+                on_stage: Callable[[str], None] | None = None) -> ExportReport:
     """Export ``model`` (a Detector) to the ONNX file ``path`` and check it (module docstring).
 
     ``image_size`` defaults to the model's input size; height and width must be
-    multiples of 32. Raises OnnxUnavailable without the ``[onnx]`` extra, ExportSettingsError for
+    multiples of 32. ``on_stage`` (if given) is called with the name of each stage as it
+    starts (:data:`EXPORT_STAGES`): the progress of a command that takes a minute. Raises OnnxUnavailable without the ``[onnx]`` extra, ExportSettingsError for
     a bad size or opset, ExportCheckError when onnxruntime disagrees with PyTorch.
     """
     onnx, ort, _ = require("onnx", "onnxruntime", "onnxscript", purpose="sgv3d export-onnx")
@@ -192,12 +198,15 @@ def export_onnx(model, path, *, image_size: ImageSize | None = None, opset: int 
         raise ExportSettingsError(f"image size {size_text(size)}: height and width must be positive multiples of 32")
     if opset < MIN_OPSET:
         raise ExportSettingsError(f"opset {opset}: torch's ONNX exporter writes opset {MIN_OPSET} or newer")
+    stage = on_stage or (lambda _: None)
     start = time.perf_counter()
+    stage(EXPORT_STAGES[0])
     net = _export_copy(model)
     graph = DetectorGraph(net).eval()
     rng = np.random.default_rng(seed)
     example = random_inputs(rng, size, 2)  # batch 2: torch.export would specialise a batch of 1
     proto = to_onnx_proto(graph, example, opset)
+    stage(EXPORT_STAGES[1])
     options = ort.SessionOptions()
     options.intra_op_num_threads = 1  # a fixed summation order (module docstring, step 4)
     session = ort.InferenceSession(proto.SerializeToString(), options, providers=["CPUExecutionProvider"])
@@ -207,6 +216,7 @@ def export_onnx(model, path, *, image_size: ImageSize | None = None, opset: int 
         raise ExportCheckError(f"onnxruntime differs from PyTorch beyond {atol:g} + {rtol:g} * max|x| on random "
                                f"cameras and images (max |diff| {diffs}); {path} was not written")
     check = {"max_abs_diff": diffs, "atol": atol, "rtol": rtol, "cameras": 2, "seed": seed}
+    stage(EXPORT_STAGES[2])
     onnx.helper.set_model_props(proto, _metadata(net, size, check))
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

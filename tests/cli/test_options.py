@@ -62,3 +62,36 @@ def test_segment_with_no_options_runs(tmp_path):
                                     "sgv3d_data.outdir"])
 def test_docstring_examples(module):
     assert doctest.testmod(importlib.import_module(module), optionflags=doctest.ELLIPSIS).failed == 0
+
+
+def test_help_texts_say_what_the_command_has():
+    from click.testing import CliRunner
+
+    from sgv3d_cli.sgv3d import sgv3d
+
+    eval_help = CliRunner().invoke(sgv3d, ["eval", "--help"]).output
+    assert "95 % bootstrap" in eval_help and "%%" not in eval_help
+    selftrain_help = CliRunner().invoke(sgv3d, ["selftrain", "--help"]).output
+    assert "--resume" not in selftrain_help  # selftrain has no --resume: its --preset help does not name one
+
+
+def test_rectify_and_selftrain_share_one_height_mode_default():
+    from sgv3d_cli.selftrain import SelfTrainConfig, selftrain_config
+    from sgv3d_cli.sgv3d_selftrain import command as selftrain
+    from sgv3d_cli.ssdg_rectify import command as rectify
+
+    defaults = {c.name: {p.name: p.default for p in c.params}["height_mode"] for c in (rectify, selftrain)}
+    assert defaults == {"rectify": "ray", "selftrain": "ray"}
+    assert SelfTrainConfig().rectify.height_mode == selftrain_config().rectify.height_mode == "ray"
+
+
+def test_selftrain_offers_the_training_and_ssdg_options_of_train_and_compose():
+    from sgv3d_cli.selftrain import selftrain_config
+    from sgv3d_cli.sgv3d_selftrain import command as selftrain
+
+    names = {p.name for p in selftrain.params}
+    assert {"batch_size", "lr", "sources_per_image", "score_threshold"} <= names
+    config = selftrain_config(batch_size=3, lr=1e-3, sources_per_image=5, score_threshold=0.2)
+    assert config.teacher.train.batch_size == config.student.train.batch_size == 3
+    assert config.teacher.train.lr == config.student.train.lr == 1e-3
+    assert config.compose.sources_per_image == 5 and config.score_threshold == 0.2

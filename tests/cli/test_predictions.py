@@ -135,7 +135,7 @@ def test_predict_with_the_onnx_file(trained_tiny, exported_tiny, tmp_path):
     """Same options and outputs as with the checkpoint; the top box of every row agrees (the
     near-tied boxes of a one-step model may differ in number after NMS; the full comparison
     with a clear threshold is in tests/det/export/test_onnx.py)."""
-    path, _ = exported_tiny
+    path, _, _ = exported_tiny
     outputs = {}
     for name, model in (("onnx", path), ("ckpt", trained_tiny.checkpoint)):
         res = CliRunner().invoke(sgv3d, ["predict", str(model), str(trained_tiny.shards), str(tmp_path / name),

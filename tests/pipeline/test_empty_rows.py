@@ -30,7 +30,7 @@ def test_empty_rows_through_the_chain(tmp_path):
     for args in steps:
         res = runner.invoke(ssdg, [str(a) for a in args] + ["--quiet", "--json"])
         assert res.exit_code == 0, (args[0], res.output)
-        assert json.loads(res.output)["rejected"] == 0
+        assert json.loads(res.stdout)["rejected"] == 0
     # Compose plans only sources with objects: none here, so the camera has nothing to compose from.
     res = runner.invoke(ssdg, ["compose", str(tmp_path / "rect"), str(tmp_path / "bg"), str(tmp_path / "composed"),
                                "--images-per-background", "2", "--quiet", "--json"])

@@ -35,6 +35,13 @@ def test_pseudo_label_from_kitti_files(tmp_path):
     assert res.exit_code == 1, res.output  # c has no prediction
     summary = json.loads(res.output)
     assert summary["rows"] == 2 and summary["unmatched_predictions"] == 1
+    assert summary["pseudo_labels"] == 3 and summary["predictions"] == 6  # 0.9, 0.71, 0.95 of six lines
+    text = CliRunner().invoke(ssdg, ["pseudo-label", str(shards), str(preds), str(out), "--quiet"])
+    assert "3 of 6 predictions above T_conf 0.7" in text.output and "warning" not in text.output
+    none = CliRunner().invoke(ssdg, ["pseudo-label", str(shards), str(preds), str(tmp_path / "none"), "--t-conf",
+                                     "0.99", "--quiet", "--json"])
+    assert json.loads(none.stdout)["pseudo_labels"] == 0
+    assert "warning: no prediction scored above --t-conf 0.99" in none.stderr
     (rejected,) = [json.loads(x) for x in (out / "_rejected.jsonl").read_text().splitlines()]
     assert rejected["where"] == "c" and "no prediction file" in rejected["reason"]
     rows = {s.sample_id: s for s in ShardSet(out)}

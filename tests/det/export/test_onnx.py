@@ -26,7 +26,7 @@ TOL_M, TOL_RAD, TOL_SCORE = 1e-3, 1e-3, 1e-3
 
 @pytest.fixture(scope="module")
 def exported(trained_tiny, exported_tiny):
-    path, summary = exported_tiny
+    path, summary, _ = exported_tiny
     return Detector.from_checkpoint(trained_tiny.checkpoint, device="cpu"), summary, path
 
 
@@ -162,7 +162,7 @@ def test_export_cli_refuses_existing_output_and_bad_size(trained_tiny, exported_
     from click.testing import CliRunner
 
     from sgv3d_cli.sgv3d import sgv3d
-    path, _ = exported_tiny
+    path, _, _ = exported_tiny
     res = CliRunner().invoke(sgv3d, ["export-onnx", str(trained_tiny.checkpoint), str(path)])
     assert res.exit_code == 2 and "--overwrite" in res.output
     for size, message in (("100x160", "multiples of 32"), ("96-160", "HEIGHTxWIDTH")):
@@ -179,3 +179,10 @@ def test_export_without_the_extra_says_what_to_install(trained_tiny, tmp_path, m
     res = CliRunner().invoke(sgv3d, ["export-onnx", str(trained_tiny.checkpoint), str(tmp_path / "m.onnx")])
     assert res.exit_code == 2 and "'onnxscript'" in res.output and "pip install 'sgv3d[onnx]'" in res.output
     assert not (tmp_path / "m.onnx").exists()
+
+
+def test_export_shows_its_stages(exported_tiny):
+    from sgv3d_det.export.onnx_export import EXPORT_STAGES
+
+    shown = [line for line in exported_tiny[2].splitlines() if line.startswith("sgv3d export-onnx: ")]
+    assert shown == [f"sgv3d export-onnx: {stage} ..." for stage in EXPORT_STAGES]
