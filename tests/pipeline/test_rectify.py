@@ -111,7 +111,8 @@ def test_rectify_command(tmp_path):
         bg.append(row)
     backgrounds = write_shard_set(tmp_path / "bg", bg)
     out = tmp_path / "rect"
-    res = CliRunner().invoke(ssdg, ["rectify", str(sources), str(backgrounds), str(out), "--json", "--quiet"])
+    res = CliRunner().invoke(ssdg, ["rectify", str(sources), str(backgrounds), str(out), "--height-mode", "shift",
+                                    "--json", "--quiet"])
     assert res.exit_code == 0, res.output
     summary = json.loads(res.output)
     assert summary["rows"] == 2 and summary["skipped_height"] == 2  # 'high' is 1 m above
@@ -151,7 +152,7 @@ def test_rectify_command_takes_several_source_sets(tmp_path):
         toy_sample("background@new", new, [], [], camera_id="new", kind="background")])
     out = tmp_path / "rect"
     res = CliRunner().invoke(ssdg, ["rectify", str(labeled), str(pseudo), str(backgrounds), str(out),
-                                    "--include-own-camera", "--image-format", "png", "--json", "--quiet"])
+                                    "--height-mode", "shift", "--include-own-camera", "--image-format", "png", "--json", "--quiet"])
     assert res.exit_code == 0, res.output
     rows = {s.sample_id: s for s in ShardSet(out)}
     assert sorted(rows) == ["l0@new", "p0@new"]

@@ -47,7 +47,7 @@ def test_rerun_resumes_and_other_arguments_need_overwrite(tmp_path):
     sources, backgrounds = inputs(tmp_path)
     out = tmp_path / "out"
     runner = CliRunner()
-    args = ["rectify", str(sources), str(backgrounds), str(out), "--quiet", "--json"]
+    args = ["rectify", str(sources), str(backgrounds), str(out), "--height-mode", "shift", "--quiet", "--json"]
     assert runner.invoke(ssdg, args).exit_code == 0
     again = runner.invoke(ssdg, args)
     assert again.exit_code == 0 and json.loads(again.output)["chunks_resumed"] == 1

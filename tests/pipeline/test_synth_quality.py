@@ -96,7 +96,7 @@ def test_rectified_render_matches_the_rotated_camera_render():
     first, second, a, b = rotated_pair()
     src, dst = frame_sample(a, "a", "scene0"), frame_sample(b, "b", "rotated")
     assert abs(src.camera_height - dst.camera_height) < 1e-9
-    rect = rectify_sample(src, background_sample(b.image, b, "rotated"), RectifyConfig())
+    rect = rectify_sample(src, background_sample(b.image, b, "rotated"), RectifyConfig(height_mode="shift"))
     image, valid = decode_rgb(rect.image), decode_valid_mask(rect.valid_mask)
     assert valid.mean() > 0.5
     # The second render is a fresh frame (its own sensor noise, its own sampling of edges).
