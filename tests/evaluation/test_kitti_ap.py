@@ -254,3 +254,14 @@ def test_ap_helpers():
     prec[:21] = 1.0
     assert ap_r40(prec) == pytest.approx(50.0)
     assert ap_r11(prec) == pytest.approx(600 / 11)
+
+
+@pytest.mark.parametrize("boxes, ap", [(4, 7.5), (22, 52.5), (40, 97.5), (41, 100.0)])
+def test_ground_truth_against_itself_reaches_100_from_41_boxes(boxes, ap):
+    """R40 samples recall at 1/40 ... 40/40 from thresholds picked per ground-truth box: with
+    fewer than 41 boxes some recall points are never reached (the README says so)."""
+    from sgv3d_data.evaluation import evaluate
+    from tests.evaluation.builders import far_box, far_car, frame, obj
+
+    frames = {f"{k:06d}": frame(f"{k:06d}", [obj(box2d=far_box(0), hwl_xyz_ry=far_car(0))]) for k in range(boxes)}
+    assert evaluate(frames, frames)["AP3D"]["Car"]["strict"]["moderate"] == pytest.approx(ap)
