@@ -19,7 +19,6 @@ import argparse
 import hashlib
 import shutil
 import tempfile
-import time
 from pathlib import Path
 
 import pyarrow.parquet as pq
@@ -31,15 +30,7 @@ from sgv3d_data.shards import ShardSet
 from sgv3d_data.shards.writer import PARQUET_WRITE_OPTIONS
 from sgv3d_data.synth import SynthConfig, generate
 
-
-def best(repeat: int, work) -> float:
-    """The fastest of ``repeat`` runs of ``work()`` in seconds."""
-    times = []
-    for _ in range(repeat):
-        start = time.perf_counter()
-        work()
-        times.append(time.perf_counter() - start)
-    return min(times)
+from rectify_speed import best_of  # this folder's scripts share their timing helper
 
 
 def main() -> None:
@@ -68,12 +59,12 @@ def main() -> None:
                     pf.read_row_group(g)
 
         results = {
-            "write, no checksums": best(args.repeat, lambda: write(False)),
-            "write, page checksums": best(args.repeat, lambda: write(True)),
-            "read, unverified": best(args.repeat, lambda: read(False)),
-            "read, checksums verified": best(args.repeat, lambda: read(True)),
-            "ShardSet iteration (verified)": best(args.repeat, lambda: sum(1 for _ in shards)),
-            "SHA-256 of every part": best(args.repeat, lambda: [hashlib.sha256(f.read_bytes()).digest()
+            "write, no checksums": best_of(args.repeat, lambda: write(False)),
+            "write, page checksums": best_of(args.repeat, lambda: write(True)),
+            "read, unverified": best_of(args.repeat, lambda: read(False)),
+            "read, checksums verified": best_of(args.repeat, lambda: read(True)),
+            "ShardSet iteration (verified)": best_of(args.repeat, lambda: sum(1 for _ in shards)),
+            "SHA-256 of every part": best_of(args.repeat, lambda: [hashlib.sha256(f.read_bytes()).digest()
                                                                  for f in shards.files]),
         }
         print(f"{len(shards)} rows of 640x360 JPEG in {len(shards.files)} parts, {megabytes:.1f} MB; "
