@@ -57,7 +57,7 @@ def read_marker(marker: Path) -> dict | None:
 
 def identity(path: Path) -> str:
     """What an input is: the fingerprint of the step that wrote it, a shard set's manifest
-    hash, a file's hash, or ``absent``."""
+    hash, a file's hash, ``folder`` (any other folder) or ``absent``."""
     path = Path(path)
     marker = marker_of(path)
     if marker.exists():
@@ -66,7 +66,7 @@ def identity(path: Path) -> str:
     target = path / _MANIFEST if path.is_dir() else path
     if target.is_file():
         return hashlib.sha256(target.read_bytes()).hexdigest()
-    return "absent"
+    return "folder" if path.is_dir() else "absent"
 
 
 def plain(arguments) -> object:
