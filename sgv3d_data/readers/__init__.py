@@ -109,7 +109,7 @@ def check_principal_point(K, width: int, height: int, image) -> None:
     """FrameError naming ``image`` when K's principal point lies far from the image centre
     (beyond :data:`PRINCIPAL_POINT_SPREAD` of the size on either axis): a calibration made for
     another image size (for 320x180 on a 640x360 image it sits at a quarter of the width).
-    Real roadside and KITTI cameras have it within 2 % of the centre.
+    The Rope3D and KITTI calibrations of the tests and benchmarks have it within 3 % of the centre.
 
     >>> import numpy as np
     >>> check_principal_point(np.array([[300., 0, 322], [0, 300, 178], [0, 0, 1]]), 640, 360, "a.jpg")
