@@ -29,6 +29,8 @@ def dataset(tmp_path_factory):
     image = np.random.default_rng(0).integers(0, 256, (360, 640, 3), dtype=np.uint8)
     jpeg = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, 95])[1].tobytes()
     training = root / "training"
+    K = fake.K * np.array([[640 / fake.WIDTH], [360 / fake.HEIGHT], [1.0]])  # the calibration of this image size
+    (training / "calib" / "000000.txt").write_text(f"P2: {K[0, 0]} 0 {K[0, 2]} 0 0 {K[1, 1]} {K[1, 2]} 0 0 0 1 0\n")
     for i in range(FRAMES):
         fid = f"{i:06d}"
         (training / "image_2" / f"{fid}.jpg").write_bytes(jpeg)
