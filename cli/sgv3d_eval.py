@@ -80,8 +80,8 @@ def _check_out(out_path: Path | None, inputs: list, overwrite: bool) -> None:
               help="Also write the JSON result to this file (atomically; not inside an input; an existing one "
                    "needs --overwrite and must be a result of sgv3d eval) [default: none].")
 @click.option("--allow-partial", is_flag=True,
-              help="Score a KITTI prediction folder that sgv3d predict did not finish (its missing frames count "
-                   "as frames without detections) [default: refuse it, exit 2].")
+              help="Score a prediction folder (KITTI files or a shard set) whose writer did not finish: what it "
+                   "holds; its missing frames count as frames without detections [default: refuse it, exit 2].")
 @overwrite_option
 @guarded(input_errors=(EvalInputSetError,))
 def command(gt_path, pred_path, protocol, frame_kind, rules_name, roi_dir, split_path, resamples, bootstrap_seed,

@@ -240,6 +240,17 @@ def chunk_record_path(out: Path, chunk: int) -> Path:
     return Path(out) / PROGRESS_DIR / f"chunk-{chunk:05d}.json"
 
 
+def finished_so_far(out) -> dict:
+    """A manifest of the chunks an unfinished job in ``out`` has finished (its ``_progress``
+    records and ``_job.json``), to read what exists before the job completes (``sgv3d eval
+    --allow-partial``). Its part files are whole: each was renamed into place before its record."""
+    out = Path(out)
+    job = json.loads((out / JOB_FILE).read_text())
+    records = [json.loads(p.read_text()) for p in sorted((out / PROGRESS_DIR).glob("chunk-*.json"))]
+    return build_manifest([r["file"] for r in records if r["file"]], command=job["command"],
+                          arguments=job.get("arguments", {}), rejected=sum(len(r["rejected"]) for r in records))
+
+
 def _finish_if_complete(out: Path, num_chunks: int, command: str, arguments: dict,
                         listing_rejects: list[dict]) -> bool:
     records = []

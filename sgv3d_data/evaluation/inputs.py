@@ -20,7 +20,7 @@ Sources, detected by :func:`load_frames`:
 A KITTI prediction folder written by ``sgv3d predict`` keeps its bookkeeping in
 ``_job/`` and gets ``_finished.json`` once every label file is in place; such a folder
 without it (the run was interrupted or is still running) is refused unless
-``allow_partial``.
+``allow_partial``, and so is a prediction shard set still being written.
 """
 from __future__ import annotations
 
@@ -39,6 +39,7 @@ from sgv3d_data.geometry.kitti_label import (
 )
 from sgv3d_data.readers.frames import FrameError
 from sgv3d_data.readers.labels import read_p2_matrix
+from sgv3d_data.jobs import JOB_FILE, finished_so_far
 from sgv3d_data.shards import MANIFEST_NAME, METADATA_COLUMNS, ShardSet
 
 
@@ -58,14 +59,21 @@ PREDICT_FINISHED_NAME = "_finished.json"
 
 
 def refuse_unfinished_predictions(root, partial_option: str | None = None) -> None:
-    """EvalInputSetError when ``root`` is a KITTI prediction folder that ``sgv3d predict`` did
-    not finish; the message offers ``partial_option`` (the command's way to take it anyway)."""
+    """EvalInputSetError when ``root`` is a prediction folder whose writer did not finish: a
+    KITTI folder of ``sgv3d predict`` without ``_finished.json``, or a shard set still being
+    written (``_job.json`` but no manifest); the message offers ``partial_option`` (the
+    command's way to take it anyway)."""
     root = Path(root)
     if (root / PREDICT_JOB_DIR).is_dir() and not (root / PREDICT_FINISHED_NAME).exists():
-        anyway = f", or pass {partial_option} to use the frames it has" if partial_option else ""
-        raise EvalInputSetError(
-            f"{root}: unfinished prediction folder (sgv3d predict was interrupted or is still running; no "
-            f"{PREDICT_FINISHED_NAME}): rerun the same sgv3d predict to finish it{anyway}")
+        missing = PREDICT_FINISHED_NAME
+    elif (root / JOB_FILE).is_file() and not (root / MANIFEST_NAME).exists():
+        missing = MANIFEST_NAME
+    else:
+        return
+    anyway = f", or pass {partial_option} to use the frames it has" if partial_option else ""
+    raise EvalInputSetError(
+        f"{root}: unfinished prediction folder (its writer was interrupted or is still running; no {missing}): "
+        f"rerun the same command to finish it{anyway}")
 
 
 @dataclass
@@ -220,12 +228,15 @@ def frame_from_sample(sample, *, predictions: bool, source: str | None = None) -
                             np.asarray(sample.K, dtype=np.float64).reshape(3, 3))
 
 
-def load_shard_set(root, *, predictions: bool) -> dict[str, EvalFrame]:
+def load_shard_set(root, *, predictions: bool, partial: bool = False) -> dict[str, EvalFrame]:
     """Frames of a shard set: one per row, objects converted to KITTI camera-frame columns.
 
-    An incomplete or damaged set raises ShardSetError (an unreadable input set, exit 2).
+    An incomplete or damaged set raises ShardSetError (an unreadable input set, exit 2);
+    with ``partial``, a set still being written gives the rows of its finished parts.
     """
-    shards = ShardSet(root)
+    root = Path(root)
+    unfinished = partial and not (root / MANIFEST_NAME).exists() and (root / JOB_FILE).is_file()
+    shards = ShardSet(root, finished_so_far(root)) if unfinished else ShardSet(root)
     frames = {}
     for sample in shards.iter_samples(columns=METADATA_COLUMNS):
         source = f"{root}#{sample.sample_id}"
@@ -240,16 +251,16 @@ def load_frames(root, *, predictions: bool, intrinsics: bool = False,
     """Frames of a shard set or a KITTI label directory, keyed by frame id.
 
     ``intrinsics``: also read ground-truth calib files (KITTI; shard rows always carry K).
-    ``allow_partial``: score an unfinished ``sgv3d predict`` folder's label files
-    (:func:`refuse_unfinished_predictions` otherwise).
+    ``allow_partial``: score what an unfinished prediction folder holds (its label files,
+    or the finished parts of a shard set; :func:`refuse_unfinished_predictions` otherwise).
     """
     root = Path(root)
     if not root.is_dir():
         raise EvalInputError(f"{root}: not a directory")
-    if (root / MANIFEST_NAME).exists() or any(root.glob("part-*.parquet")):
-        return load_shard_set(root, predictions=predictions)
     if predictions and not allow_partial:
         refuse_unfinished_predictions(root, "--allow-partial")
+    if (root / MANIFEST_NAME).exists() or any(root.glob("part-*.parquet")):
+        return load_shard_set(root, predictions=predictions, partial=predictions and allow_partial)
     return load_kitti_dir(root, predictions=predictions, intrinsics=intrinsics)
 
 

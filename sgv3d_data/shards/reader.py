@@ -73,12 +73,16 @@ class ShardSet:
     >>> # ShardSet("out/labeled").manifest["total_rows"]  # doctest: +SKIP
     """
 
-    def __init__(self, path):
+    def __init__(self, path, manifest: dict | None = None):
+        """Open the set at ``path``; ``manifest`` (if given) is used instead of its
+        ``_manifest.json`` (e.g. the parts an unfinished job has finished, ``jobs.finished_so_far``)."""
         self.path = Path(path)
         manifest_path = self.path / MANIFEST_NAME
         if not self.path.is_dir():
             raise ShardSetError(f"{self.path}: not a directory")
-        if not manifest_path.exists():
+        if manifest is not None:
+            self.manifest = manifest
+        elif not manifest_path.exists():
             kind = folder_kind(self.path)
             if kind is not None:
                 raise ShardSetError(f"{self.path}: {kind}")
@@ -87,10 +91,14 @@ class ShardSet:
                 "running: rerun it with the same arguments to complete it), or not a shard set at all (ssdg import "
                 "and the other ssdg steps write them)"
             )
+        else:
+            try:
+                self.manifest = json.loads(manifest_path.read_text())
+            except (json.JSONDecodeError, UnicodeDecodeError) as err:
+                raise ShardSetError(f"{manifest_path}: not a shard-set manifest ({type(err).__name__}: {err})") from None
         try:
-            self.manifest = json.loads(manifest_path.read_text())
             entries = self.manifest["files"]
-        except (json.JSONDecodeError, UnicodeDecodeError, KeyError, TypeError) as err:
+        except (KeyError, TypeError) as err:
             raise ShardSetError(f"{manifest_path}: not a shard-set manifest ({type(err).__name__}: {err})") from None
         if self.manifest.get("schema_version") != SCHEMA_VERSION:
             raise ShardSetError(

@@ -193,3 +193,25 @@ def test_ctrl_c_leaves_no_label_file_and_eval_refuses_the_folder(trained_tiny, t
     assert result.complete and result.chunks_resumed == 2 and len(_texts(out)) == 4
     assert (out / PREDICT_FINISHED_NAME).is_file() and len(list((out / "viz").glob("*.png"))) == 8
     assert CliRunner().invoke(sgv3d, eval_args).exit_code == 0
+
+
+def test_an_unfinished_prediction_shard_set_is_refused_unless_allow_partial(trained_tiny, tmp_path, monkeypatch):
+    out, cfg = tmp_path / "rows", PredictConfig(str(trained_tiny.checkpoint), "shards")
+    real, calls = PredictRow.__call__, []
+
+    def interrupted(self, location, ctx):
+        calls.append(location)
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+        return real(self, location, ctx)
+
+    monkeypatch.setattr(PredictRow, "__call__", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        predict_rows(trained_tiny.shards, out, cfg, _options(items_per_part=1))
+    monkeypatch.undo()
+    eval_args = ["eval", "--gt", str(trained_tiny.shards), "--pred", str(out), "--json"]
+    refused = CliRunner().invoke(sgv3d, eval_args)
+    assert refused.exit_code == 2 and "unfinished prediction folder" in refused.output, refused.output
+    partial = CliRunner().invoke(sgv3d, [*eval_args, "--allow-partial"])
+    assert partial.exit_code == 0, partial.output
+    assert len(json.loads(partial.stdout)["missing_predictions"]) == 2  # the two rows not yet predicted
