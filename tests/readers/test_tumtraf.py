@@ -26,6 +26,16 @@ def angle_deg(a, b):
     return np.degrees(np.abs((np.asarray(a) - np.asarray(b) + np.pi) % (2 * np.pi) - np.pi))
 
 
+def assert_frames_match_truth(listing, truth):
+    """Every listed frame's camera height, box centres (1 cm) and yaws (0.1 deg) equal the fixture's."""
+    for ref in listing.frames:
+        sample = load_frame(ref, ImportConfig())
+        centres, yaw, height = fake.ground_truth(truth, ref.sample_id)
+        assert sample.camera_height == pytest.approx(height, abs=0.01)
+        np.testing.assert_allclose(sample.objects.boxes[:, :3], centres, atol=0.01)
+        assert angle_deg(sample.objects.boxes[:, 6], yaw).max() < 0.1
+
+
 @pytest.mark.parametrize("lidar_pose", ["child_from_parent", "parent_from_child"])
 def test_positions_yaw_and_ground_plane_to_1cm_and_a_tenth_of_a_degree(tmp_path, lidar_pose):
     truth = fake.make_tumtraf(tmp_path, lidar_pose=lidar_pose)
@@ -65,12 +75,7 @@ def test_with_few_boxes_the_road_is_level_in_s110_base_which_settles_the_lidar_p
                               north_copy=False, plane=[0.0, 0.0, 1.0, 0.8])
     listing = list_dataset(tmp_path, ImportConfig())
     assert any("only 3 box bottoms" in n for n in listing.notes)
-    for ref in listing.frames:
-        sample = load_frame(ref, ImportConfig())
-        centres, yaw, height = fake.ground_truth(truth, ref.sample_id)
-        assert sample.camera_height == pytest.approx(height, abs=0.01)
-        np.testing.assert_allclose(sample.objects.boxes[:, :3], centres, atol=0.01)
-        assert angle_deg(sample.objects.boxes[:, 6], yaw).max() < 0.1
+    assert_frames_match_truth(listing, truth)
 
 
 def test_without_a_lidar_pose_the_road_is_fitted_in_the_lidar_frame(tmp_path):
@@ -79,12 +84,7 @@ def test_without_a_lidar_pose_the_road_is_fitted_in_the_lidar_frame(tmp_path):
         _edit_label(path, lambda o: o["coordinate_systems"][fake.SOUTH_LIDAR].pop("pose_wrt_parent"))
     listing = list_dataset(tmp_path, ImportConfig())
     assert any("no pose to s110_base" in n for n in listing.notes)
-    for ref in listing.frames:
-        sample = load_frame(ref, ImportConfig())
-        centres, yaw, height = fake.ground_truth(truth, ref.sample_id)
-        assert sample.camera_height == pytest.approx(height, abs=0.01)
-        np.testing.assert_allclose(sample.objects.boxes[:, :3], centres, atol=0.01)
-        assert angle_deg(sample.objects.boxes[:, 6], yaw).max() < 0.1
+    assert_frames_match_truth(listing, truth)
 
 
 def test_the_quaternion_is_read_scalar_last():
