@@ -3,9 +3,12 @@
 Work item = one camera with its frame locations (:class:`CameraFrames`). Its frames
 (sorted by sample id) are sampled evenly, decoded once into a
 :class:`~sgv3d_data.pipeline.background.FrameStack` with each frame's object mask and
-shadow band, reduced by the (masked) temporal median, and its ghosts (never-free pixels,
+shadow band, reduced by the (masked) temporal median, masked again with the frames' own foreground
+(:mod:`~sgv3d_data.pipeline.background_foreground`), and its ghosts (never-free pixels,
 shadows of standing objects) filled by
-:func:`~sgv3d_data.pipeline.background_fill.fill_ghosts`. A PNG of each background goes
+:func:`~sgv3d_data.pipeline.background_fill.fill_ghosts`. The mean colour of the frames'
+road users against it goes to the provenance (``foreground_rgb``, the new camera's light
+for ``ssdg compose``, :mod:`~sgv3d_data.pipeline.lighting`). A PNG of each background goes
 to ``OUT/_previews/<camera>.png``. The same frames, against the finished background,
 build the camera's traffic map (:mod:`~sgv3d_data.pipeline.traffic_map`), written to
 ``OUT/_traffic/<camera>.npz`` with its picture ``OUT/_previews/<camera>_traffic.png``.
@@ -24,8 +27,10 @@ from sgv3d_data.imageio import encode_rgb
 from sgv3d_data.errors import DataError, Rejected
 from sgv3d_data.jobs import JobOptions, JobResult, ItemContext, run_shard_job
 from sgv3d_data.outdir import file_stem
-from sgv3d_data.pipeline.background import OBJECT, BackgroundConfig, FrameStack, evenly_sampled, temporal_median
+from sgv3d_data.pipeline.background import BackgroundConfig, FrameStack, evenly_sampled, temporal_median
 from sgv3d_data.pipeline.background_fill import fill_ghosts
+from sgv3d_data.pipeline.background_foreground import refine_with_foreground
+from sgv3d_data.pipeline.lighting import foreground_colour
 from sgv3d_data.pipeline.masks import hull_masks
 from sgv3d_data.pipeline.traffic_map import (
     GROUPS,
@@ -97,7 +102,7 @@ def camera_background(frames: list[RowLocation], config: BackgroundConfig) -> tu
     fill = config.mask_objects and config.fill
     band_px = config.shadow_band_px(w) if fill else 0
     objects = []
-    with FrameStack(len(chosen), h, w, with_masks=config.mask_objects) as stack:
+    with FrameStack(len(chosen), h, w, with_masks=config.mask_objects or config.foreground_iterations > 0) as stack:
         for t, loc in enumerate(chosen):
             sample = read_row(loc)
             try:
@@ -108,14 +113,21 @@ def camera_background(frames: list[RowLocation], config: BackgroundConfig) -> tu
             stack.put(t, image, mask, shadow_band(mask, band_px) if band_px else None)
             objects.append(sample.objects)
         estimate = temporal_median(stack, use_masks=config.mask_objects, band_bytes=config.band_bytes)
+        refined = None
+        if config.foreground_iterations:
+            refined = refine_with_foreground(stack, estimate, config.foreground_iterations, config.busy_share,
+                                             config.band_bytes)
+            estimate = refined.estimate
         filled = fill_ghosts(estimate) if fill else None
         background = estimate.image if filled is None else filled.image
+        colour_total, colour_pixels = foreground_colour(stack, background)
         tmap = None
         if config.traffic_map is not None:
             traffic = TrafficAccumulator(first.camera_id, first.camera, config.traffic_map)
-            for t in range(len(chosen)):
-                image, codes = stack.frame(t)
-                traffic.add(image, background, objects[t], None if codes is None else codes == OBJECT)
+            for t, boxes in enumerate(objects):
+                image, _ = stack.frame(t)
+                known = hull_masks(first.camera, boxes.boxes).any(axis=0) if len(boxes) else None
+                traffic.add(image, background, boxes, known)
             tmap = traffic.finish()
     row = Sample(
         sample_id=f"background@{first.camera_id}",
@@ -140,6 +152,11 @@ def camera_background(frames: list[RowLocation], config: BackgroundConfig) -> tu
             "never_free_fraction": estimate.never_free_fraction,
             "filled_fraction": 0.0 if filled is None else filled.filled_fraction,
             "loose_median_fraction": 0.0 if filled is None else float(filled.from_loose.mean()),
+            "foreground_iterations": config.foreground_iterations,
+            "busy_share": config.busy_share,
+            "busy_fraction": 0.0 if refined is None else float(refined.busy.mean()),
+            "foreground_rgb": (colour_total / colour_pixels).tolist() if colour_pixels else None,
+            "foreground_pixels": colour_pixels,
             "traffic_map": None if tmap is None else {
                 "file": traffic_map_path("", first.camera_id).as_posix(), **tmap.provenance,
                 "per_frame": dict(zip(GROUPS, tmap.per_frame.round(3).tolist()))},
@@ -191,6 +208,7 @@ def extract_backgrounds(shards, out, config: BackgroundConfig, options: JobOptio
     work = BackgroundWork(config, Path(out))
     arguments = {"shards": str(shards), "max_frames": config.max_frames, "mask_objects": config.mask_objects,
                  "dilate_px": config.dilate_px, "mask_score": config.mask_score, "fill": config.fill,
-                 "shadow_band": config.shadow_band, "traffic_map": config.traffic_map is not None}
+                 "shadow_band": config.shadow_band, "foreground_iterations": config.foreground_iterations,
+                 "busy_share": config.busy_share, "traffic_map": config.traffic_map is not None}
     return run_shard_job(out, items, work, options=options, command=COMMAND, arguments=arguments,
                          describe=work.describe)

@@ -18,11 +18,12 @@ from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
-from skimage.exposure import match_histograms
 
 from sgv3d_data.geometry.boxes import bev_footprints
 from sgv3d_data.geometry.camera import NEAR_PLANE_M, Camera
 from sgv3d_data.geometry.projection import project_boxes
+from sgv3d_data.pipeline.completeness import whole_picks
+from sgv3d_data.pipeline.lighting import LIGHT_MODES, with_gain
 from sgv3d_data.pipeline.masks import box_window, boxes_from_instance, grown_hull_in_window, occlusion_level
 from sgv3d_data.pipeline.overlap import box_iou, footprints_overlap
 from sgv3d_data.sample import Objects
@@ -47,7 +48,8 @@ class ComposeConfig:
         sources_per_image: at most this many rectified sources (N_s) are drawn per image.
         images_per_background: images per background camera (None: one per N_s sources).
         feather_px: width of the alpha ramp at each pasted instance's inner edge (0 = hard edge).
-        harmonise: match the histogram of each source image to the background before pasting.
+        light: "match" scales each pasted instance's colours by its layer's ``gain`` (the new
+            camera's light, ``lighting``); "none" pastes them unchanged, as the paper does.
         image_format: encoding of the composed images ("png" keeps the background exact).
         placement: "traffic" (instances turned onto the background's traffic map,
             :mod:`sgv3d_data.pipeline.placement`) or "source" (the paper's Eq. 10/11: each
@@ -55,16 +57,21 @@ class ComposeConfig:
             sources per image).
         density: with ``traffic``, objects per image relative to the road users per frame
             of the traffic map (1.0: as many as the camera's own frames show).
+        whole_instances: paste only instances that are whole (``completeness.whole_picks``: not cut
+            by a source border inside the image, their source occluders pasted with them; with
+            ``traffic``, where each instance moves alone: none with a source occluder);
+            False pastes every accepted instance, as the paper does.
     """
 
     t_iou: float = 0.25
     sources_per_image: int = 3
     images_per_background: int | None = 40
     feather_px: int = 0
-    harmonise: bool = False
+    light: str = "match"
     image_format: str = "png"
     placement: str = "traffic"
     density: float = 3.5
+    whole_instances: bool = True
 
     def __post_init__(self):
         if not 0.0 < self.t_iou <= 1.0:
@@ -77,6 +84,8 @@ class ComposeConfig:
             raise ValueError(f"feather_px must be in [0, {MAX_FEATHER_PX}], got {self.feather_px}")
         if self.image_format not in ("png", "jpeg"):
             raise ValueError(f"image_format must be png or jpeg, got {self.image_format!r}")
+        if self.light not in LIGHT_MODES:
+            raise ValueError(f"light must be one of {', '.join(LIGHT_MODES)}, got {self.light!r}")
         if self.placement not in PLACEMENTS:
             raise ValueError(f"placement must be traffic or source, got {self.placement!r}")
         if not 0.0 < self.density <= MAX_DENSITY:
@@ -93,6 +102,10 @@ class SourceLayer:
         instance: (H, W) uint16, id k = ``objects[k - 1]``.
         objects: its objects (background ground frame).
         depths: (N,) distance of each object from the camera (m).
+        occluders: per object, the objects of this layer hiding part of it in its source
+            (-1: one that cannot be pasted); None when unknown.
+        cut: (N,) bool objects cut by their source's edge inside this image; None when unknown.
+        gain: (3,) per-channel colour gain to the new camera's light (``lighting``); None: none.
     """
 
     image: np.ndarray
@@ -100,6 +113,9 @@ class SourceLayer:
     instance: np.ndarray
     objects: Objects
     depths: np.ndarray
+    occluders: list[list[int]] | None = None
+    cut: np.ndarray | None = None
+    gain: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -112,6 +128,8 @@ class Composite:
         objects: the visible placed objects, ``box2d`` from their visible pixels.
         placed: (source index, object index) of each object in ``objects``.
         rejected_iou, rejected_bev: candidates refused by each gate.
+        skipped_cut, skipped_hole: accepted instances left out as cut by a source border, or
+            as pasted without their source occluder (``whole_instances``).
     """
 
     image: np.ndarray
@@ -120,6 +138,8 @@ class Composite:
     placed: list[tuple[int, int]]
     rejected_iou: int
     rejected_bev: int
+    skipped_cut: int = 0
+    skipped_hole: int = 0
 
 
 def accept_instances(boxes2d, footprints, t_iou: float) -> tuple[np.ndarray, int, int]:
@@ -159,8 +179,8 @@ class Candidate:
         layer, index: which source layer and which of its objects it comes from.
         rows, cols: the window (slices of the (H, W) image) around its 2D box.
         mask: (h', w') bool, its pixels inside the window.
-        pixels: (h', w', 3) uint8, its colours in the window (a view of the layer's image,
-            or the relocated ones).
+        pixels: (h', w', 3) uint8, its colours in the window (of the layer's image, or the
+            relocated ones), in the new camera's light when compose matches it.
         objects: the object (one row; background ground frame, ``box2d`` bounding ``mask``).
         depth: its distance from the camera centre (m).
     """
@@ -175,12 +195,19 @@ class Candidate:
     depth: float
 
 
-def candidates(layers: list[SourceLayer], h: int, w: int, margin: int,
+def lit(pixels: np.ndarray, layer: SourceLayer, config: ComposeConfig) -> np.ndarray:
+    """``pixels`` (h, w, 3) uint8 of ``layer`` in the new camera's light (``config.light``, the layer's gain)."""
+    if config.light == "match" and layer.gain is not None:
+        return with_gain(pixels, layer.gain)
+    return pixels
+
+
+def candidates(layers: list[SourceLayer], h: int, w: int, margin: int, config: ComposeConfig,
                rng: np.random.Generator | None = None) -> list[Candidate]:
     """Stage 1 (``--placement source``): every object of every layer with at least one valid mask pixel.
 
     In layer-then-object order, shuffled by ``rng`` when given. Windows reach ``margin``
-    pixels beyond each 2D box (room for a feathered edge).
+    pixels beyond each 2D box (room for a feathered edge); pixels in the light ``config`` asks for.
     """
     out = []
     for j, layer in enumerate(layers):
@@ -188,8 +215,8 @@ def candidates(layers: list[SourceLayer], h: int, w: int, margin: int,
             rows, cols = box_window(layer.objects.box2d[k], h, w, margin)
             mask = (layer.instance[rows, cols] == k + 1) & layer.valid[rows, cols]  # (h', w') crop
             if mask.any():
-                out.append(Candidate(j, k, rows, cols, mask, layer.image[rows, cols], layer.objects.select([k]),
-                                     float(layer.depths[k])))
+                out.append(Candidate(j, k, rows, cols, mask, lit(layer.image[rows, cols], layer, config),
+                                     layer.objects.select([k]), float(layer.depths[k])))
     if rng is not None:
         out = [out[i] for i in rng.permutation(len(out))]
     return out
@@ -284,20 +311,13 @@ def visible_objects(instance: np.ndarray, picks: list[Candidate],
     return remap[instance], objects, [picks[i] for i in keep]
 
 
-def compose_candidates(background: np.ndarray, cands: list[Candidate], config: ComposeConfig,
-                       camera: Camera | None = None, at_most: int | None = None,
-                       front_range: np.ndarray | None = None) -> Composite:
-    """Paste ``cands`` (in their order of preference) onto ``background`` (H, W, 3) uint8.
-
-    :func:`accepted` by the IoU and BEV gates (the first ``at_most`` of them when given)
-    -> :func:`clipped_to_hulls` (with ``camera``, the background's) -> :func:`far_to_near`
-    -> :func:`behind_scenery` (with ``front_range``) -> :func:`pasted` -> :func:`visible_objects`.
-    Full pixel counts (the occlusion reference) are taken after clipping to the hull and
-    before scenery and nearer pastes hide parts. The inputs are not changed.
-    """
-    picks, n_iou, n_bev = accepted(cands, config.t_iou)
-    if at_most is not None:
-        picks = picks[:at_most]
+def composed(background: np.ndarray, picks: list[Candidate], config: ComposeConfig, camera: Camera | None,
+             front_range: np.ndarray | None, counts: tuple[int, int, int, int]) -> Composite:
+    """Stages 3-5 for accepted ``picks``: :func:`clipped_to_hulls` (with ``camera``, the background's)
+    -> :func:`far_to_near` -> :func:`behind_scenery` (with ``front_range``) -> :func:`pasted` ->
+    :func:`visible_objects`. Full pixel counts (the occlusion reference) are taken after
+    clipping to the hull, before scenery and nearer pastes hide parts. ``counts``: refused
+    by the IoU and BEV gates, skipped as cut and as with a hole."""
     if camera is not None:
         picks = clipped_to_hulls(picks, camera)
     picks = far_to_near(picks)
@@ -306,23 +326,37 @@ def compose_candidates(background: np.ndarray, cands: list[Candidate], config: C
         picks = behind_scenery(picks, front_range)
     image, instance, _ = pasted(background, picks, config)
     instance, objects, placed = visible_objects(instance, picks, full)
-    return Composite(image, instance, objects, [(c.layer, c.index) for c in placed], n_iou, n_bev)
+    return Composite(image, instance, objects, [(c.layer, c.index) for c in placed], *counts)
 
 
-def harmonised(layers: list[SourceLayer], background: np.ndarray) -> list[SourceLayer]:
-    """``layers`` with each image's histogram matched to ``background`` (``--harmonise``)."""
-    return [replace(layer, image=match_histograms(layer.image, background, channel_axis=-1).astype(np.uint8))
-            for layer in layers]
+def compose_candidates(background: np.ndarray, cands: list[Candidate], config: ComposeConfig,
+                       camera: Camera | None = None, at_most: int | None = None,
+                       front_range: np.ndarray | None = None) -> Composite:
+    """Paste ``cands`` (in their order of preference; whole ones, ``--placement traffic``) onto ``background``.
+
+    :func:`accepted` by the IoU and BEV gates (the first ``at_most`` of them when given),
+    then :func:`composed`. The inputs are not changed.
+    """
+    picks, n_iou, n_bev = accepted(cands, config.t_iou)
+    if at_most is not None:
+        picks = picks[:at_most]
+    return composed(background, picks, config, camera, front_range, (n_iou, n_bev, 0, 0))
 
 
 def compose_layers(background: np.ndarray, layers: list[SourceLayer], config: ComposeConfig,
                    rng: np.random.Generator | None = None, camera: Camera | None = None) -> Composite:
     """Paste the accepted instances of ``layers`` onto ``background`` (H, W, 3) uint8 (``--placement source``).
 
-    :func:`candidates` (shuffled by ``rng`` when given), then :func:`compose_candidates`.
+    :func:`candidates` (shuffled by ``rng`` when given) -> :func:`accepted` by the IoU and
+    BEV gates (then only whole instances, with ``config.whole_instances``) -> :func:`composed`.
     The inputs are not changed.
     """
     h, w = background.shape[:2]
-    if config.harmonise:
-        layers = harmonised(layers, background)
-    return compose_candidates(background, candidates(layers, h, w, config.feather_px + 1, rng), config, camera)
+    cands = candidates(layers, h, w, config.feather_px + 1, config, rng)
+    picks, n_iou, n_bev = accepted(cands, config.t_iou)
+    n_cut = n_hole = 0
+    if config.whole_instances:
+        keep, n_cut, n_hole = whole_picks([(c.layer, c.index) for c in picks], [layer.occluders for layer in layers],
+                                          [layer.cut for layer in layers])
+        picks = [picks[p] for p in keep]
+    return composed(background, picks, config, camera, None, (n_iou, n_bev, n_cut, n_hole))

@@ -32,8 +32,9 @@ from sgv3d_data.pipeline.compose import (
     SourceLayer,
     compose_candidates,
     compose_layers,
-    harmonised,
+    lit,
 )
+from sgv3d_data.pipeline.lighting import layer_gain, source_colours
 from sgv3d_data.pipeline.masks import object_depths
 from sgv3d_data.pipeline.placement import InstancePool, Placement, plan_placements
 from sgv3d_data.pipeline.relocate import relocate, step_error_px, turned_boxes
@@ -83,10 +84,11 @@ class ComposePlan:
 
 
 def plan_items(sources: list[RowLocation], backgrounds: BackgroundRows, config: ComposeConfig,
-               source_objects: Mapping[str, tuple[Objects, str]] | None = None) -> ComposePlan:
+               source_objects: Mapping[str, tuple] | None = None) -> ComposePlan:
     """The work items, each image with its camera's usable sources (see the module docstring).
 
-    ``source_objects``: ``{sample_id: (objects, source camera)}`` of the rectified rows,
+    ``source_objects``: ``{sample_id: (objects, source camera, objects not whole (N,) bool or
+    None)}`` of the rectified rows,
     needed by ``--placement traffic`` (each image then also carries its camera's
     :class:`InstancePool`).
     """
@@ -130,28 +132,29 @@ def plan_items(sources: list[RowLocation], backgrounds: BackgroundRows, config: 
     return ComposePlan(items, without_objects)
 
 
-def layer_of(sample: Sample) -> SourceLayer:
-    """The :class:`SourceLayer` of a rectified row (decoded)."""
+def layer_of(sample: Sample, gain: np.ndarray | None = None) -> SourceLayer:
+    """The :class:`SourceLayer` of a rectified row (decoded), its colours to be scaled by ``gain`` (3,)."""
     instance = decoded_instance_mask(sample)
     if instance is None:
         raise DataError("source has no instance masks; run `ssdg segment` before rectify/compose")
+    cut = sample.provenance.get("cut")
     return SourceLayer(decoded_image(sample), decoded_valid_mask(sample), instance, sample.objects,
-                       object_depths(sample.camera, sample.objects.boxes))
+                       object_depths(sample.camera, sample.objects.boxes), sample.provenance.get("occluders"),
+                       None if cut is None else np.asarray(cut, bool), gain)
 
 
-def checked_layer(sample: Sample, config: ComposeConfig) -> SourceLayer:
-    """:func:`layer_of` a rectified row, or :class:`Rejected` naming it when it cannot be used."""
-    if config.harmonise and sample.provenance.get("content") == "instances":
-        raise Rejected(sample.sample_id, "--harmonise matches whole images, but this rectified row holds only its "
-                                         "objects; rectify with --content full")
+def checked_layer(sample: Sample, background: Sample, config: ComposeConfig, source_rgb: dict) -> SourceLayer:
+    """:func:`layer_of` a rectified row with its gain to ``background``'s light (``--light match``),
+    or :class:`Rejected` naming it when it cannot be used."""
+    gain = layer_gain(background, sample, source_rgb) if config.light == "match" else None
     try:
-        return layer_of(sample)
+        return layer_of(sample, gain)
     except DataError as err:
         raise Rejected(sample.sample_id, str(err)) from None
 
 
 def relocated_candidates(placements: list[Placement], pool: InstancePool, layers: list[SourceLayer],
-                         camera) -> list[Candidate]:
+                         camera, config: ComposeConfig) -> list[Candidate]:
     """The :class:`Candidate` of each planned slot whose turned instance lies in the image.
 
     ``layers[i]`` is the layer of ``placements[i]``'s row; candidate ``layer`` = its pool row.
@@ -168,8 +171,8 @@ def relocated_candidates(placements: list[Placement], pool: InstancePool, layers
                  moved.rows.start + rows[-1]]
         objects = layer.objects.select([k]).replace(boxes=moved.box[None], box2d=np.array([box2d], np.float64),
                                                     truncated=np.zeros(1))
-        out.append(Candidate(int(pool.row[p.pool_index]), k, moved.rows, moved.cols, moved.mask, moved.pixels,
-                             objects, float(layer.depths[k])))
+        out.append(Candidate(int(pool.row[p.pool_index]), k, moved.rows, moved.cols, moved.mask,
+                             lit(moved.pixels, layer, config), objects, float(layer.depths[k])))
     return out
 
 
@@ -194,25 +197,35 @@ def composed_row(background: Sample, comp: Composite, sources: list[str], config
             "t_iou": config.t_iou,
             "sources_per_image": config.sources_per_image,
             "feather_px": config.feather_px,
-            "harmonise": config.harmonise,
+            "light": config.light,
             "rejected_iou": comp.rejected_iou,
             "rejected_bev": comp.rejected_bev,
+            "whole_instances": config.whole_instances,
+            "skipped_cut": comp.skipped_cut,
+            "skipped_hole": comp.skipped_hole,
             **extra,
         },
     )
 
 
+def light_gains(layers: list[SourceLayer]) -> list:
+    """Each layer's light gain (3,) rounded for the provenance, None where there is none."""
+    return [None if layer.gain is None else [round(float(v), 4) for v in layer.gain] for layer in layers]
+
+
 def compose_image(background: Sample, sources: list[Sample], config: ComposeConfig, rng, index: int,
-                  background_image: np.ndarray | None = None) -> Sample:
+                  background_image: np.ndarray | None = None, source_rgb: dict | None = None) -> Sample:
     """The ``kind=composed`` row made of ``sources`` pasted onto ``background`` (``--placement source``).
 
-    ``background_image`` is ``background`` decoded, when the caller already has it.
+    ``background_image`` is ``background`` decoded, when the caller already has it;
+    ``source_rgb`` the mean instance colour per source camera (``lighting.source_colours``).
     """
-    layers = [checked_layer(s, config) for s in sources]
+    layers = [checked_layer(s, background, config, source_rgb or {}) for s in sources]
     if background_image is None:
         background_image = decoded_image(background)
     comp = compose_layers(background_image, layers, config, rng, background.camera)
-    return composed_row(background, comp, [s.sample_id for s in sources], config, index, {})
+    return composed_row(background, comp, [s.sample_id for s in sources], config, index,
+                        {"light_gains": light_gains(layers)})
 
 
 def compose_on_traffic(background: Sample, tmap: TrafficMap, pool: InstancePool, layer: Callable[[int], SourceLayer],
@@ -220,9 +233,8 @@ def compose_on_traffic(background: Sample, tmap: TrafficMap, pool: InstancePool,
                        background_image: np.ndarray | None = None) -> Sample:
     """The ``kind=composed`` row of ``--placement traffic``: pool instances turned onto ``tmap``'s spots.
 
-    ``layer(i)`` gives the decoded layer of pool row i, ``sample_ids[i]`` its id.
-    Harmonising, when asked, matches each used row's image to the background. The
-    provenance's ``relocation`` holds, per object, its turn (deg), range step (scale) and
+    ``layer(i)`` gives the decoded layer of pool row i (with its light gain), ``sample_ids[i]``
+    its id. The provenance's ``relocation`` holds, per object, its turn (deg), range step (scale) and
     the label-corner error that step leaves (px; the turn leaves none).
     """
     if background_image is None:
@@ -230,10 +242,8 @@ def compose_on_traffic(background: Sample, tmap: TrafficMap, pool: InstancePool,
     placements, wanted = plan_placements(tmap, pool, config.density, rng, background.camera, config.t_iou)
     used = sorted({int(pool.row[p.pool_index]) for p in placements})
     layers = {i: layer(i) for i in used}
-    if config.harmonise:
-        layers = dict(zip(used, harmonised([layers[i] for i in used], background_image)))
     cands = relocated_candidates(placements, pool, [layers[int(pool.row[p.pool_index])] for p in placements],
-                                 background.camera)
+                                 background.camera, config)
     comp = compose_candidates(background_image, cands, config, background.camera, at_most=wanted,
                               front_range=tmap.front_range)
     sources = sorted({sample_ids[r] for r, _ in comp.placed})
@@ -246,7 +256,7 @@ def compose_on_traffic(background: Sample, tmap: TrafficMap, pool: InstancePool,
                       round(step_error_px(background.camera, turned, p.scale), 4)])
     return composed_row(background, comp, sources, config, index,
                         {"density": config.density, "objects_wanted": wanted, "slots": len(placements),
-                         "relocation": moves})
+                         "relocation": moves, "light_gains": light_gains([layers[r] for r, _ in comp.placed])})
 
 
 @dataclass(frozen=True)
@@ -256,12 +266,14 @@ class ComposeWork:
     Attributes:
         backgrounds: the cameras' background rows.
         config: the composition settings.
+        source_rgb: mean instance colour (3,) per source camera (``lighting.source_colours``).
         decoded, maps, layers: memos of decoded backgrounds, their traffic maps and decoded source
             layers, per process (not configuration).
     """
 
     backgrounds: BackgroundRows
     config: ComposeConfig
+    source_rgb: dict = field(default_factory=dict)
     decoded: Memo = field(default_factory=lambda: Memo(capacity=4), compare=False, repr=False)
     maps: Memo = field(default_factory=lambda: Memo(capacity=4), compare=False, repr=False)
     layers: Memo = field(default_factory=lambda: Memo(capacity=48), compare=False, repr=False)
@@ -279,16 +291,26 @@ class ComposeWork:
             except DataError as err:
                 raise Rejected(background.sample_id, str(err)) from None
             def layer(i: int) -> SourceLayer:
-                return self.layers.get(pool[i].sample_id, lambda: checked_layer(read_row(pool[i]), self.config))
+                return self.layers.get(pool[i].sample_id, lambda: checked_layer(read_row(pool[i]), background,
+                                                                                 self.config, self.source_rgb))
 
             return [compose_on_traffic(background, tmap, item.instances, layer, [loc.sample_id for loc in pool],
                                        self.config, ctx.rng, item.index, image)]
         picked = ctx.rng.choice(len(pool), size=min(self.config.sources_per_image, len(pool)), replace=False)
         sources = [read_row(pool[i]) for i in sorted(picked)]
-        return [compose_image(background, sources, self.config, ctx.rng, item.index, image)]
+        return [compose_image(background, sources, self.config, ctx.rng, item.index, image, self.source_rgb)]
 
     def describe(self, item: ComposeItem) -> str:
         return item.where or f"{item.camera_id} image {item.index}"
+
+
+def unwhole(sample: Sample) -> np.ndarray:
+    """(N,) bool objects of a rectified row that are not whole when moved alone: cut by a source border
+    inside the image, or with a source occluder (``rectify`` provenance ``cut``, ``occluders``)."""
+    n = len(sample.objects)
+    cut = np.asarray(sample.provenance.get("cut") or [False] * n, bool)
+    occluders = sample.provenance.get("occluders") or [[] for _ in range(n)]
+    return cut | np.array([bool(o) for o in occluders], bool).reshape(n)
 
 
 def compose_shards(rectified, backgrounds_path, out, config: ComposeConfig,
@@ -297,15 +319,16 @@ def compose_shards(rectified, backgrounds_path, out, config: ComposeConfig,
     backgrounds = BackgroundRows.open(backgrounds_path)
     source_objects = None
     if config.placement == "traffic":
-        source_objects = {s.sample_id: (s.objects, s.provenance.get("source_camera", s.camera_id))
+        source_objects = {s.sample_id: (s.objects, s.provenance.get("source_camera", s.camera_id),
+                                        unwhole(s) if config.whole_instances else None)
                           for s in ShardSet(rectified).iter_samples(columns=METADATA_COLUMNS)}
     plan = plan_items(row_index(ShardSet(rectified)), backgrounds, config, source_objects)
-    work = ComposeWork(backgrounds, config)
+    work = ComposeWork(backgrounds, config, source_colours(rectified) if config.light == "match" else {})
     arguments = {"rectified": str(rectified), "backgrounds": str(backgrounds_path), "t_iou": config.t_iou,
                  "sources_per_image": config.sources_per_image,
                  "images_per_background": config.images_per_background, "feather_px": config.feather_px,
-                 "harmonise": config.harmonise, "image_format": config.image_format,
-                 "placement": config.placement, "density": config.density}
+                 "light": config.light, "image_format": config.image_format,
+                 "whole_instances": config.whole_instances, "placement": config.placement, "density": config.density}
     result = run_shard_job(out, plan.items, work, options=options, command=COMMAND, arguments=arguments,
                            describe=work.describe)
     return result, plan

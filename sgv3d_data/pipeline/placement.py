@@ -92,14 +92,18 @@ class InstancePool:
     cameras: tuple[str, ...]
 
     @staticmethod
-    def of(rows: list[tuple[Objects, str]]) -> "InstancePool":
-        """The pool of rows given as ``(objects, source camera id)``, in pool order."""
-        cameras = tuple(sorted({cam for _, cam in rows}))
+    def of(rows: list[tuple]) -> "InstancePool":
+        """The pool of rows given as ``(objects, source camera id, left_out)``, in pool order.
+
+        ``left_out``: (N,) bool objects not to use (not whole when moved alone), or None.
+        """
+        cameras = tuple(sorted({row[1] for row in rows}))
         row, index, group, source, boxes = [], [], [], [], []
-        for r, (objects, cam) in enumerate(rows):
+        for r, (objects, cam, left_out) in enumerate(rows):
             b = np.asarray(objects.boxes, dtype=np.float64).reshape(-1, 7)
             g = group_index(objects.category)
-            k = np.flatnonzero((g >= 0) & (np.asarray(objects.truncated) <= 0.0) & np.isfinite(b).all(axis=1))
+            usable = (g >= 0) & (np.asarray(objects.truncated) <= 0.0) & np.isfinite(b).all(axis=1)
+            k = np.flatnonzero(usable & (True if left_out is None else ~np.asarray(left_out, bool)))
             row += [r] * len(k)
             index += k.tolist()
             group += g[k].tolist()

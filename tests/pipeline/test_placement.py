@@ -159,7 +159,7 @@ def test_compose_without_traffic_map_is_rejected(tmp_path):
     write_shard_set(tmp_path / "bg", [toy_sample("background@cam0", CAM, [], [], kind="background")])
     backgrounds = BackgroundRows.open(tmp_path / "bg")
     loc = RowLocation("f", 0, 0, "s", "cam0", "rectified", CAM.width, CAM.height, 6.0, True, 1)
-    plan = plan_items([loc], backgrounds, ComposeConfig(), {"s": (Objects(), "cam1")})
+    plan = plan_items([loc], backgrounds, ComposeConfig(), {"s": (Objects(), "cam1", None)})
     assert len(plan.items) == 1 and "no traffic map" in plan.items[0].problem
     assert "--placement source" in plan.items[0].problem
 
