@@ -82,6 +82,6 @@ def test_compose_summary_counts_the_skipped_instances(tmp_path):
     rect = write_shard_set(tmp_path / "rect", rows)
     bg = write_shard_set(tmp_path / "bg", [toy_sample("background@cam0", CAM, [], [], kind="background")])
     res = CliRunner().invoke(ssdg, ["compose", str(rect), str(bg), str(tmp_path / "out"), "--images-per-background",
-                                    "2", "--quiet", "--json"])
+                                    "2", "--placement", "source", "--quiet", "--json"])
     summary = json.loads(res.output)
     assert res.exit_code == 0 and summary["skipped_hole"] > 0 and summary["skipped_cut"] == 0
