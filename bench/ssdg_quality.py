@@ -416,9 +416,10 @@ def placement_report(root: Path, images_dir: Path | None) -> dict:
     tmap = load_traffic_map(traffic_map_path(p["BGU"], "scene2"))
     results["traffic_map"] = {"per_frame": dict(zip(GROUPS, tmap.per_frame.round(3).tolist())), **tmap.provenance}
     print(f"[placement] {results['world']}; truth: every frame of scene2 ({len(real)} frames)")
-    for placement in ("source", "traffic"):
+    for placement in ("source", "traffic", "traffic-incomplete"):
         out = root / f"p-composed-{placement}"
-        ssdg_run("compose", p["R"], p["BGU"], out, "--t-iou", "0.25", "--placement", placement)
+        flags = ["--allow-incomplete"] if placement.endswith("incomplete") else []
+        ssdg_run("compose", p["R"], p["BGU"], out, "--t-iou", "0.25", "--placement", placement.split("-")[0], *flags)
         rows = [(r.objects.boxes, list(r.objects.category), decode_instance_mask(r.instance_mask), r.camera,
                  list(r.objects.origin)) for r in ShardSet(out)]
         figures = placement_rows(rows)
@@ -426,7 +427,7 @@ def placement_report(root: Path, images_dir: Path | None) -> dict:
         figures["invariants"] = dict(zip(("bev_overlaps", "iou_over_0.25", "pixels_beyond_hull_dilated_1",
                                           "pixels_beyond_polygon"), counts.tolist()))
         figures["share_per_source_camera"] = source_share(figures.pop("origins"), camera_of)
-        if placement == "traffic":
+        if placement.startswith("traffic"):
             moves = np.array([m for r in ShardSet(out) for m in r.provenance["relocation"]]).reshape(-1, 3)
             figures["relocation"] = {"turn_deg_abs_median": float(np.median(np.abs(moves[:, 0]))),
                                      "range_step_abs_median": float(np.median(np.abs(moves[:, 1] - 1))),
@@ -437,33 +438,36 @@ def placement_report(root: Path, images_dir: Path | None) -> dict:
         if images_dir is not None and placement == "traffic":
             write_composed_picture(images_dir / "ssdg_placement.png", root / "p-composed-source", out)
     results["relocation"] = relocation_error(cfg.width, cfg.height)
-    header = f"  {'figure':46s} {'real frames':>12s} {'source':>10s} {'traffic':>10s}"
+    header = f"  {'figure':46s} {'real frames':>12s} {'source':>10s} {'traffic':>10s} {'incomplete':>10s}"
     print(header)
     for key, label in (("on_traffic_area", "on the true traffic area of their group"),
                        ("vehicles_with_traffic_20deg", "vehicles within 20 deg of the traffic"),
                        ("inside_bev_grid", "inside the BEV grid"),
                        ("over_nearer_scenery", "over half their pixels over nearer scenery")):
         print(f"  {label:46s} {100 * results['real'][key]:11.1f}% {100 * results['source'][key]:9.1f}% "
-              f"{100 * results['traffic'][key]:9.1f}%")
+              f"{100 * results['traffic'][key]:9.1f}% {100 * results['traffic-incomplete'][key]:9.1f}%")
     print(f"  {'objects per image':46s} {results['real']['objects_per_image']:12.1f} "
-          f"{results['source']['objects_per_image']:10.1f} {results['traffic']['objects_per_image']:10.1f}")
+          f"{results['source']['objects_per_image']:10.1f} {results['traffic']['objects_per_image']:10.1f} "
+          f"{results['traffic-incomplete']['objects_per_image']:10.1f}")
     for name in GROUPS:
         print(f"  {'class mix: ' + name:46s} {100 * results['real']['class_mix'][name]:11.1f}% "
-              f"{100 * results['source']['class_mix'][name]:9.1f}% {100 * results['traffic']['class_mix'][name]:9.1f}%")
-    for placement in ("source", "traffic"):
+              f"{100 * results['source']['class_mix'][name]:9.1f}% {100 * results['traffic']['class_mix'][name]:9.1f}% "
+              f"{100 * results['traffic-incomplete']['class_mix'][name]:9.1f}%")
+    for placement in ("source", "traffic", "traffic-incomplete"):
         print(f"  invariants, {placement:7s}: {results[placement]['invariants']}")
-    for placement in ("source", "traffic"):
+    for placement in ("source", "traffic", "traffic-incomplete"):
         share = ", ".join(f"{c} {100 * v:.1f} %" for c, v in results[placement]["share_per_source_camera"].items())
-        print(f"  share per source camera, {placement:7s}: {share}")
+        print(f"  share per source camera, {placement:18s}: {share}")
     r = results["relocation"]
     print(f"  turned objects vs a true render of the turned world: label corner error median {r['median_px']:.3f} px, "
           f"p90 {r['p90_px']:.3f} px, max {r['max_px']:.3f} px, mask IoU {r['mask_iou_mean']:.3f} over {r['objects']} "
           f"objects")
-    m = results["traffic"]["relocation"]
-    print(f"  pasted objects (traffic): turn |theta| median {m['turn_deg_abs_median']:.1f} deg, range step median "
-          f"{100 * m['range_step_abs_median']:.1f} %, its label corner error median "
-          f"{m['step_error_px_median']:.3f} px, "
-          f"p90 {m['step_error_px_p90']:.3f} px, max {m['step_error_px_max']:.3f} px")
+    for placement in ("traffic", "traffic-incomplete"):
+        m = results[placement]["relocation"]
+        print(f"  pasted objects ({placement}): turn |theta| median {m['turn_deg_abs_median']:.1f} deg, range step "
+              f"median {100 * m['range_step_abs_median']:.1f} %, its label corner error median "
+              f"{m['step_error_px_median']:.3f} px, p90 {m['step_error_px_p90']:.3f} px, max "
+              f"{m['step_error_px_max']:.3f} px")
     print(f"  traffic map: {results['traffic_map']['blobs']} blobs in {results['traffic_map']['frames']} frames, "
           f"road users per frame {results['traffic_map']['per_frame']}, {results['traffic_map']['front_pixels']} "
           f"scenery-in-front pixels")
