@@ -8,6 +8,8 @@ from sgv3d_cli.registry import add_commands
 
 SSDG_COMMANDS = (
     "sgv3d_cli.ssdg_import",
+    "sgv3d_cli.ssdg_import_video",
+    "sgv3d_cli.ssdg_calibrate",
     "sgv3d_cli.ssdg_inspect",
     "sgv3d_cli.ssdg_preview",
     "sgv3d_cli.ssdg_export_kitti",

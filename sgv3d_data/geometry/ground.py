@@ -178,3 +178,19 @@ def fit_plane_robust(points, *, inlier_m: float = 0.15, iterations: int = 200, s
         normal = -normal
     plane = np.concatenate([normal, [-normal @ centre]])
     return plane, np.abs(pts @ normal + plane[3]) < inlier_m
+
+
+def camera_pitch_roll_deg(plane_in_cam) -> tuple[float, float]:
+    """``(pitch, roll)`` in degrees of a camera over the plane ``(a, b, c, d)`` (upward normal in C).
+
+    Pitch is the downward tilt of the optical axis, ``asin(-c)``; roll the rotation about
+    it, ``atan2(-a, -b)``.
+    Inverse of :func:`sgv3d_data.synth.scene.ground_normal_in_cam`.
+
+    >>> p, r = np.deg2rad(12.0), np.deg2rad(-1.5)
+    >>> n = [-np.sin(r) * np.cos(p), -np.cos(r) * np.cos(p), -np.sin(p)]
+    >>> [round(v, 6) for v in camera_pitch_roll_deg([*n, 6.0])]
+    [12.0, -1.5]
+    """
+    a, b, c, _ = normalise_plane(plane_in_cam)
+    return float(np.rad2deg(np.arcsin(-c))), float(np.rad2deg(np.arctan2(-a, -b)))

@@ -159,15 +159,20 @@ def _dirs(root: Path) -> dict[str, Path]:
     return dirs
 
 
-def _render_scene(root: Path, config: SynthConfig, i: int, on_frame=None) -> dict:
-    """Render and write scene ``i``'s frames and background under ``root``; returns its records."""
-    dirs = _dirs(root)
+def world_scene(config: SynthConfig, i: int) -> Scene:
+    """Scene ``i`` of the world ``config`` (held-out cameras on a source camera's pole height)."""
     domain = config.domain(i)
     sources = config.scenes - config.heldout_scenes
     mount = (source_mount_height(config.seed, (i - sources) % sources, config.width, config.height)
              if domain == "target" and sources > 0 else None)
-    scene = make_scene(i, domain=domain, seed=config.seed, width=config.width, height=config.height,
-                       frames=config.frames, traffic=config.traffic, mount_height_m=mount)
+    return make_scene(i, domain=domain, seed=config.seed, width=config.width, height=config.height,
+                      frames=config.frames, traffic=config.traffic, mount_height_m=mount)
+
+
+def _render_scene(root: Path, config: SynthConfig, i: int, on_frame=None) -> dict:
+    """Render and write scene ``i``'s frames and background under ``root``; returns its records."""
+    dirs = _dirs(root)
+    scene = world_scene(config, i)
     renderer = SceneRenderer(scene)
     _write_png(dirs["background"] / f"{scene.name}.png", renderer.background.image(scene.look))
     ids, objects, categories = [], {}, Counter()

@@ -85,7 +85,7 @@ def _clip_to_near_plane(a: np.ndarray, b: np.ndarray):
     return a, b
 
 
-def _draw_segment(image, camera: Camera, a, b, color, thickness: int) -> np.ndarray | None:
+def draw_segment(image, camera: Camera, a, b, color, thickness: int) -> np.ndarray | None:
     """Draw the camera-frame segment a-b; return its clipped endpoints (2, 2) in pixels, or None."""
     cut = _clip_to_near_plane(a, b)
     if cut is None:
@@ -118,9 +118,9 @@ def draw_boxes_3d(image_rgb, camera: Camera, boxes, categories, scores=None, thi
     corners = camera.ground_to_cam(box_corners(boxes))  # (N, 8, 3) in C
     for i in np.argsort(-corners[..., 2].mean(axis=1)):
         color = category_color(categories[i])
-        drawn = [_draw_segment(out, camera, corners[i, a], corners[i, b], color, thickness) for a, b in BOX_EDGES]
+        drawn = [draw_segment(out, camera, corners[i, a], corners[i, b], color, thickness) for a, b in BOX_EDGES]
         for a, b in _FRONT_CROSS:
-            _draw_segment(out, camera, corners[i, a], corners[i, b], color, max(1, thickness // 2))
+            draw_segment(out, camera, corners[i, a], corners[i, b], color, max(1, thickness // 2))
         points = [seg for seg in drawn if seg is not None]
         if scores is not None and points:
             pts = np.concatenate(points)  # (2M, 2)
