@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install test demo bench bench-generalization bench-ablations clean
+.PHONY: install test demo example-own-camera bench bench-generalization bench-ablations clean
 
 install: $(STAMP)
 
@@ -20,6 +20,9 @@ test: install
 
 demo: install
 	$(BIN)/python -m sgv3d_cli.demo
+
+example-own-camera: install  # examples/own_camera.md's commands on a tiny world (about a minute)
+	OMP_NUM_THREADS=1 $(BIN)/python -m pytest -q -p no:cacheprovider tests/cli/test_own_camera_example.py
 
 bench: install
 	$(BIN)/python bench/run_all.py

@@ -239,15 +239,18 @@ def train_step(sources: list, run: Path, config: DetectorConfig, device: str | N
     return call
 
 
-def evaluate_model(steps: Steps, run: Path, val: Path, out_dir: Path, device: str | None) -> dict:
-    """Predict ``val`` with ``run``'s checkpoint and score it; returns ``{class: AP3D}``."""
+def evaluate_model(steps: Steps, run: Path, val: Path | None, out_dir: Path, device: str | None) -> dict:
+    """Predict ``val`` with ``run``'s checkpoint and score it; returns ``{class: AP3D}`` ({} without ``val``:
+    a user's own camera has no labels to score on)."""
+    if val is None:
+        return {}
     pred, eval_json = out_dir / "val-predictions", out_dir / "eval.json"
     steps.run("predict val", pred, lambda _: predict_kitti(checkpoint_of(run), val, pred, device))
     steps.run("eval", eval_json, lambda _: evaluate_to_file(val, pred, eval_json))
     return read_ap(eval_json)
 
 
-def self_train(labeled: Path, unlabeled: Path, val: Path, out: Path, config: SelfTrainConfig,
+def self_train(labeled: Path, unlabeled: Path, val: Path | None, out: Path, config: SelfTrainConfig,
                quiet: bool = False) -> list[dict]:
     """Run (or resume) the loop; returns one ``{"round", "model", class: AP3D...}`` per round.
 

@@ -38,7 +38,8 @@ _shards = click.Path(exists=True, file_okay=False, path_type=Path)
 @click.command("selftrain")
 @click.option("--labeled", required=True, type=_shards, help="Labelled shard set of the known cameras.")
 @click.option("--unlabeled", required=True, type=_shards, help="Unlabelled shard set of the new camera(s).")
-@click.option("--val", required=True, type=_shards, help="Labelled shard set of the new camera(s) to evaluate on.")
+@click.option("--val", default=None, type=_shards,
+              help="Labelled shard set of the new camera(s) to evaluate on [default: none, no AP is computed].")
 @click.option("--out", required=True, type=click.Path(file_okay=False, path_type=Path),
               help="Folder of every step's output (rerunning with the same --out resumes).")
 @click.option("--rounds", type=click.IntRange(min=0), default=5, show_default=True,
@@ -79,7 +80,7 @@ def command(labeled, unlabeled, val, out, rounds, preset, no_bsm, fg_threshold, 
     detections above --background-t-conf), pastes the
     labelled and pseudo-labelled instances into them (rectified, IoU-gated) and trains
     a student on labelled + composed data, which becomes the next teacher. Every
-    model is scored on VAL. Rerunning with the same --out resumes; --overwrite starts over.
+    model is scored on VAL (when given). Rerunning with the same --out resumes; --overwrite starts over.
     """
     try:
         config = selftrain_config(rounds=rounds, preset=preset or DEFAULT_PRESET, epochs=epochs,

@@ -140,7 +140,7 @@ def check_points(points: ControlPoints, width: int, height: int) -> None:
         if not (-0.5 <= uv[0] <= width - 0.5 and -0.5 <= uv[1] <= height - 0.5):
             raise CalibrationInputError(
                 f"{name}: pixel ({uv[0]:g}, {uv[1]:g}) is off the {width}x{height} image")
-    for coords, where, unit in ((points.xy, "road", 1e-3), (points.uv, "image", 0.5)):
+    for coords, where, unit in ((points.xy, "road", 1e-3), (points.uv, "image", 1e-3)):
         for i in range(len(points)):
             for j in range(i):
                 if np.linalg.norm(coords[i] - coords[j]) < unit:
