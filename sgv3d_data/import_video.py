@@ -9,6 +9,7 @@ time in the video (``frame_index``, ``time_s``). Sample ids are
 """
 from __future__ import annotations
 
+import hashlib
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -97,7 +98,7 @@ def import_video(video: Path, out: Path, config: ImportVideoConfig, options: Job
                       width=camera.width, height=camera.height, K=camera.K, cam_from_ground=camera.cam_from_ground)
     frames = sample_times(source, config.every_s, config.max_frames)
     arguments = {"video": str(video.resolve()), **asdict(config), "calib": str(Path(config.calib).resolve()),
-                 "K": camera.K.tolist(), "cam_from_ground": camera.cam_from_ground.tolist(),
+                 "calib_sha256": hashlib.sha256(Path(config.calib).read_bytes()).hexdigest(),
                  "frames": source.count, "fps": source.fps}
     work = ReadFrame(source, template, config)
     return run_shard_job(out, frames, work, options=options, command=COMMAND, arguments=arguments,
