@@ -16,17 +16,19 @@ the project's ground frame G::
 Method (chosen by measurement, ``bench/calibrate_accuracy.py``):
 
 * focal known (``K`` given, or ``fx, fy`` with the principal point at the image centre):
-  ``cv2.solvePnPGeneric`` with IPPE (both solutions of the planar pose), the one with the
-  lower reprojection error kept, then ``cv2.solvePnPRefineLM``.
+  ``cv2.solvePnPGeneric`` with IPPE (both solutions of the planar pose), each refined by
+  ``cv2.solvePnPRefineLM``; of those with the camera above the road, the one with the
+  lower reprojection error.
 * focal unknown (square pixels, principal point at the image centre unless given): the
   pose above for each focal length of a scan, the best one refined by golden-section
   search on the reprojection error: the least-squares fit of focal and pose together.
   (``cv2.calibrateCamera`` with these assumptions minimises the same error by LM; from
   its own start it ends in worse minima with few points, measured in the bench.)
 
-Worked example: a camera 6 m up, pitched 12 deg down, fx = fy = 1000 px, 1920x1080;
-its road point 20 m ahead lies at pixel (960, 790); six such points without noise give
-the height back to the millimetre (see ``tests/calibration/test_fit.py``).
+Worked example (``tests/calibration/test_fit.py``): a camera 6 m up, pitched 12 deg down,
+rolled 1.5 deg, fx = fy = 1000 px, 1920x1080, sees six road points; given in a user frame
+turned 30 deg and shifted by (100, -40) m, without noise, they give back the height,
+pitch and roll to 1e-5 and ``ground_from_user`` as that turn and shift, inverted.
 """
 from __future__ import annotations
 
@@ -51,6 +53,10 @@ FOCAL_SEARCH = np.geomspace(0.25, 6.0, 64)
 GOLDEN_STEPS = 30
 #: Points closer than this fraction of their spread to one line count as collinear.
 COLLINEAR_TOLERANCE = 1e-3
+
+
+LEFT_HANDED = ("the fit puts the camera below the road: the (x, y) axes of the points are left-handed (y clockwise "
+               "from x seen from above); negate y (or swap x and y) and run again")
 
 
 class CalibrationInputError(DataError):
@@ -159,6 +165,23 @@ def check_points(points: ControlPoints, width: int, height: int) -> None:
                     "no three may be collinear")
 
 
+def is_left_handed(points: ControlPoints) -> bool:
+    """True when the points' road frame is left-handed as seen by a camera above the road.
+
+    Looking down at the road, image (u, -v) is a right-handed view of it (v points down),
+    so the road-to-image homography of a right-handed road frame reverses orientation:
+    its Jacobian at the points' centroid has a negative determinant (the sign is the same
+    at every point in front of the camera).
+    """
+    H, _ = cv2.findHomography(points.xy, points.uv, 0)
+    if H is None:
+        raise CalibrationInputError("no homography fits the points (degenerate layout)")
+    x, y = points.xy.mean(axis=0)
+    p = H @ [x, y, 1.0]
+    jacobian = (H[:2, :2] * p[2] - np.outer(p[:2], H[2, :2])) / p[2] ** 2  # d(u, v) / d(x, y)
+    return bool(np.linalg.det(jacobian) > 0)
+
+
 def _line_spread(xy: np.ndarray) -> float:
     """Smallest over largest singular value of the centred points: 0 for points on one line."""
     s = np.linalg.svd(xy - xy.mean(axis=0), compute_uv=False)
@@ -202,9 +225,7 @@ def _pose_known_k(points: ControlPoints, K: np.ndarray) -> tuple[np.ndarray, np.
     poses = [cv2.solvePnPRefineLM(obj, img, K, None, r.copy(), t.copy()) for r, t in zip(rvecs, tvecs)]
     above = [pose for pose in poses if _camera_above_road(*pose)]
     if not above:
-        raise CalibrationInputError(
-            "the fit puts the camera below the road: the (x, y) axes of the points are left-handed (y clockwise "
-            "from x seen from above); negate y (or swap x and y) and run again")
+        raise CalibrationInputError(LEFT_HANDED)
     return min(above, key=lambda pose: _reprojection_rms(points, K, *pose))
 
 
@@ -232,7 +253,7 @@ def _fit_focal(points: ControlPoints, width: int, height: int, principal_point) 
     scores = [_profile_rms(points, width, height, pp, f)[0] for f in grid]
     best = int(np.argmin(scores))
     if not np.isfinite(scores[best]):
-        raise CalibrationInputError("no focal length puts the camera above the road for these points; pass --focal")
+        raise CalibrationInputError(LEFT_HANDED)  # IPPE always gives poses: none above the road
     lo, hi = np.log(grid[max(best - 1, 0)]), np.log(grid[min(best + 1, len(grid) - 1)])
     ratio = (np.sqrt(5.0) - 1.0) / 2.0
     a, b = hi - ratio * (hi - lo), lo + ratio * (hi - lo)
@@ -259,10 +280,12 @@ def calibrate(points: ControlPoints, width: int, height: int, *, K=None, focal_p
 
     Give ``K`` (3, 3), or ``focal_px = (fx, fy)`` (principal point ``principal_point``,
     default the image centre), or neither (focal fitted, square pixels). Raises
-    CalibrationInputError for unusable points (:func:`check_points`) or a fit that puts
-    the camera under the road (the user's axes left-handed).
+    CalibrationInputError for unusable points (:func:`check_points`) or when every pose
+    puts the camera under the road (the user's axes left-handed).
     """
     check_points(points, width, height)
+    if is_left_handed(points):
+        raise CalibrationInputError(LEFT_HANDED)
     focal_fitted = K is None and focal_px is None
     if K is not None and focal_px is not None:
         raise ValueError("give K or focal_px, not both")
@@ -277,9 +300,7 @@ def calibrate(points: ControlPoints, width: int, height: int, *, K=None, focal_p
     cam_from_user = np.eye(4)
     cam_from_user[:3, :3] = cv2.Rodrigues(rvec)[0]
     cam_from_user[:3, 3] = np.ravel(tvec)
-    plane = plane_in_cam_from_pose(cam_from_user, [0.0, 0.0, 1.0, 0.0])
-    if plane[3] <= 0:  # the LM over the focal length moved the camera under the road
-        raise CalibrationInputError("the fit puts the camera below the road; check the points, or pass --focal")
+    plane = plane_in_cam_from_pose(cam_from_user, [0.0, 0.0, 1.0, 0.0])  # d > 0: the pose is above the road
     cam_from_ground = cam_from_ground_from_plane(plane)
     ground_from_user = np.linalg.inv(cam_from_ground) @ cam_from_user
     projected, _ = cv2.projectPoints(_object_points(points), rvec, tvec, K, None)

@@ -115,7 +115,8 @@ def test_refuses_a_point_off_the_image_naming_it():
     assert refusal(ControlPoints(uv, pts.xy, pts.names)).startswith("point 5: pixel (1923, 500) is off the 1920x1080")
 
 
-def test_refuses_left_handed_axes():
+@pytest.mark.parametrize("given", [{"K": K_TRUE}, {}])
+def test_refuses_left_handed_axes(given):
     pts = points_of(truth_camera(), 6)
     mirrored = ControlPoints(pts.uv, pts.xy * [1.0, -1.0], pts.names)
-    assert "left-handed" in refusal(mirrored, K=K_TRUE)
+    assert "left-handed" in refusal(mirrored, **given)
