@@ -6,7 +6,8 @@ intrinsics, ``--draws`` times: pick that many road points seen in the lower part
 image (up to 60 m away, no three nearly on a line), project them with the true camera, add
 N(0, 1 px) noise to the pixels, express the road points in a user frame turned by a random
 yaw and shifted, fit, and compare camera height, pitch and roll with the truth. Printed:
-the median absolute errors over the draws, per camera and in the worst camera.
+the median absolute errors over the draws, per camera and in the worst camera, then the
+table of docs/own_camera.md (scene1 is the camera with square pixels).
 
 Methods:
   K known        the true K (``--K``)
@@ -94,6 +95,17 @@ def one_draw(camera, method: str, n: int, rng: np.random.Generator):
     return errors_of(camera, calib.denorm, truth)
 
 
+def markdown_table(rows: list[dict], summary: list[dict], square: str = "scene1") -> str:
+    """The docs' table: worst camera per method and point count, and the square-pixel camera."""
+    lines = ["| intrinsics | points | height (m) | pitch (deg) | roll (deg) | square-pixel camera (scene1): height, pitch |",
+             "| --- | ---: | ---: | ---: | ---: | ---: |"]
+    for s in summary:
+        sq = next(r for r in rows if r["camera"] == square and r["method"] == s["method"] and r["points"] == s["points"])
+        lines.append(f"| {s['method']} | {s['points']} | {s['worst_height_m']:.3f} | {s['worst_pitch_deg']:.2f} | "
+                     f"{s['worst_roll_deg']:.2f} | {sq['height_m']:.3f} m, {sq['pitch_deg']:.2f} deg |")
+    return "\n".join(lines)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--draws", type=int, default=200)
@@ -140,6 +152,7 @@ def main(argv=None) -> int:
             summary.append({"method": method, "points": n, "worst_height_m": max(r["height_m"] for r in sel),
                             "worst_pitch_deg": max(r["pitch_deg"] for r in sel),
                             "worst_roll_deg": max(r["roll_deg"] for r in sel)})
+    print("\n" + markdown_table(rows, summary))
     if args.json:
         doc = {"benchmark": "calibrate_accuracy", "command": "bench/calibrate_accuracy.py " + " ".join(argv or sys.argv[1:]),
                "world": {"scenes": world.scenes, "size": args.size, "seed": args.seed}, "noise_px": 1.0,

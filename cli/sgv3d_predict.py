@@ -10,8 +10,7 @@ from sgv3d_cli.options import device_option, guarded, job_options, job_options_f
 from sgv3d_cli.predict_video import VideoPredictConfig, predict_video
 from sgv3d_cli.predictions import FORMATS, PredictConfig, predict_rows
 from sgv3d_data.calibration.file import CalibrationFileError
-from sgv3d_data.shards.schema import MANIFEST_NAME
-from sgv3d_data.video import VideoError
+from sgv3d_data.video import VideoError, is_frame_source
 from sgv3d_det.export.extra import OnnxUnavailable
 from sgv3d_det.export.onnx_detector import OnnxModelError
 from sgv3d_det.train.checkpoint import CheckpointError
@@ -28,11 +27,11 @@ from sgv3d_det.train.checkpoint import CheckpointError
               help="Keep boxes with a score above this [default: the model's, 0.1 for the presets].")
 @click.option("--fine-classes", is_flag=True, help="KITTI types as canonical fine names (car, van, ...).")
 @click.option("--calib", type=click.Path(exists=True, dir_okay=False), default=None,
-              help="Video / frame folder input: the camera's calibration file (`ssdg calibrate`).")
+              help="Video / frame folder input: the camera's calibration file (`ssdg calibrate`) [default: none].")
 @click.option("--every", "every_s", type=click.FloatRange(min=0, min_open=True), default=None, metavar="SECONDS",
               help="Video input: seconds between predicted frames [default: every frame].")
 @click.option("--max-frames", type=click.IntRange(min=1), default=None,
-              help="Video input: at most this many frames, spread over the video.")
+              help="Video input: at most this many frames, spread over the video [default: no limit].")
 @click.option("--fps", "folder_fps", type=click.FloatRange(min=0, min_open=True), default=1.0, show_default=True,
               help="Frame-folder input: its frame rate.")
 @click.option("--video", "video_out", type=click.Path(dir_okay=False), default=None,
@@ -54,7 +53,7 @@ def command(model, shards, out, fmt, viz, score_threshold, fine_classes, calib, 
     one KITTI label file per frame and predictions.mp4, the frames with their 3D boxes
     (class and score) and a bird's-eye-view inset.
     """
-    if not (Path(shards) / MANIFEST_NAME).exists() and not (Path(shards).is_dir() and any(Path(shards).glob("*.parquet"))):
+    if is_frame_source(Path(shards)):
         if calib is None:
             raise click.UsageError(f"{shards} is not a shard set; a video or frame folder needs --calib CALIB.json")
         if fmt != "kitti" or viz:

@@ -32,7 +32,8 @@ def _pair(value: str | None, what: str) -> tuple[float, float] | None:
 @click.option("--principal-point", default=None, metavar="CX,CY",
               help="Principal point in pixels [default: the image centre].")
 @click.option("--K", "k_file", type=click.Path(exists=True, dir_okay=False), default=None,
-              help="File with the full K: nine numbers, or JSON with a 'K' entry (e.g. another calibration file).")
+              help="File with the full K: nine numbers, or JSON with a 'K' entry (e.g. another calibration file) "
+                   "[default: none].")
 @overwrite_option
 @json_option
 @guarded(out="out", inputs=("image", "points"))

@@ -22,6 +22,7 @@ import numpy as np
 
 from sgv3d_data.errors import DataError
 from sgv3d_data.pipeline.background import evenly_sampled
+from sgv3d_data.shards.schema import MANIFEST_NAME
 
 FRAME_SUFFIXES = (".jpg", ".jpeg", ".png")
 #: Frames skipped by decoding rather than by a seek (seeks are slow and inexact for some codecs).
@@ -134,6 +135,15 @@ class _Reader:
 def _open_reader(source: FrameSource) -> _Reader:
     """This process's reader of ``source``, kept open between work items (they come in order)."""
     return _Reader(source)
+
+
+def is_frame_source(path: Path) -> bool:
+    """True for a file (a video or a picture) or a folder holding frame images and no shard-set manifest."""
+    path = Path(path)
+    if path.is_file():
+        return True
+    return path.is_dir() and not (path / MANIFEST_NAME).exists() and any(
+        p.suffix.lower() in FRAME_SUFFIXES for p in path.iterdir())
 
 
 def open_source(path: Path, folder_fps: float = 1.0) -> FrameSource:
