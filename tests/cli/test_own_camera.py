@@ -175,3 +175,26 @@ def test_predict_on_a_video_needs_its_calibration(own, trained_tiny, tmp_path):
     res = run(sgv3d, "predict", trained_tiny.checkpoint, own["dir"] / "camera.mp4", tmp_path / "p")
     assert res.exit_code == 2 and "needs --calib" in res.output
     shutil.rmtree(tmp_path / "p", ignore_errors=True)
+
+
+def test_an_interrupted_prediction_leaves_no_video(own, trained_tiny, tmp_path, monkeypatch):
+    from sgv3d_cli import predict_video as module
+
+    calls = []
+    real = module.predict_image
+
+    def stop_on_the_third(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(module, "predict_image", stop_on_the_third)
+    config = module.VideoPredictConfig(model=str(trained_tiny.checkpoint), calib=str(own["calib"]))
+    with pytest.raises(KeyboardInterrupt):
+        module.predict_video(own["dir"] / "camera.mp4", tmp_path / "pred", config, progress=False)
+    assert not (tmp_path / "pred" / "predictions.mp4").exists()
+    assert not [p for p in (tmp_path / "pred").iterdir() if p.name.startswith(".")]
+    monkeypatch.setattr(module, "predict_image", real)
+    summary = module.predict_video(own["dir"] / "camera.mp4", tmp_path / "pred", config, progress=False)
+    assert summary["items"] == FRAMES and _frames_of(tmp_path / "pred" / "predictions.mp4") == FRAMES
