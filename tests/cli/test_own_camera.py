@@ -71,6 +71,8 @@ def test_calibrate_without_the_focal_prints_the_points(own, tmp_path):
     assert res.exit_code == 0, res.output
     assert "point 8 (line 9):" in res.output and "(fitted)" in res.output
     assert json.loads((tmp_path / "c.json").read_text())["focal_fitted"] is True
+    again = run(ssdg, "calibrate", own["dir"] / "camera.avi", own["dir"] / "points.csv", tmp_path / "c.json")
+    assert again.exit_code == 2 and "exists; pass --overwrite" in again.output
 
 
 @pytest.mark.parametrize("edit, message", [
