@@ -304,8 +304,9 @@ def self_train(labeled: Path, unlabeled: Path, val: Path | None, out: Path, conf
                                                        student, student_config, config.device))
         table.append({"round": k, "model": "student", **evaluate_model(steps, student, val, rd, config.device)})
         teacher = student
-    (out / "ap_per_round.json").write_text(json.dumps(table, indent=2) + "\n")
-    cv2.imwrite(str(out / "ap_per_round.png"), draw_ap_per_round(table))
+    if val is not None:  # without a validation set there is nothing to plot
+        (out / "ap_per_round.json").write_text(json.dumps(table, indent=2) + "\n")
+        cv2.imwrite(str(out / "ap_per_round.png"), draw_ap_per_round(table))
     return table
 
 

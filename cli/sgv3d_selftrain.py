@@ -25,7 +25,8 @@ from sgv3d_cli.options import (
     t_conf_option,
     t_iou_option,
 )
-from sgv3d_cli.selftrain import LOOP_MARKERS, STUDENT_INITS, SelfTrainConfig, format_ap_table, self_train, selftrain_config
+from sgv3d_cli.selftrain import (LOOP_MARKERS, STUDENT_INITS, SelfTrainConfig, checkpoint_of, format_ap_table, self_train,
+                               selftrain_config)
 from sgv3d_cli.steps import StepFailed
 from sgv3d_data.output_guard import check_removable
 from sgv3d_data.pipeline.segmenters import SegmenterError
@@ -107,8 +108,12 @@ def command(labeled, unlabeled, val, out, rounds, preset, no_bsm, fg_threshold, 
         table = self_train(labeled, unlabeled, val, out, config, quiet=quiet)
     except StepFailed as err:
         raise click.ClickException(f"{err} (see {out / 'steps.log'})") from None
+    last = checkpoint_of(out / f"round-{rounds}" / ("student" if rounds else "teacher"))
     if json_mode:
-        report({"command": "sgv3d selftrain", "out": str(out), "rounds": table,
-                "ap_per_round": str(out / "ap_per_round.png")}, 0, True)
+        report({"command": "sgv3d selftrain", "out": str(out), "rounds": table, "checkpoint": str(last),
+                **({"ap_per_round": str(out / "ap_per_round.png")} if val is not None else {})}, 0, True)
+    if val is None:
+        click.echo(f"sgv3d selftrain: {rounds} rounds, no --val so no AP; last model: {last}")
+        return
     click.echo(format_ap_table(table))
     click.echo(f"AP per round: {out / 'ap_per_round.png'}")

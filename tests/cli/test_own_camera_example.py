@@ -40,4 +40,5 @@ def test_the_page_runs_end_to_end(tmp_path):
     capture = cv2.VideoCapture(str(own / "predictions" / "predictions.mp4"))
     assert int(capture.get(cv2.CAP_PROP_FRAME_COUNT)) == 6
     assert len(list((own / "predictions").glob("camera_*.txt"))) == 6
-    assert "ssdg calibrate: height" in res.stdout
+    assert "ssdg calibrate: height" in res.stdout and "no --val so no AP; last model:" in res.stdout
+    assert not (tmp_path / "out" / "selftrain" / "ap_per_round.png").exists()
