@@ -1,4 +1,4 @@
-"""Dataset readers: DAIR-V2X-I, Rope3D (raw) and KITTI-with-denorm.
+"""Dataset readers: DAIR-V2X-I, V2X-Seq SPD, TUMTraf Intersection, Rope3D (raw) and KITTI-with-denorm.
 
 ``list_dataset(root, ...)`` finds the frames; ``load_frame(ref, ...)`` turns one into a
 :class:`~sgv3d_data.sample.Sample` (original image bytes, validated calibration,
@@ -12,14 +12,16 @@ from pathlib import Path
 from sgv3d_data.geometry.ground import ground_gap_m, plane_in_cam_from_cam_from_ground
 from sgv3d_data.imageio import ImageDecodeError, decode_rgb, probe_image
 from sgv3d_data.readers.camera_ids import calibration_fingerprint
-from sgv3d_data.readers.dair import list_dair, load_dair_camera, read_dair_objects
-from sgv3d_data.readers.frames import DatasetListing, FrameError, FrameRef
+from sgv3d_data.readers.dair import list_dair, load_dair_frame
+from sgv3d_data.readers.frames import DatasetListing, FrameError, FrameRef, LoadedFrame
 from sgv3d_data.readers.kitti import kitti_data_dir, list_kitti, list_rope3d
 from sgv3d_data.readers.labels import camera_from_files, read_kitti_objects
 from sgv3d_data.readers.splits import resolve_split
+from sgv3d_data.readers.tumtraf import find_tumtraf_groups, list_tumtraf, load_tumtraf_frame
+from sgv3d_data.readers.v2x_seq import is_v2x_seq_spd, list_v2x_seq_spd
 from sgv3d_data.sample import Objects, Sample
 
-FORMATS = ("dair-v2x-i", "rope3d", "kitti")
+FORMATS = ("dair-v2x-i", "v2x-seq-spd", "tumtraf", "rope3d", "kitti")
 #: Frames whose box bottoms lie further than this (m, median) from their ground are reported.
 WARN_GROUND_GAP_M = 1.0
 
@@ -27,14 +29,19 @@ WARN_GROUND_GAP_M = 1.0
 def detect_format(root: Path) -> str:
     """Guess a dataset's layout from its folders; raise FileNotFoundError when none fits."""
     root = Path(root)
+    if is_v2x_seq_spd(root):
+        return "v2x-seq-spd"
     if (root / "data_info.json").exists() or (root / "calib" / "camera_intrinsic").is_dir():
         return "dair-v2x-i"
     if any(root.glob("training-image_2*")) or (root / "validation-image_2").is_dir():
         return "rope3d"
     if kitti_data_dir(root) is not None:
         return "kitti"
+    if find_tumtraf_groups(root):  # last: it looks two folders down
+        return "tumtraf"
     raise FileNotFoundError(
-        f"{root}: not a DAIR-V2X-I, Rope3D or KITTI-with-denorm dataset (see docs/datasets.md for the layouts)"
+        f"{root}: not a DAIR-V2X-I, V2X-Seq SPD, TUMTraf, Rope3D or KITTI-with-denorm dataset "
+        "(see docs/datasets.md for the layouts)"
     )
 
 
@@ -73,6 +80,10 @@ def list_dataset(root: Path, config: ImportConfig) -> DatasetListing:
     labeled = config.kind == "labeled"
     if fmt == "dair-v2x-i":
         listing = list_dair(Path(root), labeled=labeled, unknown_as_other=config.unknown_as_other)
+    elif fmt == "v2x-seq-spd":
+        listing = list_v2x_seq_spd(Path(root), labeled=labeled, unknown_as_other=config.unknown_as_other)
+    elif fmt == "tumtraf":
+        listing = list_tumtraf(Path(root), labeled=labeled)
     elif fmt == "rope3d":
         listing = list_rope3d(Path(root), labeled=labeled)
     elif fmt == "kitti":
@@ -90,6 +101,30 @@ def list_dataset(root: Path, config: ImportConfig) -> DatasetListing:
     return listing
 
 
+#: The principal point must lie within this share of the image size from its centre (each axis).
+PRINCIPAL_POINT_SPREAD = 0.2
+
+
+def check_principal_point(K, width: int, height: int, image) -> None:
+    """FrameError naming ``image`` when K's principal point lies far from the image centre
+    (beyond :data:`PRINCIPAL_POINT_SPREAD` of the size on either axis): a calibration made for
+    another image size (for 320x180 on a 640x360 image it sits at a quarter of the width).
+    The Rope3D and KITTI calibrations of the tests and benchmarks have it within 3 % of the centre.
+
+    >>> import numpy as np
+    >>> check_principal_point(np.array([[300., 0, 322], [0, 300, 178], [0, 0, 1]]), 640, 360, "a.jpg")
+    >>> check_principal_point(np.array([[150., 0, 160], [0, 150, 90], [0, 0, 1]]), 640, 360, "a.jpg")
+    Traceback (most recent call last):
+    ...
+    sgv3d_data.readers.frames.FrameError: a.jpg: the image is 640x360 but its calibration's principal point (160, 90) is far from the image centre: the calibration looks made for a 320x180 image
+    """
+    cx, cy = float(K[0, 2]), float(K[1, 2])
+    if abs(cx - width / 2) > PRINCIPAL_POINT_SPREAD * width or abs(cy - height / 2) > PRINCIPAL_POINT_SPREAD * height:
+        raise FrameError(image, f"the image is {width}x{height} but its calibration's principal point ({cx:.0f}, "
+                                f"{cy:.0f}) is far from the image centre: the calibration looks made for a "
+                                f"{2 * cx:.0f}x{2 * cy:.0f} image")
+
+
 def load_frame(ref: FrameRef, config: ImportConfig) -> Sample:
     """Read one frame into a Sample; raise FrameError naming the bad file."""
     if not ref.image.exists():
@@ -101,22 +136,13 @@ def load_frame(ref: FrameRef, config: ImportConfig) -> Sample:
             decode_rgb(data)
     except ImageDecodeError as err:
         raise FrameError(ref.image, str(err)) from None
-    provenance = {"command": "ssdg import", "format": ref.format, "source": str(ref.image)}
-    if ref.format == "dair-v2x-i":
-        camera, ground_from_lidar = load_dair_camera(ref, width, height)
-        provenance["ground_plane"] = ref.calib["ground"]
-        objects = (read_dair_objects(ref, camera, ground_from_lidar, unknown_as_other=config.unknown_as_other,
-                                     allow_empty=config.allow_empty_labels) if ref.labels else Objects())
-        ground_source = f"the road plane fitted for camera {ref.camera_id}"
-    else:
-        camera = camera_from_files(ref.calib["calib"], ref.calib["denorm"], width, height)
-        objects = (read_kitti_objects(ref.labels, camera, truncation_is_level=ref.format == "rope3d",
-                                      unknown_as_other=config.unknown_as_other,
-                                      allow_empty=config.allow_empty_labels) if ref.labels else Objects())
-        ground_source = f"the ground plane of {ref.calib['denorm']}"
+    loaded = _load_geometry(ref, width, height, config)
+    camera, objects = loaded.camera, loaded.objects
+    provenance = {"command": "ssdg import", "format": ref.format, "source": str(ref.image), **loaded.provenance}
+    check_principal_point(camera.K, width, height, ref.image)
     gap = ground_gap_m(objects.boxes)
     if config.max_ground_gap_m is not None and gap > config.max_ground_gap_m:
-        raise FrameError(ref.labels, f"box bottoms lie {gap:.2f} m from {ground_source} (median over "
+        raise FrameError(ref.labels, f"box bottoms lie {gap:.2f} m from {loaded.ground_source} (median over "
                                      f"{len(objects)} boxes; --max-ground-gap {config.max_ground_gap_m} m)")
     return Sample(
         sample_id=ref.sample_id, kind=config.kind, split=ref.split,
@@ -124,6 +150,19 @@ def load_frame(ref: FrameRef, config: ImportConfig) -> Sample:
         image=data, image_format=fmt, width=width, height=height, K=camera.K,
         cam_from_ground=camera.cam_from_ground, objects=objects, provenance=provenance,
     )
+
+
+def _load_geometry(ref: FrameRef, width: int, height: int, config: ImportConfig) -> LoadedFrame:
+    """The frame's camera, objects and reader provenance, by format."""
+    options = {"unknown_as_other": config.unknown_as_other, "allow_empty": config.allow_empty_labels}
+    if ref.format in ("dair-v2x-i", "v2x-seq-spd"):
+        return load_dair_frame(ref, width, height, **options)
+    if ref.format == "tumtraf":
+        return load_tumtraf_frame(ref, width, height, **options)
+    camera = camera_from_files(ref.calib["calib"], ref.calib["denorm"], width, height)
+    objects = (read_kitti_objects(ref.labels, camera, truncation_is_level=ref.format == "rope3d", **options)
+               if ref.labels else Objects())
+    return LoadedFrame(camera, objects, {}, f"the ground plane of {ref.calib['denorm']}")
 
 
 __all__ = ["FORMATS", "WARN_GROUND_GAP_M", "DatasetListing", "FrameError", "FrameRef", "ImportConfig", "detect_format",
