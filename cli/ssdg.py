@@ -14,6 +14,7 @@ SSDG_COMMANDS = (
     "sgv3d_cli.ssdg_preview",
     "sgv3d_cli.ssdg_export_kitti",
     "sgv3d_cli.ssdg_synth",
+    "sgv3d_cli.ssdg_synth_camera",
     "sgv3d_cli.ssdg_extract_bg",
     "sgv3d_cli.ssdg_pseudo_label",
     "sgv3d_cli.ssdg_segment",

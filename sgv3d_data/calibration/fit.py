@@ -33,6 +33,7 @@ pitch and roll to 1e-5 and ``ground_from_user`` as that turn and shift, inverted
 from __future__ import annotations
 
 from dataclasses import dataclass
+from itertools import combinations
 
 import cv2
 import numpy as np
@@ -169,17 +170,19 @@ def is_left_handed(points: ControlPoints) -> bool:
     """True when the points' road frame is left-handed as seen by a camera above the road.
 
     Looking down at the road, image (u, -v) is a right-handed view of it (v points down),
-    so the road-to-image homography of a right-handed road frame reverses orientation:
-    its Jacobian at the points' centroid has a negative determinant (the sign is the same
-    at every point in front of the camera).
+    so a camera above a right-handed road frame shows every triangle of road points with
+    its orientation reversed: the signed areas of a triangle on the road and in the image
+    have opposite signs. Decided by the vote of every triple weighted by its image area,
+    so noise that flips a thin triangle does not decide.
     """
-    H, _ = cv2.findHomography(points.xy, points.uv, 0)
-    if H is None:
-        raise CalibrationInputError("no homography fits the points (degenerate layout)")
-    x, y = points.xy.mean(axis=0)
-    p = H @ [x, y, 1.0]
-    jacobian = (H[:2, :2] * p[2] - np.outer(p[:2], H[2, :2])) / p[2] ** 2  # d(u, v) / d(x, y)
-    return bool(np.linalg.det(jacobian) > 0)
+    triples = np.array(list(combinations(range(len(points)), 3)))  # (T, 3)
+
+    def signed_areas(p):  # p (N, 2) -> (T,)
+        a, b, c = p[triples[:, 0]], p[triples[:, 1]], p[triples[:, 2]]
+        return (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
+
+    image, road = signed_areas(points.uv), signed_areas(points.xy)
+    return float(np.sum(np.abs(image) * np.sign(image * road))) > 0
 
 
 def _line_spread(xy: np.ndarray) -> float:

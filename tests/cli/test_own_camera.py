@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import json
 import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import cv2
@@ -17,7 +15,6 @@ from sgv3d_cli.sgv3d import sgv3d
 from sgv3d_cli.ssdg import ssdg
 from sgv3d_data.shards import ShardSet
 
-ROOT = Path(__file__).resolve().parents[2]
 FRAMES = 6
 
 
@@ -32,13 +29,15 @@ def own(tmp_path_factory):
     res = run(ssdg, "synth", root / "world", "--scenes", 2, "--frames", FRAMES, "--size", "192x108",
               "--frame-interval", 2, "--quiet")
     assert res.exit_code == 0, res.output
-    for fmt in ("mp4", "avi"):
-        subprocess.run([sys.executable, str(ROOT / "examples" / "synthetic_camera.py"), str(root / "world"),
-                        str(root / "own"), "--format", fmt], check=True, capture_output=True)
+    for fmt, extra in (("mp4", []), ("avi", ["--overwrite"])):
+        res = run(ssdg, "synth-camera", root / "world", root / "own", "--format", fmt, *extra)
+        assert res.exit_code == 0 and "6 frames" in res.output, res.output
+    assert run(ssdg, "synth-camera", root / "world", root / "own").exit_code == 2  # exists, no --overwrite
     truth = json.loads((root / "world" / "truth" / "scenes.json").read_text())["scenes"]["scene1"]
     calib = root / "own" / "calib.json"
-    (root / "K.txt").write_text(" ".join(str(v) for v in np.ravel(truth["K"])))
-    res = run(ssdg, "calibrate", root / "own" / "camera.mp4", root / "own" / "points.csv", calib, "--K", root / "K.txt")
+    np.testing.assert_allclose(np.loadtxt(root / "own" / "K.txt").reshape(3, 3), truth["K"], atol=1e-5)
+    res = run(ssdg, "calibrate", root / "own" / "camera.mp4", root / "own" / "points.csv", calib, "--K",
+              root / "own" / "K.txt")
     assert res.exit_code == 0, res.output
     return {"root": root, "dir": root / "own", "truth": truth, "calib": calib}
 
@@ -166,7 +165,7 @@ def test_predict_on_a_video_writes_labels_and_an_annotated_mp4(own, trained_tiny
 
 
 def test_predict_on_a_video_with_the_onnx_model(own, exported_tiny, tmp_path):
-    path, _ = exported_tiny
+    path = exported_tiny[0]
     res = run(sgv3d, "predict", path, own["dir"] / "camera.avi", tmp_path / "pred", "--calib", own["calib"],
               "--max-frames", 2, "--video", tmp_path / "watch.mp4", "--quiet")
     assert res.exit_code == 0, res.output
