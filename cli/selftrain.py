@@ -251,9 +251,12 @@ def train_step(sources: list, run: Path, config: DetectorConfig, device: str | N
     return call
 
 
-def evaluate_model(steps: Steps, run: Path, val: Path, out_dir: Path, device: str | None,
+def evaluate_model(steps: Steps, run: Path, val: Path | None, out_dir: Path, device: str | None,
                    score_threshold: float = PREDICTION_SCORE_THRESHOLD) -> dict:
-    """Predict ``val`` with ``run``'s checkpoint and score it; returns ``{class: AP3D}``."""
+    """Predict ``val`` with ``run``'s checkpoint and score it; returns ``{class: AP3D}`` ({} without ``val``:
+    a user's own camera has no labels to score on)."""
+    if val is None:
+        return {}
     pred, eval_json = out_dir / "val-predictions", out_dir / "eval.json"
     steps.run("predict val", pred, lambda _: predict_kitti(checkpoint_of(run), val, pred, device,
                                                            score_threshold=score_threshold),
@@ -262,7 +265,7 @@ def evaluate_model(steps: Steps, run: Path, val: Path, out_dir: Path, device: st
     return read_ap(eval_json)
 
 
-def self_train(labeled: Path, unlabeled: Path, val: Path, out: Path, config: SelfTrainConfig,
+def self_train(labeled: Path, unlabeled: Path, val: Path | None, out: Path, config: SelfTrainConfig,
                quiet: bool = False) -> list[dict]:
     """Run (or resume) the loop; returns one ``{"round", "model", class: AP3D...}`` per round.
 
@@ -330,8 +333,9 @@ def self_train(labeled: Path, unlabeled: Path, val: Path, out: Path, config: Sel
         table.append({"round": k, "model": "student", **evaluate_model(steps, student, val, rd, config.device,
                                                                        config.score_threshold)})
         teacher = student
-    (out / "ap_per_round.json").write_text(json.dumps(table, indent=2) + "\n")
-    cv2.imwrite(str(out / "ap_per_round.png"), draw_ap_per_round(table))
+    if val is not None:  # without a validation set there is nothing to plot
+        (out / "ap_per_round.json").write_text(json.dumps(table, indent=2) + "\n")
+        cv2.imwrite(str(out / "ap_per_round.png"), draw_ap_per_round(table))
     return table
 
 
