@@ -25,9 +25,12 @@ from sgv3d_data.readers import FORMATS, WARN_GROUND_GAP_M, ImportConfig
 @click.option("--max-ground-gap", type=click.FloatRange(min=0, min_open=True), default=None, metavar="M",
               help="Reject frames whose box bottoms lie more than M metres (median) from their ground plane "
                    f"[default: keep them, warn above {WARN_GROUND_GAP_M} m].")
+@click.option("--calib", type=click.Path(exists=True, dir_okay=False, path_type=Path), default=None,
+              help="Calibration file of `ssdg calibrate` for every frame (one fixed camera; KITTI layout, "
+                   "labels in the camera frame): the frames' own calib/ and denorm/ are not needed.")
 @job_options
-@guarded(out="out", inputs=("src",))
-def command(src, out, fmt, split, kind, unknown_as_other, allow_empty_labels, verify_images, max_ground_gap,
+@guarded(out="out", inputs=("src", "calib"))
+def command(src, out, fmt, split, kind, unknown_as_other, allow_empty_labels, verify_images, max_ground_gap, calib,
             **kwargs):
     """Import a DAIR-V2X-I, V2X-Seq SPD, TUMTraf, Rope3D or KITTI-with-denorm dataset SRC into the shard set OUT.
 
@@ -38,7 +41,7 @@ def command(src, out, fmt, split, kind, unknown_as_other, allow_empty_labels, ve
     options, json_mode = job_options_from(kwargs)
     config = ImportConfig(format=fmt, split=split, kind=kind, unknown_as_other=unknown_as_other,
                           allow_empty_labels=allow_empty_labels, verify_images=verify_images,
-                          max_ground_gap_m=max_ground_gap)
+                          max_ground_gap_m=max_ground_gap, calibration=str(calib) if calib else None)
     result, notes = import_dataset(src, out, config, options)
     for note in notes:
         click.echo(note, err=True)

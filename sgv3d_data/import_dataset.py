@@ -1,6 +1,7 @@
 """``ssdg import``: a dataset directory -> a shard set of labeled or unlabeled rows."""
 from __future__ import annotations
 
+import hashlib
 from dataclasses import asdict
 from functools import partial
 from operator import attrgetter
@@ -8,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from sgv3d_data.calibration.file import read_calibration
 from sgv3d_data.jobs import JobOptions, JobResult, RejectLog, run_shard_job
 from sgv3d_data.readers import WARN_GROUND_GAP_M, FrameRef, ImportConfig, list_dataset, load_frame
 from sgv3d_data.shards.reader import ShardSet, read_part_table, reading_part
@@ -21,6 +23,8 @@ def _load(ref: FrameRef, ctx, config: ImportConfig):
 def import_dataset(src: Path, out: Path, config: ImportConfig, options: JobOptions) -> tuple[JobResult, list[str]]:
     """Import ``src`` into the shard set ``out``; returns the job result and the listing notes.
 
+    With ``config.calibration``, every frame takes that file's camera, and a change of the
+    file's content is a change of arguments (the rerun redoes the import or refuses).
     Problems found while listing (labels without images, split ids without frames) are
     rejected alongside the frames that fail to load. Unless ``config.max_ground_gap_m``
     rejects them, frames whose boxes float or sink by more than :data:`WARN_GROUND_GAP_M`
@@ -28,6 +32,9 @@ def import_dataset(src: Path, out: Path, config: ImportConfig, options: JobOptio
     """
     listing = list_dataset(Path(src), config)
     arguments = {"src": str(Path(src).resolve()), **asdict(config)}
+    if config.calibration is not None:  # read once here: a bad file stops the import (exit 2), naming it
+        read_calibration(Path(config.calibration))
+        arguments["calibration_sha256"] = hashlib.sha256(Path(config.calibration).read_bytes()).hexdigest()
     problems = RejectLog()
     for where, reason in listing.problems:
         problems.add(Path(where).stem, where, reason)

@@ -9,6 +9,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from sgv3d_data.calibration.file import read_calibration
+from sgv3d_data.errors import DataError
 from sgv3d_data.geometry.ground import ground_gap_m, plane_in_cam_from_cam_from_ground
 from sgv3d_data.imageio import ImageDecodeError, decode_rgb, probe_image
 from sgv3d_data.readers.camera_ids import calibration_fingerprint
@@ -22,6 +24,8 @@ from sgv3d_data.readers.v2x_seq import is_v2x_seq_spd, list_v2x_seq_spd
 from sgv3d_data.sample import Objects, Sample
 
 FORMATS = ("dair-v2x-i", "v2x-seq-spd", "tumtraf", "rope3d", "kitti")
+#: Formats whose labels are in the camera frame, so one calibration file can serve every frame.
+CALIBRATABLE_FORMATS = ("kitti", "rope3d")
 #: Frames whose box bottoms lie further than this (m, median) from their ground are reported.
 WARN_GROUND_GAP_M = 1.0
 
@@ -59,6 +63,10 @@ class ImportConfig:
         max_ground_gap_m: reject a frame whose boxes' bottoms lie further than this (m,
             median over its boxes) from its ground plane; None: keep such frames (the
             import warns above :data:`WARN_GROUND_GAP_M`).
+        calibration: a calibration file of ``ssdg calibrate`` that serves every frame
+            (one fixed camera): its K and ground plane replace the frames' own ``calib/``
+            and ``denorm/`` files, which need not exist. Only for :data:`CALIBRATABLE_FORMATS`,
+            whose labels are in the camera frame; a frame of another image size is rejected.
     """
 
     format: str = "auto"
@@ -68,6 +76,7 @@ class ImportConfig:
     allow_empty_labels: bool = False
     verify_images: bool = False
     max_ground_gap_m: float | None = None
+    calibration: str | None = None
 
     def __post_init__(self):
         if self.max_ground_gap_m is not None and not self.max_ground_gap_m > 0:
@@ -76,7 +85,13 @@ class ImportConfig:
 
 def list_dataset(root: Path, config: ImportConfig) -> DatasetListing:
     """The frames of ``root`` selected by ``config.split`` (dataset order kept)."""
-    fmt = detect_format(root) if config.format == "auto" else config.format
+    calibrated = config.calibration is not None
+    fmt = config.format
+    if fmt == "auto":
+        fmt = "kitti" if calibrated and kitti_data_dir(root, calibrated=True) is not None else detect_format(root)
+    if calibrated and fmt not in CALIBRATABLE_FORMATS:
+        raise DataError(f"{root}: --calib serves datasets whose labels are in the camera frame "
+                        f"({', '.join(CALIBRATABLE_FORMATS)}); a {fmt} dataset brings its own calibration")
     labeled = config.kind == "labeled"
     if fmt == "dair-v2x-i":
         listing = list_dair(Path(root), labeled=labeled, unknown_as_other=config.unknown_as_other)
@@ -87,7 +102,7 @@ def list_dataset(root: Path, config: ImportConfig) -> DatasetListing:
     elif fmt == "rope3d":
         listing = list_rope3d(Path(root), labeled=labeled)
     elif fmt == "kitti":
-        listing = list_kitti(Path(root), labeled=labeled)
+        listing = list_kitti(Path(root), labeled=labeled, calibrated=calibrated)
     else:
         raise ValueError(f"unknown format {fmt!r}; expected one of {FORMATS} or auto")
     wanted = resolve_split(config.split, Path(root))
@@ -159,11 +174,24 @@ def _load_geometry(ref: FrameRef, width: int, height: int, config: ImportConfig)
         return load_dair_frame(ref, width, height, **options)
     if ref.format == "tumtraf":
         return load_tumtraf_frame(ref, width, height, **options)
-    camera = camera_from_files(ref.calib["calib"], ref.calib["denorm"], width, height)
+    camera = (_file_camera(config.calibration, ref.image, width, height) if config.calibration is not None
+              else camera_from_files(ref.calib["calib"], ref.calib["denorm"], width, height))
     objects = (read_kitti_objects(ref.labels, camera, truncation_is_level=ref.format == "rope3d", **options)
                if ref.labels else Objects())
+    if config.calibration is not None:
+        return LoadedFrame(camera, objects, {"calibration": str(config.calibration)},
+                           f"the ground plane of {config.calibration}")
     return LoadedFrame(camera, objects, {}, f"the ground plane of {ref.calib['denorm']}")
 
 
-__all__ = ["FORMATS", "WARN_GROUND_GAP_M", "DatasetListing", "FrameError", "FrameRef", "ImportConfig", "detect_format",
+def _file_camera(calibration: str, image: Path, width: int, height: int):
+    """The camera of the calibration file, checked against the frame's image size (FrameError naming the image)."""
+    camera = read_calibration(Path(calibration)).camera
+    if (camera.width, camera.height) != (width, height):
+        raise FrameError(image, f"the image is {width}x{height} but {calibration} calibrates "
+                                f"{camera.width}x{camera.height} images")
+    return camera
+
+
+__all__ = ["CALIBRATABLE_FORMATS", "FORMATS", "WARN_GROUND_GAP_M", "DatasetListing", "FrameError", "FrameRef", "ImportConfig", "detect_format",
            "list_dataset", "load_frame"]

@@ -23,10 +23,14 @@ from sgv3d_data.readers.splits import splits_from_imagesets
 IMAGE_SUFFIXES = (".jpg", ".jpeg", ".png")
 
 
-def kitti_data_dir(root: Path) -> Path | None:
-    """The folder holding ``image_2`` and ``denorm`` (``root/training`` or ``root``), if any."""
+def kitti_data_dir(root: Path, *, calibrated: bool = False) -> Path | None:
+    """The folder holding ``image_2`` and ``denorm`` (``root/training`` or ``root``), if any.
+
+    ``calibrated``: one calibration file serves every frame (``ssdg import --calib``), so
+    ``image_2`` alone is enough; the frames' own ``calib/`` and ``denorm/`` are not read.
+    """
     for base in (Path(root) / "training", Path(root)):
-        if (base / "image_2").is_dir() and (base / "denorm").is_dir():
+        if (base / "image_2").is_dir() and (calibrated or (base / "denorm").is_dir()):
             return base
     return None
 
@@ -61,11 +65,15 @@ def _refs(images: dict[str, Path], base: Path, split_of, overrides, fmt: str, la
     return frames, problems
 
 
-def list_kitti(root: Path, *, labeled: bool) -> DatasetListing:
-    """Every frame of a KITTI-with-denorm dataset; splits from ``ImageSets/``."""
-    base = kitti_data_dir(root)
+def list_kitti(root: Path, *, labeled: bool, calibrated: bool = False) -> DatasetListing:
+    """Every frame of a KITTI-with-denorm dataset; splits from ``ImageSets/``.
+
+    ``calibrated``: see :func:`kitti_data_dir`.
+    """
+    base = kitti_data_dir(root, calibrated=calibrated)
     if base is None:
-        raise FileNotFoundError(f"{root}: no image_2/ and denorm/ folders (KITTI-with-denorm layout)")
+        wanted = "an image_2/ folder" if calibrated else "image_2/ and denorm/ folders"
+        raise FileNotFoundError(f"{root}: no {wanted} (KITTI-with-denorm layout)")
     frames, problems = _refs(_images_in(base / "image_2"), base, splits_from_imagesets(root),
                              camera_id_overrides(root), "kitti", labeled, None, rope3d=False)
     return DatasetListing("kitti", frames, problems=problems)
