@@ -83,7 +83,7 @@ from sgv3d_data.synth.raster import rasterize
 from sgv3d_data.synth.render import project_triangles
 from sgv3d_data.synth.scene import source_mount_height
 from sgv3d_data.synth.traffic import TrafficConfig, build_paths
-from sgv3d_data.synth.writer import scene_of
+from sgv3d_data.synth.writer import world_scene
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the repository root, for the test helpers
 from tests.pipeline.synth_frames import frame_sample, moved_view, turned_view  # noqa: E402
@@ -312,7 +312,7 @@ PLACEMENT_WORLD = SynthConfig(scenes=3, frames=36, width=640, height=360, seed=0
 
 def placement_rows(rows) -> dict:
     """Figures of a list of ``(boxes (N, 7), categories, instance (H, W), camera, origins)`` in the new scene."""
-    scene = scene_of(PLACEMENT_WORLD, 2)
+    scene = world_scene(PLACEMENT_WORLD, 2)
     paths = build_paths(scene.layout)
     bg = SceneRenderer(scene).background
     scenery = np.where(~bg.ground & np.isfinite(bg.depth), bg.depth, np.inf)
@@ -401,7 +401,7 @@ def placement_report(root: Path, images_dir: Path | None) -> dict:
                         f"--seed {cfg.seed} --frame-interval {cfg.traffic.frame_interval_s:g}"}
     objects = json.loads((world / "truth" / "objects.json").read_text())
     real = []
-    scene = scene_of(cfg, 2)
+    scene = world_scene(cfg, 2)
     for fid, entry in sorted(objects.items()):
         if entry["scene"] != "scene2":
             continue

@@ -27,7 +27,8 @@ from sgv3d_cli.options import (
     t_conf_option,
     t_iou_option,
 )
-from sgv3d_cli.selftrain import LOOP_MARKERS, STUDENT_INITS, SelfTrainConfig, format_ap_table, self_train, selftrain_config
+from sgv3d_cli.selftrain import (LOOP_MARKERS, STUDENT_INITS, SelfTrainConfig, checkpoint_of, format_ap_table, self_train,
+                               selftrain_config)
 from sgv3d_cli.steps import StepFailed
 from sgv3d_data.output_guard import check_removable
 from sgv3d_data.pipeline.segmenters import SegmenterError
@@ -40,7 +41,8 @@ _shards = click.Path(exists=True, file_okay=False, path_type=Path)
 @click.command("selftrain")
 @click.option("--labeled", required=True, type=_shards, help="Labelled shard set of the known cameras.")
 @click.option("--unlabeled", required=True, type=_shards, help="Unlabelled shard set of the new camera(s).")
-@click.option("--val", required=True, type=_shards, help="Labelled shard set of the new camera(s) to evaluate on.")
+@click.option("--val", default=None, type=_shards,
+              help="Labelled shard set of the new camera(s) to evaluate on [default: none, no AP is computed].")
 @click.option("--out", required=True, type=click.Path(file_okay=False, path_type=Path),
               help="Folder of every step's output (rerunning with the same --out resumes).")
 @click.option("--rounds", type=click.IntRange(min=0), default=5, show_default=True,
@@ -87,7 +89,7 @@ def command(labeled, unlabeled, val, out, rounds, preset, no_bsm, fg_threshold, 
     detections above --background-t-conf), pastes the
     labelled and pseudo-labelled instances into them (rectified, IoU-gated) and trains
     a student on labelled + composed data, which becomes the next teacher. Every
-    model is scored on VAL. Rerunning with the same --out resumes; --overwrite starts over.
+    model is scored on VAL (when given). Rerunning with the same --out resumes; --overwrite starts over.
     """
     try:
         config = selftrain_config(rounds=rounds, preset=preset or DEFAULT_PRESET, epochs=epochs,
@@ -115,8 +117,12 @@ def command(labeled, unlabeled, val, out, rounds, preset, no_bsm, fg_threshold, 
         table = self_train(labeled, unlabeled, val, out, config, quiet=quiet)
     except StepFailed as err:
         raise click.ClickException(f"{err} (see {out / 'steps.log'})") from None
+    last = checkpoint_of(out / f"round-{rounds}" / ("student" if rounds else "teacher"))
     if json_mode:
-        report({"command": "sgv3d selftrain", "out": str(out), "rounds": table,
-                "ap_per_round": str(out / "ap_per_round.png")}, 0, True)
+        report({"command": "sgv3d selftrain", "out": str(out), "rounds": table, "checkpoint": str(last),
+                **({"ap_per_round": str(out / "ap_per_round.png")} if val is not None else {})}, 0, True)
+    if val is None:
+        click.echo(f"sgv3d selftrain: {rounds} rounds, no --val so no AP; last model: {last}")
+        return
     click.echo(format_ap_table(table))
     click.echo(f"AP per round: {out / 'ap_per_round.png'}")

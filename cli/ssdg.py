@@ -8,10 +8,13 @@ from sgv3d_cli.registry import add_commands
 
 SSDG_COMMANDS = (
     "sgv3d_cli.ssdg_import",
+    "sgv3d_cli.ssdg_import_video",
+    "sgv3d_cli.ssdg_calibrate",
     "sgv3d_cli.ssdg_inspect",
     "sgv3d_cli.ssdg_preview",
     "sgv3d_cli.ssdg_export_kitti",
     "sgv3d_cli.ssdg_synth",
+    "sgv3d_cli.ssdg_synth_camera",
     "sgv3d_cli.ssdg_extract_bg",
     "sgv3d_cli.ssdg_pseudo_label",
     "sgv3d_cli.ssdg_segment",

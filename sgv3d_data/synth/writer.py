@@ -159,8 +159,8 @@ def _dirs(root: Path) -> dict[str, Path]:
     return dirs
 
 
-def scene_of(config: SynthConfig, i: int) -> Scene:
-    """Scene ``i`` of the world ``config`` describes (held-out cameras on a source camera's pole height)."""
+def world_scene(config: SynthConfig, i: int) -> Scene:
+    """Scene ``i`` of the world ``config`` (held-out cameras on a source camera's pole height)."""
     domain = config.domain(i)
     sources = config.scenes - config.heldout_scenes
     mount = (source_mount_height(config.seed, (i - sources) % sources, config.width, config.height)
@@ -172,7 +172,7 @@ def scene_of(config: SynthConfig, i: int) -> Scene:
 def _render_scene(root: Path, config: SynthConfig, i: int, on_frame=None) -> dict:
     """Render and write scene ``i``'s frames and background under ``root``; returns its records."""
     dirs = _dirs(root)
-    scene = scene_of(config, i)
+    scene = world_scene(config, i)
     renderer = SceneRenderer(scene)
     _write_png(dirs["background"] / f"{scene.name}.png", renderer.background.image(scene.look))
     ids, objects, categories = [], {}, Counter()
