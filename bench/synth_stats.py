@@ -41,14 +41,14 @@ def main() -> None:
 
 def report(world: Path) -> None:
     """Print the statistics of the world in ``world``."""
-    world_scene = json.loads((world / "camera_ids.json").read_text())
+    scene_of = json.loads((world / "camera_ids.json").read_text())
     per_frame, per_scene = {}, defaultdict(list)
     classes, occlusion = Counter(), Counter()
     distances, truncated = [], []
     for path in sorted((world / "training" / "label_2").glob("*.txt")):
         lines = [line.split() for line in path.read_text().splitlines() if line.strip()]
         per_frame[path.stem] = len(lines)
-        per_scene[world_scene[path.stem]].append(len(lines))
+        per_scene[scene_of[path.stem]].append(len(lines))
         for f in lines:
             classes[f[0]] += 1
             occlusion[int(f[2])] += 1
