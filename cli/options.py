@@ -19,7 +19,7 @@ from sgv3d_data.engines import ENGINES, RAY_MISSING, ray_installed
 from sgv3d_data.errors import DataError
 from sgv3d_data.jobs import JobOptions, OutputExistsError
 from sgv3d_data.output_guard import UnsafeOutputError, refuse_overlap
-from sgv3d_data.pipeline.compose import ComposeConfig
+from sgv3d_data.pipeline.compose import PLACEMENTS, ComposeConfig
 from sgv3d_data.pipeline.pseudo_label import PseudoLabelConfig
 from sgv3d_data.pipeline.rectify import HEIGHT_MODES, RectifyConfig
 from sgv3d_data.shards.reader import ShardSetError
@@ -73,7 +73,11 @@ height_mode_option = click.option(
          "usable); shift = z += H_bg - H_src (the paper's Eq. 11, gated by --max-height-diff).")
 sources_per_image_option = click.option(
     "--sources-per-image", type=click.IntRange(min=1), default=ComposeConfig().sources_per_image, show_default=True,
-    help="Compose: rectified sources drawn per image (N_s).")
+    help="Compose, --placement source: rectified sources drawn per image (N_s).")
+placement_option = click.option(
+    "--placement", type=click.Choice(PLACEMENTS), default=ComposeConfig().placement, show_default=True,
+    help="Compose: traffic = turn instances onto the background's traffic map (from `ssdg extract-bg`); "
+         "source = keep them where they stood relative to their own camera (the paper's Eq. 10/11).")
 images_per_background_option = click.option(
     "--images-per-background", type=click.IntRange(min=1), default=ComposeConfig().images_per_background,
     show_default=True, help="Compose: images per background camera.")

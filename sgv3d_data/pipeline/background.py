@@ -20,10 +20,12 @@ from __future__ import annotations
 
 import os
 import tempfile
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
+from sgv3d_data.pipeline.traffic_map import TrafficMapConfig
 
 #: Bytes of sample data per band the median works on (a band of rows of all frames).
 DEFAULT_BAND_BYTES = 16 * 1024 * 1024
@@ -43,6 +45,8 @@ class BackgroundConfig:
         shadow_band: width of the shadow band around each frame's object mask, as a
             fraction of the image width (0.03: 19 px at 640 wide).
         band_bytes: working-set budget of one band of the median (bytes).
+        traffic_map: how to build the camera's traffic map from the same frames
+            (:mod:`sgv3d_data.pipeline.traffic_map`); None: no map.
         foreground_iterations: rounds of masking the median with the frames' own foreground
             (``background_foreground``; 0: only the teacher's objects are masked, as in the paper).
         busy_share: pixels foreground in at least this share of the frames get their road
@@ -56,6 +60,7 @@ class BackgroundConfig:
     fill: bool = True
     shadow_band: float = 0.03
     band_bytes: int = DEFAULT_BAND_BYTES
+    traffic_map: TrafficMapConfig | None = field(default_factory=TrafficMapConfig)
     foreground_iterations: int = 2
     busy_share: float = 0.25
 

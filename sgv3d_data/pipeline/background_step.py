@@ -9,7 +9,9 @@ shadows of standing objects) filled by
 :func:`~sgv3d_data.pipeline.background_fill.fill_ghosts`. The mean colour of the frames'
 road users against it goes to the provenance (``foreground_rgb``, the new camera's light
 for ``ssdg compose``, :mod:`~sgv3d_data.pipeline.lighting`). A PNG of each background goes
-to ``OUT/_previews/<camera>.png``.
+to ``OUT/_previews/<camera>.png``. The same frames, against the finished background,
+build the camera's traffic map (:mod:`~sgv3d_data.pipeline.traffic_map`), written to
+``OUT/_traffic/<camera>.npz`` with its picture ``OUT/_previews/<camera>_traffic.png``.
 """
 from __future__ import annotations
 
@@ -30,6 +32,14 @@ from sgv3d_data.pipeline.background_fill import fill_ghosts
 from sgv3d_data.pipeline.background_foreground import refine_with_foreground
 from sgv3d_data.pipeline.lighting import foreground_colour
 from sgv3d_data.pipeline.masks import hull_masks
+from sgv3d_data.pipeline.traffic_map import (
+    GROUPS,
+    TrafficAccumulator,
+    TrafficMap,
+    save_traffic_map,
+    traffic_map_path,
+    traffic_picture,
+)
 from sgv3d_data.pipeline.rows import (
     RowLocation,
     decoded_image,
@@ -75,11 +85,12 @@ def shadow_band(mask: np.ndarray, width_px: int) -> np.ndarray:
     return (dist <= width_px) & ~mask
 
 
-def camera_background(frames: list[RowLocation], config: BackgroundConfig) -> tuple[Sample, float]:
-    """The background row of one camera's frames and the share of pixels never free of objects.
+def camera_background(frames: list[RowLocation], config: BackgroundConfig) -> tuple[Sample, TrafficMap | None]:
+    """The background row of one camera's frames and its traffic map (None when not configured).
 
     With ``config.fill`` (and masks), never-free pixels and shadows next to objects are
-    filled from the surrounding road; the filled share goes to the provenance.
+    filled from the surrounding road; the filled share goes to the provenance. The
+    traffic map is built from the same frames against the finished background.
     """
     chosen = [frames[i] for i in evenly_sampled(len(frames), config.max_frames)]
     first = read_row(chosen[0])
@@ -90,6 +101,7 @@ def camera_background(frames: list[RowLocation], config: BackgroundConfig) -> tu
                            f"frame {first.sample_id!r} is {w}x{h}")
     fill = config.mask_objects and config.fill
     band_px = config.shadow_band_px(w) if fill else 0
+    objects = []
     with FrameStack(len(chosen), h, w, with_masks=config.mask_objects or config.foreground_iterations > 0) as stack:
         for t, loc in enumerate(chosen):
             sample = read_row(loc)
@@ -99,6 +111,7 @@ def camera_background(frames: list[RowLocation], config: BackgroundConfig) -> tu
             except DataError as err:
                 raise Rejected(loc.sample_id, str(err)) from None
             stack.put(t, image, mask, shadow_band(mask, band_px) if band_px else None)
+            objects.append(sample.objects)
         estimate = temporal_median(stack, use_masks=config.mask_objects, band_bytes=config.band_bytes)
         refined = None
         if config.foreground_iterations:
@@ -108,6 +121,14 @@ def camera_background(frames: list[RowLocation], config: BackgroundConfig) -> tu
         filled = fill_ghosts(estimate) if fill else None
         background = estimate.image if filled is None else filled.image
         colour_total, colour_pixels = foreground_colour(stack, background)
+        tmap = None
+        if config.traffic_map is not None:
+            traffic = TrafficAccumulator(first.camera_id, first.camera, config.traffic_map)
+            for t, boxes in enumerate(objects):
+                image, _ = stack.frame(t)
+                known = hull_masks(first.camera, boxes.boxes).any(axis=0) if len(boxes) else None
+                traffic.add(image, background, boxes, known)
+            tmap = traffic.finish()
     row = Sample(
         sample_id=f"background@{first.camera_id}",
         camera_id=first.camera_id,
@@ -136,9 +157,12 @@ def camera_background(frames: list[RowLocation], config: BackgroundConfig) -> tu
             "busy_fraction": 0.0 if refined is None else float(refined.busy.mean()),
             "foreground_rgb": (colour_total / colour_pixels).tolist() if colour_pixels else None,
             "foreground_pixels": colour_pixels,
+            "traffic_map": None if tmap is None else {
+                "file": traffic_map_path("", first.camera_id).as_posix(), **tmap.provenance,
+                "per_frame": dict(zip(GROUPS, tmap.per_frame.round(3).tolist()))},
         },
     )
-    return row, estimate.never_free_fraction
+    return row, tmap
 
 
 @dataclass(frozen=True)
@@ -157,10 +181,14 @@ class BackgroundWork:
     out: Path
 
     def __call__(self, item: CameraFrames, ctx: ItemContext) -> list[Sample]:
-        row, _ = camera_background(list(item.frames), self.config)
+        row, tmap = camera_background(list(item.frames), self.config)
         preview = Path(self.out) / PREVIEW_DIR
         preview.mkdir(exist_ok=True)
         write_bytes_atomic(preview / f"{file_stem(item.camera_id)}.png", row.image)
+        if tmap is not None:
+            save_traffic_map(traffic_map_path(self.out, item.camera_id), tmap)
+            picture = traffic_picture(tmap, decoded_image(row), row.camera)
+            write_bytes_atomic(preview / f"{file_stem(item.camera_id)}_traffic.png", encode_rgb(picture, "png"))
         return [row]
 
     def describe(self, item: CameraFrames) -> str:
@@ -181,6 +209,6 @@ def extract_backgrounds(shards, out, config: BackgroundConfig, options: JobOptio
     arguments = {"shards": str(shards), "max_frames": config.max_frames, "mask_objects": config.mask_objects,
                  "dilate_px": config.dilate_px, "mask_score": config.mask_score, "fill": config.fill,
                  "shadow_band": config.shadow_band, "foreground_iterations": config.foreground_iterations,
-                 "busy_share": config.busy_share}
+                 "busy_share": config.busy_share, "traffic_map": config.traffic_map is not None}
     return run_shard_job(out, items, work, options=options, command=COMMAND, arguments=arguments,
                          describe=work.describe)

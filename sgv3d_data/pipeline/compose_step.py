@@ -2,15 +2,22 @@
 
 Work items, in order: one per unusable rectified source (no instance mask, or a size
 other than its camera's background: each is rejected with the reason), one per
-background camera without sources (rejected), then ``images_per_background`` images per
-camera with sources. Sources without objects (a frame where the teacher found nothing)
-would fill source slots with nothing: they are left out of the pools and counted. Image j
-of a camera draws its sources and shuffles its candidates with the item's generator, so
-it depends only on ``--seed`` and its index.
+background camera without sources, or (``--placement traffic``) without a traffic map
+(rejected), then ``images_per_background`` images per camera with sources. Sources
+without objects (a frame where the teacher found nothing) would fill source slots with
+nothing: they are left out of the pools and counted. Image j of a camera draws with the
+item's generator, so it depends only on ``--seed`` and its index:
+
+* ``source``: ``sources_per_image`` sources, their candidates shuffled (the paper);
+* ``traffic``: its slots on the camera's traffic map and an instance for each from the
+  whole pool (:func:`~sgv3d_data.pipeline.placement.plan_placements`), each turned there
+  (:func:`~sgv3d_data.pipeline.relocate.relocate`); pasted pixels stay behind the
+  scenery that the map found in front of the traffic.
 """
 from __future__ import annotations
 
 from collections import defaultdict
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -18,9 +25,20 @@ import numpy as np
 from sgv3d_data.errors import DataError, Rejected
 from sgv3d_data.imageio import encode_instance_mask, encode_rgb
 from sgv3d_data.jobs import ItemContext, JobOptions, JobResult, run_shard_job
-from sgv3d_data.pipeline.compose import ComposeConfig, SourceLayer, compose_layers
+from sgv3d_data.pipeline.compose import (
+    Candidate,
+    ComposeConfig,
+    Composite,
+    SourceLayer,
+    compose_candidates,
+    compose_layers,
+    lit,
+)
 from sgv3d_data.pipeline.lighting import layer_gain, source_colours
 from sgv3d_data.pipeline.masks import object_depths
+from sgv3d_data.pipeline.placement import InstancePool, Placement, plan_placements
+from sgv3d_data.pipeline.relocate import relocate, step_error_px, turned_boxes
+from sgv3d_data.pipeline.traffic_map import TrafficMap, load_traffic_map, traffic_map_path
 from sgv3d_data.pipeline.rows import (
     BackgroundRows,
     Memo,
@@ -31,7 +49,8 @@ from sgv3d_data.pipeline.rows import (
     read_row,
     row_index,
 )
-from sgv3d_data.sample import Sample
+from sgv3d_data.sample import Objects, Sample
+from sgv3d_data.shards import METADATA_COLUMNS
 from sgv3d_data.shards.reader import ShardSet
 
 COMMAND = "ssdg compose"
@@ -47,6 +66,7 @@ class ComposeItem:
     where: str = ""
     problem: str = ""
     pool: tuple[RowLocation, ...] = ()
+    instances: InstancePool | None = None
 
 
 @dataclass(frozen=True)
@@ -63,8 +83,15 @@ class ComposePlan:
     sources_without_objects: int
 
 
-def plan_items(sources: list[RowLocation], backgrounds: BackgroundRows, config: ComposeConfig) -> ComposePlan:
-    """The work items, each image with its camera's usable sources (see the module docstring)."""
+def plan_items(sources: list[RowLocation], backgrounds: BackgroundRows, config: ComposeConfig,
+               source_objects: Mapping[str, tuple] | None = None) -> ComposePlan:
+    """The work items, each image with its camera's usable sources (see the module docstring).
+
+    ``source_objects``: ``{sample_id: (objects, source camera, objects not whole (N,) bool or
+    None)}`` of the rectified rows,
+    needed by ``--placement traffic`` (each image then also carries its camera's
+    :class:`InstancePool`).
+    """
     items: list[ComposeItem] = []
     pools: dict[str, list[RowLocation]] = defaultdict(list)
     without_objects = 0
@@ -89,9 +116,19 @@ def plan_items(sources: list[RowLocation], backgrounds: BackgroundRows, config: 
             items.append(ComposeItem(cam, where=backgrounds[cam].sample_id,
                                      problem=f"no usable rectified sources with objects for camera {cam!r}"))
             continue
+        pool, instances = tuple(pools[cam]), None
+        if config.placement == "traffic":
+            tmap = traffic_map_path(backgrounds.path, cam)
+            if not tmap.is_file():
+                items.append(ComposeItem(cam, where=backgrounds[cam].sample_id,
+                                         problem=f"no traffic map {tmap} for camera {cam!r}: rerun `ssdg extract-bg` "
+                                                 "(with --traffic-map) or compose with --placement source"))
+                continue
+            if source_objects is None:
+                raise ValueError("--placement traffic plans need the rectified rows' objects")
+            instances = InstancePool.of([source_objects[loc.sample_id] for loc in pool])
         n = config.images_per_background or -(-len(pools[cam]) // config.sources_per_image)
-        pool = tuple(pools[cam])
-        items += [ComposeItem(cam, index=j, pool=pool) for j in range(n)]
+        items += [ComposeItem(cam, index=j, pool=pool, instances=instances) for j in range(n)]
     return ComposePlan(items, without_objects)
 
 
@@ -106,23 +143,42 @@ def layer_of(sample: Sample, gain: np.ndarray | None = None) -> SourceLayer:
                        None if cut is None else np.asarray(cut, bool), gain)
 
 
-def compose_image(background: Sample, sources: list[Sample], config: ComposeConfig, rng, index: int,
-                  background_image: np.ndarray | None = None, source_rgb: dict | None = None) -> Sample:
-    """The ``kind=composed`` row made of ``sources`` pasted onto ``background``.
+def checked_layer(sample: Sample, background: Sample, config: ComposeConfig, source_rgb: dict) -> SourceLayer:
+    """:func:`layer_of` a rectified row with its gain to ``background``'s light (``--light match``),
+    or :class:`Rejected` naming it when it cannot be used."""
+    gain = layer_gain(background, sample, source_rgb) if config.light == "match" else None
+    try:
+        return layer_of(sample, gain)
+    except DataError as err:
+        raise Rejected(sample.sample_id, str(err)) from None
 
-    ``background_image`` is ``background`` decoded, when the caller already has it;
-    ``source_rgb`` the mean instance colour per source camera (``lighting.source_colours``).
+
+def relocated_candidates(placements: list[Placement], pool: InstancePool, layers: list[SourceLayer],
+                         camera, config: ComposeConfig) -> list[Candidate]:
+    """The :class:`Candidate` of each planned slot whose turned instance lies in the image.
+
+    ``layers[i]`` is the layer of ``placements[i]``'s row; candidate ``layer`` = its pool row.
     """
-    layers, gains = [], []
-    for s in sources:
-        gains.append(layer_gain(background, s, source_rgb or {}) if config.light == "match" else None)
-        try:
-            layers.append(layer_of(s, gains[-1]))
-        except DataError as err:
-            raise Rejected(s.sample_id, str(err)) from None
-    if background_image is None:
-        background_image = decoded_image(background)
-    comp = compose_layers(background_image, layers, config, rng, background.camera)
+    out = []
+    for p, layer in zip(placements, layers):
+        k = int(pool.index[p.pool_index])
+        moved = relocate(layer.image, (layer.instance == k + 1) & layer.valid, layer.objects.box2d[k],
+                         layer.objects.boxes[k], camera, p.theta, p.scale)
+        if moved is None:
+            continue
+        rows, cols = np.flatnonzero(moved.mask.any(axis=1)), np.flatnonzero(moved.mask.any(axis=0))
+        box2d = [moved.cols.start + cols[0], moved.rows.start + rows[0], moved.cols.start + cols[-1],
+                 moved.rows.start + rows[-1]]
+        objects = layer.objects.select([k]).replace(boxes=moved.box[None], box2d=np.array([box2d], np.float64),
+                                                    truncated=np.zeros(1))
+        out.append(Candidate(int(pool.row[p.pool_index]), k, moved.rows, moved.cols, moved.mask,
+                             lit(moved.pixels, layer, config), objects, float(layer.depths[k])))
+    return out
+
+
+def composed_row(background: Sample, comp: Composite, sources: list[str], config: ComposeConfig, index: int,
+                 extra: dict) -> Sample:
+    """The ``kind=composed`` row of ``comp`` on ``background``, made from rows ``sources``."""
     return Sample.in_camera_of(
         background,
         sample_id=f"composed@{background.camera_id}#{index:05d}",
@@ -135,20 +191,72 @@ def compose_image(background: Sample, sources: list[Sample], config: ComposeConf
         provenance={
             "command": COMMAND,
             "background": background.sample_id,
-            "sources": [s.sample_id for s in sources],
-            "parents": [background.sample_id] + [s.sample_id for s in sources],
+            "sources": sources,
+            "parents": [background.sample_id] + sources,
+            "placement": config.placement,
             "t_iou": config.t_iou,
             "sources_per_image": config.sources_per_image,
             "feather_px": config.feather_px,
             "light": config.light,
-            "light_gains": [None if g is None else [round(float(v), 4) for v in g] for g in gains],
             "rejected_iou": comp.rejected_iou,
             "rejected_bev": comp.rejected_bev,
             "whole_instances": config.whole_instances,
             "skipped_cut": comp.skipped_cut,
             "skipped_hole": comp.skipped_hole,
+            **extra,
         },
     )
+
+
+def light_gains(layers: list[SourceLayer]) -> list:
+    """Each layer's light gain (3,) rounded for the provenance, None where there is none."""
+    return [None if layer.gain is None else [round(float(v), 4) for v in layer.gain] for layer in layers]
+
+
+def compose_image(background: Sample, sources: list[Sample], config: ComposeConfig, rng, index: int,
+                  background_image: np.ndarray | None = None, source_rgb: dict | None = None) -> Sample:
+    """The ``kind=composed`` row made of ``sources`` pasted onto ``background`` (``--placement source``).
+
+    ``background_image`` is ``background`` decoded, when the caller already has it;
+    ``source_rgb`` the mean instance colour per source camera (``lighting.source_colours``).
+    """
+    layers = [checked_layer(s, background, config, source_rgb or {}) for s in sources]
+    if background_image is None:
+        background_image = decoded_image(background)
+    comp = compose_layers(background_image, layers, config, rng, background.camera)
+    return composed_row(background, comp, [s.sample_id for s in sources], config, index,
+                        {"light_gains": light_gains(layers)})
+
+
+def compose_on_traffic(background: Sample, tmap: TrafficMap, pool: InstancePool, layer: Callable[[int], SourceLayer],
+                       sample_ids: Sequence[str], config: ComposeConfig, rng, index: int,
+                       background_image: np.ndarray | None = None) -> Sample:
+    """The ``kind=composed`` row of ``--placement traffic``: pool instances turned onto ``tmap``'s spots.
+
+    ``layer(i)`` gives the decoded layer of pool row i (with its light gain), ``sample_ids[i]``
+    its id. The provenance's ``relocation`` holds, per object, its turn (deg), range step (scale) and
+    the label-corner error that step leaves (px; the turn leaves none).
+    """
+    if background_image is None:
+        background_image = decoded_image(background)
+    placements, wanted = plan_placements(tmap, pool, config.density, rng, background.camera, config.t_iou)
+    used = sorted({int(pool.row[p.pool_index]) for p in placements})
+    layers = {i: layer(i) for i in used}
+    cands = relocated_candidates(placements, pool, [layers[int(pool.row[p.pool_index])] for p in placements],
+                                 background.camera, config)
+    comp = compose_candidates(background_image, cands, config, background.camera, at_most=wanted,
+                              front_range=tmap.front_range)
+    sources = sorted({sample_ids[r] for r, _ in comp.placed})
+    slot_of = {(int(pool.row[p.pool_index]), int(pool.index[p.pool_index])): p for p in placements}
+    moves = []
+    for r, k in comp.placed:  # each pasted object: its turn (deg), range step and that step's label-corner error
+        p = slot_of[(r, k)]
+        turned = turned_boxes(layers[r].objects.boxes[k], p.theta)[0]
+        moves.append([round(float(np.degrees(p.theta)), 3), round(p.scale, 5),
+                      round(step_error_px(background.camera, turned, p.scale), 4)])
+    return composed_row(background, comp, sources, config, index,
+                        {"density": config.density, "objects_wanted": wanted, "slots": len(placements),
+                         "relocation": moves, "light_gains": light_gains([layers[r] for r, _ in comp.placed])})
 
 
 @dataclass(frozen=True)
@@ -159,39 +267,68 @@ class ComposeWork:
         backgrounds: the cameras' background rows.
         config: the composition settings.
         source_rgb: mean instance colour (3,) per source camera (``lighting.source_colours``).
-        decoded: memo of decoded backgrounds, per process (not configuration).
+        decoded, maps, layers: memos of decoded backgrounds, their traffic maps and decoded source
+            layers, per process (not configuration).
     """
 
     backgrounds: BackgroundRows
     config: ComposeConfig
     source_rgb: dict = field(default_factory=dict)
     decoded: Memo = field(default_factory=lambda: Memo(capacity=4), compare=False, repr=False)
+    maps: Memo = field(default_factory=lambda: Memo(capacity=4), compare=False, repr=False)
+    layers: Memo = field(default_factory=lambda: Memo(capacity=48), compare=False, repr=False)
 
     def __call__(self, item: ComposeItem, ctx: ItemContext) -> list[Sample]:
         if item.problem:
             raise Rejected(item.where, item.problem)
         pool = item.pool
-        picked = ctx.rng.choice(len(pool), size=min(self.config.sources_per_image, len(pool)), replace=False)
-        sources = [read_row(pool[i]) for i in sorted(picked)]
         background = self.backgrounds.row(item.camera_id)
         image = self.decoded.get(item.camera_id, lambda: decoded_image(background))
+        if self.config.placement == "traffic":
+            path = traffic_map_path(self.backgrounds.path, item.camera_id)
+            try:
+                tmap = self.maps.get(item.camera_id, lambda: load_traffic_map(path))
+            except DataError as err:
+                raise Rejected(background.sample_id, str(err)) from None
+            def layer(i: int) -> SourceLayer:
+                return self.layers.get(pool[i].sample_id, lambda: checked_layer(read_row(pool[i]), background,
+                                                                                 self.config, self.source_rgb))
+
+            return [compose_on_traffic(background, tmap, item.instances, layer, [loc.sample_id for loc in pool],
+                                       self.config, ctx.rng, item.index, image)]
+        picked = ctx.rng.choice(len(pool), size=min(self.config.sources_per_image, len(pool)), replace=False)
+        sources = [read_row(pool[i]) for i in sorted(picked)]
         return [compose_image(background, sources, self.config, ctx.rng, item.index, image, self.source_rgb)]
 
     def describe(self, item: ComposeItem) -> str:
         return item.where or f"{item.camera_id} image {item.index}"
 
 
+def unwhole(sample: Sample) -> np.ndarray:
+    """(N,) bool objects of a rectified row that are not whole when moved alone: cut by a source border
+    inside the image, or with a source occluder (``rectify`` provenance ``cut``, ``occluders``)."""
+    n = len(sample.objects)
+    cut = np.asarray(sample.provenance.get("cut") or [False] * n, bool)
+    occluders = sample.provenance.get("occluders") or [[] for _ in range(n)]
+    return cut | np.array([bool(o) for o in occluders], bool).reshape(n)
+
+
 def compose_shards(rectified, backgrounds_path, out, config: ComposeConfig,
                    options: JobOptions) -> tuple[JobResult, ComposePlan]:
     """Compose images from the rectified shard set onto each background; write ``out``."""
     backgrounds = BackgroundRows.open(backgrounds_path)
-    plan = plan_items(row_index(ShardSet(rectified)), backgrounds, config)
+    source_objects = None
+    if config.placement == "traffic":
+        source_objects = {s.sample_id: (s.objects, s.provenance.get("source_camera", s.camera_id),
+                                        unwhole(s) if config.whole_instances else None)
+                          for s in ShardSet(rectified).iter_samples(columns=METADATA_COLUMNS)}
+    plan = plan_items(row_index(ShardSet(rectified)), backgrounds, config, source_objects)
     work = ComposeWork(backgrounds, config, source_colours(rectified) if config.light == "match" else {})
     arguments = {"rectified": str(rectified), "backgrounds": str(backgrounds_path), "t_iou": config.t_iou,
                  "sources_per_image": config.sources_per_image,
                  "images_per_background": config.images_per_background, "feather_px": config.feather_px,
                  "light": config.light, "image_format": config.image_format,
-                 "whole_instances": config.whole_instances}
+                 "whole_instances": config.whole_instances, "placement": config.placement, "density": config.density}
     result = run_shard_job(out, plan.items, work, options=options, command=COMMAND, arguments=arguments,
                            describe=work.describe)
     return result, plan
