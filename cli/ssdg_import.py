@@ -27,7 +27,7 @@ from sgv3d_data.readers import FORMATS, WARN_GROUND_GAP_M, ImportConfig
                    f"[default: keep them, warn above {WARN_GROUND_GAP_M} m].")
 @click.option("--calib", type=click.Path(exists=True, dir_okay=False, path_type=Path), default=None,
               help="Calibration file of `ssdg calibrate` for every frame (one fixed camera; KITTI layout, "
-                   "labels in the camera frame): the frames' own calib/ and denorm/ are not needed.")
+                   "labels in the camera frame) [default: each frame's own calib/ and denorm/ files].")
 @job_options
 @guarded(out="out", inputs=("src", "calib"))
 def command(src, out, fmt, split, kind, unknown_as_other, allow_empty_labels, verify_images, max_ground_gap, calib,
