@@ -1,4 +1,4 @@
-"""Does the tiny preset really learn? Train on 16 synthetic frames, predict them, score Car BEV AP.
+"""Does a preset (default ``tiny``; ``--preset``) really learn? Train on 16 synthetic frames, predict them, score Car BEV AP.
 
 Data (``--data synth``, the over-fit bar): ``ssdg synth W --scenes 1 --heldout-scenes 0
 --frames 16 --size 640x360``, ``ssdg import W L --split train``, ``ssdg segment L M
@@ -36,7 +36,7 @@ from sgv3d_det.data.shards import ShardReader  # noqa: E402
 from sgv3d_det.model.detector import Detector  # noqa: E402
 from sgv3d_det.predict import predict_shards  # noqa: E402
 from sgv3d_det.config import without_pose_augment  # noqa: E402
-from sgv3d_det.presets import tiny  # noqa: E402
+from sgv3d_det.presets import PRESETS  # noqa: E402
 from sgv3d_det.train.checkpoint import last_checkpoint, read_checkpoint, stored_config  # noqa: E402
 from sgv3d_det.train.loop import train  # noqa: E402
 
@@ -156,6 +156,8 @@ def main() -> None:
     ap.add_argument("--out", default="bench_out/overfit")
     ap.add_argument("--shards", nargs="*", help="train/score on these shard sets instead of generating data")
     ap.add_argument("--data", choices=["fixtures", "synth"], default="fixtures")
+    ap.add_argument("--preset", default="tiny", choices=sorted(PRESETS), help="detector preset (default: tiny)")
+    ap.add_argument("--image", help="network input HEIGHTxWIDTH instead of the preset's (multiples of 32)")
     ap.add_argument("--frames", type=int, default=16)
     ap.add_argument("--epochs", type=int, default=60)
     ap.add_argument("--seed", type=int, default=0, help="training seed (initialisation, data order, augmentation)")
@@ -174,12 +176,15 @@ def main() -> None:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     shards = [Path(s) for s in args.shards] if args.shards else [make_data(args.data, out, args.frames)]
-    cfg = tiny()
+    cfg = PRESETS[args.preset]()
     bsm = {k: v for k, v in dict(seg_loss=args.seg_loss, seg_loss_weight=args.seg_weight,
                                  seg_scales=args.seg_scales, rule=args.bsm_rule).items() if v is not None}
     cfg = replace(cfg, train=replace(cfg.train, epochs=args.epochs, seed=args.seed), bsm=replace(cfg.bsm, enabled=not args.no_bsm, **bsm))
     if args.no_pose_aug:
         cfg = without_pose_augment(cfg)
+    if args.image:
+        height, width = (int(v) for v in args.image.lower().split("x"))
+        cfg = replace(cfg, image=replace(cfg.image, height=height, width=width))
     if args.height_bins is not None:
         cfg = replace(cfg, height_bins=replace(cfg.height_bins, num=args.height_bins))
     if args.regression_radius is not None:
@@ -206,10 +211,11 @@ def main() -> None:
     summary = {"car_bev_ap_r40_iou0.5": round(ap_bev, 2), "num_gt": num_gt, "images": len(samples),
                **localisation(samples, gt, cfg.bev),
                **sgv3d_eval(checkpoint, shards, out),
-               "bsm": cfg.bsm.enabled,
+               "preset": cfg.preset, "bsm": cfg.bsm.enabled,
                "bsm_config": {k: getattr(cfg.bsm, k) for k in ("seg_loss", "seg_loss_weight", "seg_scales", "rule")},
                "pose_aug": cfg.augment.pose.p > 0, "regression_radius": cfg.head.regression_radius,
-               "height_bins": cfg.height_bins.num, "seed": cfg.train.seed,
+               "height_bins": cfg.height_bins.num,
+               "input": [cfg.image.height, cfg.image.width], "bev_cells": list(cfg.bev.shape), "seed": cfg.train.seed,
                "epochs": cfg.train.epochs, "steps": result and result.step, "train_seconds": round(train_s, 1),
                "train_images_per_second": result and round(result.images_per_second, 2),
                "predict_seconds_per_image": round(predict_s / max(1, len(samples)), 3),

@@ -40,12 +40,16 @@ import cv2
 from _processes import run_in_processes
 from sgv3d_cli.benchmark_world import WorldConfig, benchmark_world
 from sgv3d_cli.compare import prediction_sheet
-from sgv3d_cli.selftrain import checkpoint_of, self_train, selftrain_config
+from sgv3d_cli.benchmark_controls import CONTROLS, control_data, train_control
+from sgv3d_cli.selftrain import checkpoint_of, detector_config, self_train, selftrain_config
 from sgv3d_cli.selftrain_diagnostics import round_diagnostics, summary_over_seeds
 from sgv3d_cli.steps import Steps
 from sgv3d_cli.viz import draw_ap_per_round
 from sgv3d_data.evaluation import load_frames
 from sgv3d_data.evaluation.comparison import heterologous_results
+from sgv3d_det.data.shards import ShardReader
+from sgv3d_det.train.curves import trained_steps
+from sgv3d_det.train.loop import epochs_for_steps
 
 CLASSES = {"vehicle": "Car", "pedestrian": "Pedestrian", "cyclist": "Cyclist"}
 
@@ -72,7 +76,10 @@ def run_seed(out: Path, shards: dict, seed: int, rounds: int, epochs: dict, ssdg
                             out / f"seed{seed}" / "homologous",
                             selftrain_config(rounds=0, seed=seed, epochs=epochs["homologous"], **model_options),
                             quiet=True)
+    controls = {name: scores(row) for name, row in run_controls(out / f"seed{seed}", shards, seed, epochs["teacher"],
+                                                                     model_options).items()}
     return {
+        "controls": controls,
         "baseline": scores(baseline[0]),
         "bsm": scores(table[0]),
         "bsm_ssdg_1round": scores(table[1]) if rounds >= 1 else None,
@@ -80,6 +87,29 @@ def run_seed(out: Path, shards: dict, seed: int, rounds: int, epochs: dict, ssdg
         "homologous": scores(homologous[0]),
         "rounds": [scores(row) for row in table],
     }
+
+
+def run_controls(seed_dir: Path, shards: dict, seed: int, teacher_epochs: int, model_options: dict) -> dict:
+    """The controls of one seed (:mod:`sgv3d_cli.benchmark_controls`), each trained for as many
+    steps as the teacher (``teacher_epochs`` of the labelled set); ``{control: {class: AP3D}}``."""
+    steps = Steps(seed_dir / "controls.log", quiet=True)
+    teacher_steps = teacher_epochs * len(ShardReader([shards["labeled"]]))
+    rows = {}
+    for name, sources in control_data(shards["labeled"], shards["homologous"], seed_dir / "controls",
+                                      selftrain_config(rounds=1, seed=seed, **model_options), steps).items():
+        detector = detector_config(model_options["preset"], seed=seed, backbone_weights=model_options["backbone_weights"],
+                                   epochs=epochs_for_steps(teacher_steps, len(ShardReader(sources))))
+        rows[name] = train_control(sources, shards["val"], seed_dir / name, detector, steps)
+    return rows
+
+
+def steps_per_model(seed_dir: Path, rounds: int) -> dict:
+    """The steps every model of one seed trained (from the runs' own metrics)."""
+    runs = {"baseline": seed_dir / "baseline" / "round-0" / "teacher", "bsm": seed_dir / "bsm_ssdg" / "round-0" / "teacher",
+            **{f"student_round_{k}": seed_dir / "bsm_ssdg" / f"round-{k}" / "student" for k in range(1, rounds + 1)},
+            "homologous": seed_dir / "homologous" / "round-0" / "teacher",
+            **{name: seed_dir / name / "model" for name in CONTROLS}}
+    return {name: trained_steps(run) for name, run in runs.items()}
 
 
 def run_seeds_in_processes(argv: list, args) -> list[dict]:
@@ -116,7 +146,8 @@ def val_predictions(seed_dir: Path, rounds: int) -> dict:
     """Where one seed's methods wrote their val-frame predictions (``self_train``'s layout)."""
     return {"baseline": seed_dir / "baseline" / "round-0" / "val-predictions",
             "rounds": [seed_dir / "bsm_ssdg" / f"round-{k}" / "val-predictions" for k in range(rounds + 1)],
-            "homologous": seed_dir / "homologous" / "round-0" / "val-predictions"}
+            "homologous": seed_dir / "homologous" / "round-0" / "val-predictions",
+            **{name: seed_dir / name / "val-predictions" for name in CONTROLS}}
 
 
 def results_with_intervals(args, shards: dict, settings: dict) -> dict:
@@ -128,20 +159,15 @@ def results_with_intervals(args, shards: dict, settings: dict) -> dict:
     return heterologous_results(
         load_frames(shards["val"], predictions=False), seeds=args.seeds, settings=settings,
         baseline=[load(d["baseline"]) for d in dirs], homologous=[load(d["homologous"]) for d in dirs],
-        rounds=[[load(d["rounds"][k]) for d in dirs] for k in range(args.rounds + 1)], resamples=args.bootstrap)
+        rounds=[[load(d["rounds"][k]) for d in dirs] for k in range(args.rounds + 1)], resamples=args.bootstrap,
+        controls={name: [load(d[name]) for d in dirs] for name in CONTROLS})
 
 
 def add_run_options(parser: argparse.ArgumentParser) -> None:
     """The options that fix the world, the training and SSDG (shared with the ablations, so
     that an ablation runs with exactly the settings of the run it is compared with)."""
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
-    parser.add_argument("--frames", type=int, default=30,
-                        help="labelled frames per known scene (the new scene's first 2/3 of this are unlabelled)")
-    parser.add_argument("--val-frames", type=int, default=110,
-                        help="the new camera's validation frames (at least; the world renders 3x as many per scene)")
-    parser.add_argument("--frame-interval", type=float, default=10.0,
-                        help="simulated seconds between frames: 10 s spreads 20 frames over about 5 signal cycles")
-    parser.add_argument("--size", default="640x360")
+    add_world_options(parser)
     parser.add_argument("--epochs", type=int, default=8, help="teacher and baseline epochs")
     parser.add_argument("--student-epochs", type=int, default=5,
                         help="student epochs (its set is about 100 images to the teacher's 60)")
@@ -153,13 +179,24 @@ def add_run_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--t-conf", type=float, default=0.7, help="pseudo-label confidence threshold")
     parser.add_argument("--t-iou", type=float, default=0.25, help="compose 2D-IoU gate")
     parser.add_argument("--t-fg", type=float, default=None, help="BSM foreground threshold (default: the preset's)")
-    parser.add_argument("--unlabeled-share", type=float, default=1.0,
-                        help="share of the new scene's unlabelled frames that SSDG sees")
     parser.add_argument("--pseudo-frames", action="store_true",
                         help="students also train on the pseudo-labelled frames themselves")
     parser.add_argument("--parallel", type=int, default=2, help="trainings at once, one process each")
     parser.add_argument("--bootstrap", type=int, default=1000, help="bootstrap resamples of the 95 %% intervals")
     parser.add_argument("--out", type=Path, default=Path("bench_out/heterologous"))
+
+
+def add_world_options(parser: argparse.ArgumentParser) -> None:
+    """The options that fix the benchmark world (shared with the convergence curves)."""
+    parser.add_argument("--frames", type=int, default=30,
+                        help="labelled frames per known scene (the new scene's first 2/3 of this are unlabelled)")
+    parser.add_argument("--val-frames", type=int, default=110,
+                        help="the new camera's validation frames (at least; the world renders 3x as many per scene)")
+    parser.add_argument("--frame-interval", type=float, default=10.0,
+                        help="simulated seconds between frames: 10 s spreads 20 frames over about 5 signal cycles")
+    parser.add_argument("--size", default="640x360")
+    parser.add_argument("--unlabeled-share", type=float, default=1.0,
+                        help="share of the new scene's unlabelled frames that SSDG sees")
 
 
 def world_config_of(args) -> WorldConfig:
@@ -228,18 +265,35 @@ def diagnostics_table(summary: dict) -> str:
     return "\n".join(lines)
 
 
+def verdict_line(convergence: dict) -> str:
+    """One line: whether the run is converged (its controls' verdict) and what it may claim."""
+    share = "-" if convergence["share_of_homologous"] is None else f"{convergence['share_of_homologous']:.0%}"
+    head = (f"labelled + the new camera's true labels: {convergence['labeled_plus_new_truth']:.2f} AP3D, {share} of "
+            f"the homologous reference's {convergence['homologous']:.2f} ({convergence['required_share']:.0%} asked)")
+    if convergence["converged"]:
+        return f"**Converged**: {head}."
+    return (f"**Not converged**: {head}. The models have not learnt what they are shown, so this run measures "
+            f"the training budget, not the methods: it claims nothing about BSM or SSDG.")
+
+
 def results_markdown(result: dict) -> str:
-    """The results file as Markdown tables: methods (mean, 95 % CI, per seed), rounds, the
-    paired differences and the diagnostics."""
+    """The results file as Markdown: the convergence verdict, methods and controls (mean, 95 % CI,
+    per seed), rounds, the paired differences (only when converged) and the diagnostics."""
     def ci(e, key="ci95"):
         return f"[{e[key][0]:.1f}, {e[key][1]:.1f}]"
 
-    methods = [("baseline", "BEVHeight baseline (BSM off)"), ("bsm", "+ BSM (round 0, the teacher)"),
-               ("bsm_ssdg", f"+ BSM + SSDG ({len(result['rounds']) - 1} rounds)"),
-               ("homologous", "homologous reference (trained on the new camera)")]
-    lines = ["| method | Vehicle AP3D [95 % CI] | per seed | Pedestrian | Cyclist |", "| --- | --- | --- | --- | --- |"]
-    for key, name in methods:
-        e = result[key]
+    methods = [(result[key], name) for key, name in (
+        ("baseline", "BEVHeight baseline (BSM off)"), ("bsm", "+ BSM (round 0, the teacher)"),
+        ("bsm_ssdg", f"+ BSM + SSDG ({len(result['rounds']) - 1} rounds)"),
+        ("homologous", "homologous reference (trained on the new camera)"))]
+    controls = result.get("controls", {})
+    methods += [(controls[key], name) for key, name in (
+        ("labeled_plus_new_truth", "control: labelled + the new camera's frames with true labels"),
+        ("oracle_composition", "control: labelled + oracle composition")) if key in controls]
+    convergence = result.get("convergence")
+    lines = [verdict_line(convergence), ""] if convergence else []
+    lines += ["| method | Vehicle AP3D [95 % CI] | per seed | Pedestrian | Cyclist |", "| --- | --- | --- | --- | --- |"]
+    for e, name in methods:
         seeds = " / ".join(f"{s['vehicle_ap3d_moderate']:.1f}" for s in e["per_seed"])
         lines.append(f"| {name} | **{e['vehicle_ap3d_moderate']:.2f}** {ci(e)} | {seeds} | "
                      f"{e['pedestrian_ap3d_moderate']:.2f} | {e['cyclist_ap3d_moderate']:.2f} |")
@@ -247,9 +301,10 @@ def results_markdown(result: dict) -> str:
     for r in result["rounds"]:
         seeds = " / ".join(f"{s['vehicle_ap3d_moderate']:.1f}" for s in r["per_seed"])
         lines.append(f"| {r['round']} | {r['model']} | {r['vehicle_ap3d_moderate']:.2f} {ci(r)} | {seeds} |")
-    lines += ["", "| difference (Vehicle AP3D) | mean [95 % CI] |", "| --- | --- |"]
-    for name, d in result["differences"].items():
-        lines.append(f"| {name} | {d['mean']:+.2f} [{d['ci95'][0]:+.1f}, {d['ci95'][1]:+.1f}] |")
+    if convergence is None or convergence["converged"]:
+        lines += ["", "| difference (Vehicle AP3D) | mean [95 % CI] |", "| --- | --- |"]
+        for name, d in result["differences"].items():
+            lines.append(f"| {name} | {d['mean']:+.2f} [{d['ci95'][0]:+.1f}, {d['ci95'][1]:+.1f}] |")
     return "\n".join(lines + ["", diagnostics_table(result["diagnostics"]["mean_over_seeds"])])
 
 
@@ -274,8 +329,11 @@ def main(argv=None) -> None:
     else:
         per_seed = [run_seed(args.out, shards, seed, args.rounds, epochs, ssdg_options, model_options_of(args))
                     for seed in args.seeds]
-    settings = {**settings_of(args), "rounds": args.rounds}
+    settings = {**settings_of(args), "rounds": args.rounds,
+                "steps_per_model": steps_per_model(args.out / f"seed{args.seeds[0]}", args.rounds)}
     result = results_with_intervals(args, shards, settings)
+    if "convergence" in result:
+        result["verdict"] = verdict_line(result["convergence"]).replace("**", "")
     result["diagnostics"] = diagnostics_of(args, {s: args.out / f"seed{s}" / "bsm_ssdg" for s in args.seeds},
                                            shards)
     result.update(per_seed_steps=dict(zip(map(str, args.seeds), per_seed)),

@@ -18,6 +18,7 @@ Usage: python -m sgv3d_cli.demo [--out demo_out] [--frames 30] [--val-frames 110
 """
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import click
@@ -33,6 +34,30 @@ from sgv3d_data.evaluation.bootstrap import Resampling
 from sgv3d_data.evaluation.comparison import difference_entry, method_entry, run_counts
 from sgv3d_data.evaluation.rules import RULES
 from sgv3d_data.viz.preview import write_previews
+from sgv3d_det.train.curves import trained_steps
+
+
+#: The convergence curves' results file (``bench/convergence.py`` writes it).
+CONVERGENCE_RESULTS = Path(__file__).resolve().parents[1] / "docs" / "results" / "convergence.json"
+
+
+def convergence_line(steps: dict[str, int], results: Path = CONVERGENCE_RESULTS) -> str:
+    """One line: how far models trained ``steps`` (``{model: steps}``) are from the converged
+    budget that the convergence curves measured (their results file ``results``)."""
+    trained = ", ".join(f"{name} {n} steps" for name, n in steps.items())
+    if not results.is_file():
+        return f"convergence: {trained}; no convergence measurement ({results.name} is written by bench/convergence.py)"
+    curves = json.loads(results.read_text())
+    grid, budget = curves["settings"]["steps_grid"], curves["converged_budget_steps"]
+    where = f"bench/convergence.py, preset {curves['settings']['preset']}, {len(curves['settings']['seeds'])} seed(s)"
+    if budget is not None:
+        return (f"convergence: {trained}; the measured converged budget is {budget} steps ({where}): "
+                f"these models had {min(steps.values()) / budget:.0%} to {max(steps.values()) / budget:.0%} of it")
+    verdict = curves["verdict_by_steps"][str(max(grid))]
+    share = "-" if verdict["share_of_homologous"] is None else f"{verdict['share_of_homologous']:.0%}"
+    return (f"convergence: {trained}; not converged: even at {max(grid)} steps, the largest of the measured grid "
+            f"{grid} ({where}), the labelled set + the new camera's true labels reach {share} of the homologous "
+            f"reference ({verdict['required_share']:.0%} asked), so these models are further from convergence still")
 
 
 def preview_exit_code(shards: Path, out: Path) -> int:
@@ -93,6 +118,8 @@ def main(out: Path, frames: int, val_frames: int, frame_interval: float, size: s
     click.echo("\nAP3D|R40 (moderate, loose IoU) on the new camera (scene2):")
     click.echo(format_ap_table(table))
     click.echo("\n" + teacher_and_student_intervals(shards["val"], rounds_dir, rounds))
+    click.echo("\n" + convergence_line({"teacher": trained_steps(rounds_dir / "round-0" / "teacher"),
+                                         "student": trained_steps(rounds_dir / f"round-{rounds}" / "student")}))
     click.echo(f"\npredictions: {sheet}\npreviews: {out / 'previews'}   AP per round: {rounds_dir / 'ap_per_round.png'}")
 
 

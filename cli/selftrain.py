@@ -56,7 +56,7 @@ from sgv3d_det.config import DetectorConfig, without_pose_augment
 from sgv3d_det.model import pretrained
 from sgv3d_det.model.pretrained import with_backbone_weights
 from sgv3d_det.presets import PRESETS, tiny
-from sgv3d_det.train.loop import initialised_from, train
+from sgv3d_det.train.loop import initialised_from, train, with_step_budget
 
 #: Score threshold of the predictions the loop writes (that of ``sgv3d predict``).
 PREDICTION_SCORE_THRESHOLD = 0.1
@@ -88,6 +88,9 @@ class SelfTrainConfig:
         pseudo_frames: also train each student on the pseudo-labelled frames themselves.
         student_init: ``"imagenet"``: every student starts from the preset's initialisation (the
             paper's self-training); ``"teacher"``: from its teacher's weights (fine-tuning).
+        student_steps: None: every student trains ``student.train.epochs``; else about this many
+            steps, the epochs set from the size of its training set once that is composed
+            (:func:`~sgv3d_det.train.loop.with_step_budget`).
         workers: local worker processes of every SSDG step.
         device: torch device of training and prediction (None: CUDA when available).
     """
@@ -104,6 +107,7 @@ class SelfTrainConfig:
     seed: int = 0
     pseudo_frames: bool = False
     student_init: str = "imagenet"
+    student_steps: int | None = None
     workers: int = 1
     device: str | None = None
 
@@ -153,11 +157,12 @@ def selftrain_config(*, rounds: int = 5, preset: str = "tiny", epochs: int | Non
                      seed: int = 0, bsm: bool = True, pseudo_frames: bool = False, t_fg: float | None = None,
                      workers: int = 1, device: str | None = None, backbone_weights=None,
                      from_scratch: bool = False, pose_aug: bool = True, bsm_rule: str = "predicted",
-                     student_init: str = "imagenet") -> SelfTrainConfig:
+                     student_init: str = "imagenet", student_steps: int | None = None) -> SelfTrainConfig:
     """A :class:`SelfTrainConfig` from the loop's command-line knobs (``sgv3d selftrain``).
 
     ``epochs`` (None: the preset's) trains the teacher, ``student_epochs`` (None: as
-    ``epochs``) each student; ``bsm=False`` trains the BEVHeight baseline.
+    ``epochs``) each student unless ``student_steps`` gives its budget in steps;
+    ``bsm=False`` trains the BEVHeight baseline.
     """
     def model(n_epochs):
         return detector_config(preset, epochs=n_epochs, seed=seed, bsm=bsm, t_fg=t_fg,
@@ -176,6 +181,7 @@ def selftrain_config(*, rounds: int = 5, preset: str = "tiny", epochs: int | Non
         seed=seed,
         pseudo_frames=pseudo_frames,
         student_init=student_init,
+        student_steps=student_steps,
         workers=workers,
         device=device,
     )
@@ -297,8 +303,10 @@ def self_train(labeled: Path, unlabeled: Path, val: Path, out: Path, config: Sel
         student = rd / "student"
         student_config = (initialised_from(config.student, checkpoint_of(teacher))
                           if config.student_init == "teacher" else config.student)
-        steps.run("train student", student, train_step(student_sources(masked, composed, pseudo_masked, config),
-                                                       student, student_config, config.device))
+        sources = student_sources(masked, composed, pseudo_masked, config)
+        if config.student_steps is not None:
+            student_config = with_step_budget(student_config, config.student_steps, sources)
+        steps.run("train student", student, train_step(sources, student, student_config, config.device))
         table.append({"round": k, "model": "student", **evaluate_model(steps, student, val, rd, config.device)})
         teacher = student
     (out / "ap_per_round.json").write_text(json.dumps(table, indent=2) + "\n")

@@ -1,4 +1,5 @@
-"""Named presets: ``tiny`` (CPU and CI), ``r50`` and ``r101`` (the paper's settings).
+"""Named presets: ``tiny`` (CPU and CI), ``bench`` (the benchmark's converged budget on a CPU),
+``r50`` and ``r101`` (the paper's settings).
 
 Each preset is a function returning a fresh :class:`~sgv3d_det.config.DetectorConfig`;
 change fields with :func:`dataclasses.replace`.
@@ -6,8 +7,12 @@ change fields with :func:`dataclasses.replace`.
 >>> cfg = tiny()
 >>> cfg.bev.shape, cfg.image.height, cfg.image.width
 ((104, 96), 352, 640)
+>>> bench().bev.shape, bench().image.height, bench().image.width
+((52, 48), 224, 416)
 """
 from __future__ import annotations
+
+from dataclasses import replace
 
 from sgv3d_det.config import (
     Augment, BevGrid, BsmConfig, DetectorConfig, EfficientNetLite0Backbone, HeadConfig, HeightBins,
@@ -72,6 +77,30 @@ def tiny() -> DetectorConfig:
         train=TrainConfig(epochs=60, batch_size=1, lr=1e-3, lr_reference_batch=1),
         preset="tiny",
     )
+
+
+def bench() -> DetectorConfig:
+    """``tiny`` made about 4x cheaper per training step, so that a converged benchmark fits a CPU.
+
+    What changes against :func:`tiny`, value by value (FLOPs from ``bench/preset_cost.py``,
+    ``torch.utils.flop_counter`` on one image; the over-fit bar as for ``tiny``;
+    docs/benchmarks.md keeps the figures):
+
+    - input 256x448 (0.51x the pixels of 352x640; the 640x360 frames keep their aspect):
+      the backbone (EfficientNet-Lite0, ImageNet weights, as ``tiny``) and the HeightNet
+      cost in proportion to the pixels; the backbone is the one part whose width is fixed.
+    - BEV cells of 1.6 m over ``tiny``'s range (52 x 48 cells, a quarter of the cells): the
+      BEV encoder and the head cost in proportion to the cells; the 5 x 5 regression cells
+      (8 x 8 m) still cover a car, and the regressed offset keeps the centre sub-cell.
+    - channels 64 / 32 / 32 (FPN / context / BEV encoder and head, against 96 / 48 / 48):
+      a 3x3 convolution costs in proportion to in x out channels, so 0.44x.
+    - everything else (48 height bins, BSM, head losses, augmentation, optimiser, 60 epochs)
+      as ``tiny``.
+    """
+    cfg = tiny()
+    return replace(cfg, image=ImageSize(height=224, width=416), fpn_channels=64, context_channels=32,
+                   bev=replace(cfg.bev, cell_m=1.6), bev_channels=32,
+                   head=replace(cfg.head, channels=32), preset="bench")
 
 
 def _paper(depth: int, bev_cells: int) -> DetectorConfig:
@@ -145,4 +174,4 @@ r50.__doc__ += _PAPER_DOC.format(depth=50, cells=128, cell=0.8)
 r101.__doc__ += _PAPER_DOC.format(depth=101, cells=256, cell=0.4)
 
 #: Preset name (as given on the command line) -> builder.
-PRESETS = {"tiny": tiny, "r50": r50, "r101": r101}
+PRESETS = {"tiny": tiny, "bench": bench, "r50": r50, "r101": r101}

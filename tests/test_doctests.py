@@ -6,7 +6,8 @@ import importlib
 
 import pytest
 
-MODULES = ["sgv3d_data.errors", "sgv3d_data.engines", "sgv3d_data.sample", "sgv3d_data.outdir", "sgv3d_cli.selftrain"]
+MODULES = ["sgv3d_data.errors", "sgv3d_data.engines", "sgv3d_data.sample", "sgv3d_data.outdir", "sgv3d_cli.selftrain",
+           "sgv3d_data.evaluation.comparison", "sgv3d_det.train.loop", "sgv3d_det.presets"]
 
 
 @pytest.mark.parametrize("name", MODULES)

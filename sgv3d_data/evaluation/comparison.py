@@ -12,7 +12,15 @@ self-training round; and the paired differences that the claims rest on::
      "bsm": {...}, "bsm_ssdg": {...}, "homologous": {...},
      "rounds": [{"round": 0, "model": "teacher", ...}, {"round": 1, "model": "student", ...}, ...],
      "differences": {"bsm_minus_baseline": {"mean": d, "ci95": [lo, hi], "by_class": {...}},
-                     "bsm_ssdg_minus_bsm": {...}, "round_1_minus_round_0": {...}, ...}}
+                     "bsm_ssdg_minus_bsm": {...}, "round_1_minus_round_0": {...}, ...},
+     "controls": {"labeled_plus_new_truth": {...}, "oracle_composition": {...}},
+     "convergence": {"converged": bool, "share_of_homologous": s, "required_share": 0.8, ...}}
+
+``controls`` (when given) are models that show whether the run can tell data apart; the
+run counts as converged when ``labeled_plus_new_truth`` (the labelled set plus the new
+camera's frames with their true labels) reaches :data:`CONVERGED_SHARE` of the homologous
+reference (:func:`convergence_verdict`); a run that is not has not trained its models long
+enough to measure what a change of their data is worth.
 
 ``bsm`` is round 0 of the self-training run (the BSM teacher) and ``bsm_ssdg`` its final
 round (not the best one). All methods are resampled with the same frame draws.
@@ -26,6 +34,28 @@ from sgv3d_data.evaluation.rules import RULES, EvalRules
 #: Results-file class names -> DAIR-V2X-I evaluation classes.
 CLASS_KEYS = {"vehicle": "Car", "pedestrian": "Pedestrian", "cyclist": "Cyclist"}
 PROTOCOL, METRIC, THRESHOLD_SET, LEVEL = "dair-v2x-i", "AP3D", "loose", "moderate"
+
+
+#: Share of the homologous reference that ``labeled_plus_new_truth`` must reach for a run to count as converged.
+CONVERGED_SHARE = 0.8
+
+
+def convergence_verdict(new_truth: dict, homologous: dict, required_share: float = CONVERGED_SHARE) -> dict:
+    """Did a run train long enough? ``new_truth`` and ``homologous``: results entries (their
+    ``vehicle_ap3d_moderate``) of the labelled set plus the new camera's truly labelled frames,
+    and of those frames alone. Converged when the first reaches ``required_share`` of the
+    second (a reference at 0 AP learnt nothing: not converged, share None).
+
+    >>> convergence_verdict({"vehicle_ap3d_moderate": 43.4}, {"vehicle_ap3d_moderate": 57.6})["converged"]
+    False
+    >>> v = convergence_verdict({"vehicle_ap3d_moderate": 53.4}, {"vehicle_ap3d_moderate": 61.9})
+    >>> v["converged"], round(v["share_of_homologous"], 3)
+    (True, 0.863)
+    """
+    got, reference = new_truth["vehicle_ap3d_moderate"], homologous["vehicle_ap3d_moderate"]
+    share = got / reference if reference > 0 else None
+    return {"converged": share is not None and share >= required_share, "share_of_homologous": share,
+            "required_share": required_share, "labeled_plus_new_truth": got, "homologous": reference}
 
 
 def run_counts(gt_frames: dict, pred_frames: dict, rules: EvalRules) -> dict:
@@ -65,7 +95,7 @@ def evaluation_stamp(rules: EvalRules, resampling: Resampling) -> dict:
 
 def heterologous_results(gt_frames: dict, *, baseline: list, rounds: list, homologous: list, seeds: list,
                          settings: dict, resamples: int = 1000, seed: int = 0,
-                         rules: EvalRules = RULES["toolkit"]) -> dict:
+                         rules: EvalRules = RULES["toolkit"], controls: dict[str, list] | None = None) -> dict:
     """The results file of the heterologous benchmark (layout in the module docstring).
 
     Args:
@@ -76,8 +106,12 @@ def heterologous_results(gt_frames: dict, *, baseline: list, rounds: list, homol
         settings: the benchmark's settings, stored as given.
         resamples, seed: bootstrap resamples and the seed of their draws.
         rules: evaluation rules (``rules.py``).
+        controls: ``{control: per seed, predictions}``; with ``labeled_plus_new_truth`` among
+            them the results carry the run's ``convergence`` verdict.
     """
-    lists = {"baseline": baseline, "homologous": homologous, **{f"round {k}": r for k, r in enumerate(rounds)}}
+    controls = controls or {}
+    lists = {"baseline": baseline, "homologous": homologous, **{f"round {k}": r for k, r in enumerate(rounds)},
+             **{f"control {name}": r for name, r in controls.items()}}
     for name, per_seed in lists.items():
         if len(per_seed) != len(seeds):
             raise ValueError(f"{name}: {len(per_seed)} runs for {len(seeds)} seeds")
@@ -90,7 +124,7 @@ def heterologous_results(gt_frames: dict, *, baseline: list, rounds: list, homol
                    "bsm_ssdg_minus_bsm": difference_entry(round_runs[-1], round_runs[0], resampling)}
     for k in range(1, len(rounds)):
         differences[f"round_{k}_minus_round_{k - 1}"] = difference_entry(round_runs[k], round_runs[k - 1], resampling)
-    return {
+    result = {
         "seeds": list(seeds),
         "val_frames": len(gt_frames),
         "settings": settings,
@@ -103,4 +137,9 @@ def heterologous_results(gt_frames: dict, *, baseline: list, rounds: list, homol
                    for k, runs in enumerate(round_runs)],
         "differences": differences,
     }
+    if controls:
+        result["controls"] = {name: method_entry(counts[f"control {name}"], resampling) for name in controls}
+    if "labeled_plus_new_truth" in controls:
+        result["convergence"] = convergence_verdict(result["controls"]["labeled_plus_new_truth"], result["homologous"])
+    return result
 

@@ -16,6 +16,11 @@ def read_metrics(path) -> list[dict]:
     return [r for r in map(json.loads, lines) if r.get("type") == "step"]
 
 
+def trained_steps(run) -> int:
+    """The optimisation steps a training run ``run`` has taken (its ``metrics.jsonl``; 0 before any)."""
+    return max((r["step"] for r in read_metrics(Path(run) / "metrics.jsonl")), default=0)
+
+
 def draw_loss_curves(records: list[dict], keys: list[str], size=(800, 480)) -> np.ndarray:
     """(H, W, 3) BGR plot of ``keys`` against ``step`` with log-scaled y, axes, ticks and a legend."""
     w, h = size

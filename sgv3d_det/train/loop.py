@@ -21,6 +21,7 @@ import torch
 from sgv3d_det.config import DetectorConfig
 from sgv3d_det.data.dataset import ShardDataset, collate
 from sgv3d_det.data.pose_augment import apply_pose_augment
+from sgv3d_det.data.shards import ShardReader
 from sgv3d_det.model.build import build_detector
 from sgv3d_det.model.pretrained import check_backbone_weights, file_sha256
 from sgv3d_det.train.checkpoint import (last_checkpoint, load_model_state, read_checkpoint, save_checkpoint,
@@ -66,6 +67,23 @@ def epoch_batches(n: int, epoch: int, seed: int, batch_size: int, world: int, ra
     global_batch = batch_size * world
     steps = max(1, n // global_batch)
     return [[perm[(s * global_batch + rank * batch_size + i) % n] for i in range(batch_size)] for s in range(steps)]
+
+
+def epochs_for_steps(steps: int, images: int, batch_size: int = 1, world_size: int = 1) -> int:
+    """Epochs that give a training set of ``images`` about ``steps`` steps (at least one epoch).
+
+    >>> epochs_for_steps(480, 60), epochs_for_steps(480, 20), epochs_for_steps(500, 100, batch_size=2)
+    (8, 24, 10)
+    """
+    steps_per_epoch = max(1, images // (batch_size * world_size))
+    return max(1, round(steps / steps_per_epoch))
+
+
+def with_step_budget(config: DetectorConfig, steps: int, shards) -> DetectorConfig:
+    """``config`` with the epochs that give its training set ``shards`` about ``steps`` steps
+    (:func:`epochs_for_steps`, one process)."""
+    epochs = epochs_for_steps(steps, len(ShardReader(shards)), config.train.batch_size)
+    return replace(config, train=replace(config.train, epochs=epochs))
 
 
 class _Progress:

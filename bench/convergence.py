@@ -1,0 +1,238 @@
+"""Convergence curves: Vehicle AP3D on the new camera against training steps, five models.
+
+For every step count of ``--steps`` and every seed, on the world of ``bench/heterologous.py``
+(:mod:`sgv3d_cli.benchmark_world`, the same options), it trains from the preset's
+initialisation and scores on the new camera's val frames, as that benchmark scores:
+
+* ``teacher``: the labelled cameras only (the BSM teacher of the self-training loop);
+* ``homologous``: the new camera's 20 frames with their labels only (the reference);
+* ``labeled_plus_new_truth``: the labelled set plus those 20 frames with their true labels
+  (the ceiling of pseudo-labelling; :mod:`sgv3d_cli.benchmark_controls`);
+* ``oracle_composition``: the labelled set plus images composed from the new camera's own
+  labelled instances on its background;
+* ``loop_composition``: the labelled set plus the images the loop composes, one SSDG round
+  after the teacher of the same step count (``sgv3d selftrain``'s library calls).
+
+Every model gets about the same number of steps (one image per step): its epochs are the
+step count divided by its set's size (:func:`sgv3d_det.train.loop.epochs_for_steps`), and
+the results record each model's actual steps. Each model's Vehicle / Pedestrian / Cyclist
+AP3D|R40 moderate (loose IoU) comes with the 95 % bootstrap interval of
+``bench/heterologous.py`` (the same frame draws for every model and step count, seeds
+resampled when several), and for each model the paired difference between consecutive
+step counts: a model has stopped improving at the first step count after which the gain's
+interval holds 0 (``flat_from_steps``). At each step count the run's convergence verdict
+(:func:`sgv3d_data.evaluation.comparison.convergence_verdict`: the labelled set plus the new
+camera's true labels at >= 80 % of the homologous reference); the converged budget is the
+largest ``flat_from_steps`` over the models when the verdict there is "converged" (None
+otherwise: a model still improves, or all are flat short of what they are shown).
+
+Writes ``--json`` (default ``docs/results/convergence.json``) and the chart ``--figure``
+(default ``docs/images/convergence.png``).
+
+    OMP_NUM_THREADS=1 python bench/convergence.py [--steps 500 1500 3000] [--seeds 0] [--preset bench]
+                                                  [--parallel 2] [--bootstrap 1000] [--out bench_out/convergence]
+
+``--parallel N`` trains N models at once, one process each (:mod:`_processes`); every
+training is resumable, so rerunning the same command continues, and rerunning with fewer
+step counts scores the ones that finished.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from _processes import run_in_processes
+from heterologous import add_world_options, world_of
+from sgv3d_cli.benchmark_controls import CONTROLS, control_data, train_control
+from sgv3d_cli.selftrain import detector_config, self_train, selftrain_config
+from sgv3d_cli.steps import Steps
+from sgv3d_cli.viz import draw_lines
+from sgv3d_data.evaluation import load_frames
+from sgv3d_data.evaluation.bootstrap import Resampling
+from sgv3d_data.evaluation.comparison import (convergence_verdict, difference_entry, evaluation_stamp, method_entry,
+                                              run_counts)
+from sgv3d_data.evaluation.rules import RULES
+from sgv3d_det.data.shards import ShardReader
+from sgv3d_det.train.curves import trained_steps
+from sgv3d_det.train.loop import epochs_for_steps
+
+#: The models of the curves, in plotting order.
+MODELS = ("teacher", "homologous", *CONTROLS, "loop_composition")
+#: A training job: the models it trains (the loop trains the teacher and its student).
+JOBS = {"loop": ("teacher", "loop_composition"), "homologous": ("homologous",),
+        **{name: (name,) for name in CONTROLS}}
+
+
+def job_dir(out: Path, steps: int, seed: int, job: str) -> Path:
+    return out / f"steps{steps}" / f"seed{seed}" / job
+
+
+def val_predictions(out: Path, steps: int, seed: int, model: str) -> Path:
+    """Where a model wrote its val-frame predictions (``self_train``'s and ``train_control``'s layouts)."""
+    if model == "teacher":
+        return job_dir(out, steps, seed, "loop") / "round-0" / "val-predictions"
+    if model == "loop_composition":
+        return job_dir(out, steps, seed, "loop") / "round-1" / "val-predictions"
+    if model == "homologous":
+        return job_dir(out, steps, seed, "homologous") / "round-0" / "val-predictions"
+    return job_dir(out, steps, seed, model) / "val-predictions"
+
+
+def run_job(args, shards: dict, steps: int, seed: int, job: str) -> dict:
+    """Train and score one job; ``{model: {"steps": actual steps, class: AP3D}}``."""
+    out = job_dir(args.out, steps, seed, job)
+    model_options = dict(preset=args.preset, backbone_weights=args.backbone_weights, seed=seed)
+    if job == "loop":
+        epochs = epochs_for_steps(steps, len(ShardReader([shards["labeled"]])))
+        table = self_train(shards["labeled"], shards["unlabeled"], shards["val"], out,
+                           selftrain_config(rounds=1, epochs=epochs, student_steps=steps, **model_options), quiet=True)
+        return {"teacher": {"steps": trained_steps(out / "round-0" / "teacher"), **table[0]},
+                "loop_composition": {"steps": trained_steps(out / "round-1" / "student"), **table[1]}}
+    if job == "homologous":
+        epochs = epochs_for_steps(steps, len(ShardReader([shards["homologous"]])))
+        table = self_train(shards["homologous"], shards["unlabeled"], shards["val"], out,
+                           selftrain_config(rounds=0, epochs=epochs, **model_options), quiet=True)
+        return {"homologous": {"steps": trained_steps(out / "round-0" / "teacher"), **table[0]}}
+    sources = controls_of(args, shards, seed)[job]
+    config = detector_config(args.preset, epochs=epochs_for_steps(steps, len(ShardReader(sources))), seed=seed,
+                             backbone_weights=args.backbone_weights)
+    row = train_control(sources, shards["val"], out, config, Steps(out.parent / f"{job}.steps.log", quiet=True))
+    return {job: {"steps": trained_steps(out / "model"), **row}}
+
+
+def controls_of(args, shards: dict, seed: int) -> dict[str, list]:
+    """The controls' training sets of ``seed`` (made once, under ``OUT/controls/seedS``)."""
+    out = args.out / "controls" / f"seed{seed}"
+    config = selftrain_config(rounds=1, preset=args.preset, seed=seed)
+    return control_data(shards["labeled"], shards["homologous"], out, config, Steps(out.parent / f"seed{seed}.log",
+                                                                                    quiet=True))
+
+
+def pieces_of(args) -> list[tuple]:
+    """Every (steps, seed, job), the smallest step counts first (so early results come early)."""
+    return [(s, seed, job) for s in sorted(args.steps) for seed in args.seeds for job in JOBS]
+
+
+def run_pieces(argv: list, args) -> dict:
+    """Every job in its own child process, ``args.parallel`` at a time; ``{(steps, seed, job): result}``."""
+    def command_of(piece):
+        steps, seed, job = piece
+        out = job_dir(args.out, steps, seed, job)
+        path, log = Path(f"{out}.result.json"), Path(f"{out}.log")
+        return [__file__, *argv, "--piece", str(steps), str(seed), job, "--piece-result", str(path)], path, log
+
+    return run_in_processes(pieces_of(args), command_of, args.parallel)
+
+
+def curves(args, shards: dict) -> dict:
+    """Per model, one entry per step count (AP, intervals, per seed, actual steps) and the gains
+    between consecutive step counts; scored from the models' val predictions."""
+    gt = load_frames(shards["val"], predictions=False)
+    resampling = Resampling.draw(len(gt), args.bootstrap, 0)
+    counts = {(m, s): [run_counts(gt, load_frames(val_predictions(args.out, s, seed, m), predictions=True),
+                                  RULES["toolkit"]) for seed in args.seeds]
+              for m in MODELS for s in args.steps}
+    grid = sorted(args.steps)
+    models = {}
+    for m in MODELS:
+        points = [{"steps_requested": s, **method_entry(counts[m, s], resampling)} for s in grid]
+        gains = [{"from_steps": a, "to_steps": b, **difference_entry(counts[m, b], counts[m, a], resampling)}
+                 for a, b in zip(grid, grid[1:])]
+        flat = next((g["from_steps"] for g in gains if g["ci95"][0] <= 0.0), None)
+        models[m] = {"points": points, "gains": gains, "flat_from_steps": flat}
+    return {"evaluation": evaluation_stamp(RULES["toolkit"], resampling), "models": models}
+
+
+def convergence_summary(result: dict, grid: list[int]) -> dict:
+    """The verdict at each step count and the converged budget: the step count from which every
+    model is flat, provided the run is converged there (None otherwise)."""
+    models = result["models"]
+    flats = [models[m]["flat_from_steps"] for m in MODELS]
+    verdicts = {str(s): convergence_verdict(models["labeled_plus_new_truth"]["points"][k],
+                                            models["homologous"]["points"][k]) for k, s in enumerate(grid)}
+    budget = None if None in flats else max(flats)
+    if budget is not None and not verdicts[str(budget)]["converged"]:
+        budget = None  # flat, but short of what the same frames teach alone: stuck, not converged
+    return {"converged_budget_steps": budget, "verdict_by_steps": verdicts}
+
+
+def figure(result: dict) -> np.ndarray:
+    """The chart: Vehicle AP3D [95 % interval] of every model against the step count (BGR)."""
+    series = {m: [(p["steps_requested"], p["vehicle_ap3d_moderate"], p["ci95"]) for p in result["models"][m]["points"]]
+              for m in MODELS}
+    return draw_lines(series, "training steps (one image each)", size=(860, 440), legend_px=230,
+                      title="Vehicle AP3D|R40 moderate, loose IoU, 95 % interval")
+
+
+def markdown(result: dict) -> str:
+    grid = [p["steps_requested"] for p in result["models"]["teacher"]["points"]]
+    lines = ["| model | " + " | ".join(f"{s} steps" for s in grid) + " | flat from |",
+             "| --- |" + " --- |" * (len(grid) + 1)]
+    for m in MODELS:
+        e = result["models"][m]
+        cells = [f"{p['vehicle_ap3d_moderate']:.1f} [{p['ci95'][0]:.1f}, {p['ci95'][1]:.1f}]" for p in e["points"]]
+        lines.append(f"| {m} | " + " | ".join(cells) + f" | {e['flat_from_steps'] or 'still rising'} |")
+    lines.append("")
+    for s, v in result["verdict_by_steps"].items():
+        share = "-" if v["share_of_homologous"] is None else f"{v['share_of_homologous']:.0%}"
+        lines.append(f"- {s} steps: labeled_plus_new_truth {share} of homologous "
+                     f"(>= {v['required_share']:.0%} asked): {'converged' if v['converged'] else 'not converged'}")
+    lines.append(f"- converged budget (every model flat): {result['converged_budget_steps'] or 'not reached'}")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, nargs="+", default=[500, 1500, 3000], help="the step counts of the grid")
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0])
+    add_world_options(parser)
+    parser.add_argument("--preset", default="bench", help="detector preset of every model")
+    parser.add_argument("--backbone-weights", type=Path, default=None,
+                        help="torchvision ImageNet ResNet .pth, required by r50 / r101")
+    parser.add_argument("--parallel", type=int, default=2, help="trainings at once, one process each")
+    parser.add_argument("--bootstrap", type=int, default=1000, help="bootstrap resamples of the 95 %% intervals")
+    parser.add_argument("--out", type=Path, default=Path("bench_out/convergence"))
+    parser.add_argument("--json", type=Path, default=Path("docs/results/convergence.json"))
+    parser.add_argument("--figure", type=Path, default=Path("docs/images/convergence.png"))
+    parser.add_argument("--piece", nargs=3, help=argparse.SUPPRESS)  # child process: STEPS SEED JOB
+    parser.add_argument("--piece-result", type=Path, help=argparse.SUPPRESS)
+    args = parser.parse_args(argv)
+    start = time.monotonic()
+    shards = world_of(args)
+    if args.piece:
+        steps, seed, job = int(args.piece[0]), int(args.piece[1]), args.piece[2]
+        args.piece_result.write_text(json.dumps(run_job(args, shards, steps, seed, job), indent=2) + "\n")
+        return
+    for seed in args.seeds:
+        controls_of(args, shards, seed)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    pieces = run_pieces(argv, args)
+    result = {"settings": {"preset": args.preset, "steps_grid": sorted(args.steps), "seeds": args.seeds,
+                           "frames_per_scene": args.frames, "val_frames_requested": args.val_frames,
+                           "frame_interval_s": args.frame_interval, "size": args.size,
+                           "unlabeled_share": args.unlabeled_share},
+              **curves(args, shards)}
+    for m in MODELS:
+        for point in result["models"][m]["points"]:
+            point["steps_by_seed"] = [next(r[m]["steps"] for (s, seed, _), r in pieces.items()
+                                           if s == point["steps_requested"] and seed == each and m in r)
+                                      for each in args.seeds]
+    result.update(convergence_summary(result, sorted(args.steps)),
+                  commands=["python bench/convergence.py " + " ".join(argv)],
+                  seconds_this_invocation=round(time.monotonic() - start, 1))
+    args.json.parent.mkdir(parents=True, exist_ok=True)
+    args.json.write_text(json.dumps(result, indent=2) + "\n")
+    args.figure.parent.mkdir(parents=True, exist_ok=True)
+    cv2.imwrite(str(args.figure), figure(result))
+    print(markdown(result))
+    print(f"wrote {args.json} and {args.figure} in {result['seconds_this_invocation']:.0f} s")
+
+
+if __name__ == "__main__":
+    main()
