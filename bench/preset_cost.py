@@ -6,7 +6,10 @@ For each preset (default: ``tiny`` and ``bench``, side by side, with the ratio):
   the other ops it counts; the scatter-add of the voxel pooling and element-wise ops are
   not counted) of the forward pass on one training image, by module group (backbone, FPN,
   HeightNet, BSM, BEV encoder, head), and of one whole training step (forward, loss,
-  backward; the optimiser's update is element-wise and not counted);
+  backward; the optimiser's update is element-wise and not counted). The counter's own
+  formula for a convolution's backward ignores groups (a depthwise 3x3 convolution's
+  backward comes out ``channels`` times too large: EfficientNet's are), so the backward is
+  counted with :func:`conv_backward_flop` instead;
 * seconds per training step: ``--steps`` steps of the training loop's own step function
   (:func:`sgv3d_det.train.loop._train_step`: pose augmentation, forward, loss, backward,
   clipping, AdamW) on the over-fit bar's synthetic frames, data loading included, after
@@ -28,13 +31,25 @@ import time
 from pathlib import Path
 
 import torch
-from torch.utils.flop_counter import FlopCounterMode
+from torch.utils.flop_counter import FlopCounterMode, conv_flop_count
 
 from detector_overfit import make_data
 from sgv3d_det.data.dataset import collate
 from sgv3d_det.presets import PRESETS
 from sgv3d_det.train.ddp import DistInfo
 from sgv3d_det.train.loop import _build, _train_step
+
+def conv_backward_flop(grad_out_shape, x_shape, w_shape, _bias, _stride, _padding, _dilation, transposed,
+                       _output_padding, _groups, output_mask, out_shape=None, **kwargs) -> int:
+    """FLOPs of ``aten.convolution_backward``: the gradient of the input and the one of the
+    weights each cost the forward's FLOPs (the same products, regrouped), groups included
+    (the weight's shape holds ``in_channels / groups``)."""
+    forward = conv_flop_count(list(x_shape), list(w_shape), list(grad_out_shape), transposed)
+    return forward * (int(bool(output_mask[0])) + int(bool(output_mask[1])))
+
+
+#: The counter's formulas, with the backward of a convolution counted by :func:`conv_backward_flop`.
+FORMULAS = {torch.ops.aten.convolution_backward: conv_backward_flop}
 
 #: Module groups of the detector (attribute names of :class:`~sgv3d_det.model.detector.Detector`).
 GROUPS = ("backbone", "fpn", "height_net", "bsm", "bev_encoder", "head")
@@ -55,9 +70,9 @@ def measure(preset: str, shards: Path, steps: int) -> dict:
     dataset = session.dataset
     batch = collate([dataset[0]])
     session.model.train()
-    with FlopCounterMode(display=False) as forward:
+    with FlopCounterMode(display=False, custom_mapping=FORMULAS) as forward:
         session.model(**session.model.training_inputs(batch))
-    with FlopCounterMode(display=False) as step:
+    with FlopCounterMode(display=False, custom_mapping=FORMULAS) as step:
         _train_step(session, collate([dataset[0]]))
     for n in range(2):  # warm-up
         _train_step(session, collate([dataset[n % len(dataset)]]))

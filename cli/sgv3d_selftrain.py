@@ -47,6 +47,9 @@ _shards = click.Path(exists=True, file_okay=False, path_type=Path)
 @backbone_weights_options
 @click.option("--epochs", type=click.IntRange(min=1), default=None, help="Teacher epochs [default: the preset's].")
 @click.option("--student-epochs", type=click.IntRange(min=1), default=None, help="Student epochs [default: --epochs].")
+@click.option("--student-steps", type=click.IntRange(min=1), default=None,
+              help="Train each student about this many steps instead, its epochs set from the size of its composed set "
+              "[default: --student-epochs].")
 @t_conf_option
 @click.option("--background-t-conf", type=click.FloatRange(0.0, 1.0), default=SelfTrainConfig.background_t_conf,
               show_default=True, help="Teacher detections above this score are left out of the new cameras' "
@@ -70,7 +73,7 @@ _shards = click.Path(exists=True, file_okay=False, path_type=Path)
 @json_option
 @guarded(out="out", inputs=("labeled", "unlabeled", "val"))
 def command(labeled, unlabeled, val, out, rounds, preset, no_bsm, fg_threshold, no_pose_aug, backbone_weights,
-            from_scratch, epochs, student_epochs, t_conf, background_t_conf, t_iou, segmenter, height_mode,
+            from_scratch, epochs, student_epochs, student_steps, t_conf, background_t_conf, t_iou, segmenter, height_mode,
             max_height_diff, images_per_background, student_init, pseudo_frames, seed, workers, device, overwrite, quiet, json_mode):
     """Self-train a detector for new cameras: teacher, SSDG, student (paper section 3.2).
 
@@ -91,7 +94,7 @@ def command(labeled, unlabeled, val, out, rounds, preset, no_bsm, fg_threshold, 
                                   seed=seed, bsm=not no_bsm, pseudo_frames=pseudo_frames, t_fg=fg_threshold,
                                   workers=workers, device=device, backbone_weights=backbone_weights,
                                   from_scratch=from_scratch, pose_aug=not no_pose_aug,
-                                  student_init=student_init)
+                                  student_init=student_init, student_steps=student_steps)
         check_backbone_weights(config.teacher.backbone)
     except (MissingWeightsError, WeightsError) as err:
         raise click.UsageError(str(err)) from None

@@ -86,9 +86,11 @@ def bench() -> DetectorConfig:
     ``torch.utils.flop_counter`` on one image; the over-fit bar as for ``tiny``;
     docs/benchmarks.md keeps the figures):
 
-    - input 256x448 (0.51x the pixels of 352x640; the 640x360 frames keep their aspect):
-      the backbone (EfficientNet-Lite0, ImageNet weights, as ``tiny``) and the HeightNet
-      cost in proportion to the pixels; the backbone is the one part whose width is fixed.
+    - input 224x416 (0.41x the pixels of 352x640): the backbone (EfficientNet-Lite0 with
+      ImageNet weights, as ``tiny``), the FPN, the HeightNet and the BSM cost in proportion
+      to the pixels, and the backbone is the one part whose width is fixed. With 256x448
+      (0.51x) and the rest as below the forward measured 2.57 GFLOP, 3.9x fewer than
+      ``tiny``'s 10.08: short of the 4x aimed at.
     - BEV cells of 1.6 m over ``tiny``'s range (52 x 48 cells, a quarter of the cells): the
       BEV encoder and the head cost in proportion to the cells; the 5 x 5 regression cells
       (8 x 8 m) still cover a car, and the regressed offset keeps the centre sub-cell.
