@@ -2,9 +2,12 @@
 budget, and the convergence verdict that decides whether a run may claim anything."""
 from __future__ import annotations
 
+import json
+
 import pytest
 
 from sgv3d_cli.benchmark_controls import control_data
+from sgv3d_cli.demo import convergence_line
 from sgv3d_cli.selftrain import selftrain_config
 from sgv3d_cli.steps import Steps
 from sgv3d_data.evaluation.comparison import convergence_verdict
@@ -72,3 +75,19 @@ def test_a_run_is_converged_when_the_truth_control_reaches_80_percent_of_the_ref
     verdict = convergence_verdict({"vehicle_ap3d_moderate": truth}, {"vehicle_ap3d_moderate": reference})
     assert verdict["converged"] is converged and verdict["required_share"] == 0.8
     assert verdict["share_of_homologous"] == (None if share is None else pytest.approx(share, abs=1e-3))
+
+
+def _curves(path, budget, share):
+    path.write_text(json.dumps({"settings": {"steps_grid": [200, 600], "preset": "bench", "seeds": [0]},
+                                "converged_budget_steps": budget,
+                                "verdict_by_steps": {"600": {"share_of_homologous": share, "required_share": 0.8}}}))
+    return path
+
+
+def test_the_demo_says_how_far_its_models_are_from_the_measured_convergence(tmp_path):
+    steps = {"teacher": 480, "student": 500}
+    line = convergence_line(steps, _curves(tmp_path / "c.json", 2000, 0.9))
+    assert line.startswith("convergence: teacher 480 steps, student 500 steps;") and "24% to 25% of it" in line
+    line = convergence_line(steps, _curves(tmp_path / "c.json", None, 0.42))
+    assert "not converged: even at 600 steps" in line and "reach 42% of the homologous" in line
+    assert "no convergence measurement" in convergence_line(steps, tmp_path / "missing.json")
