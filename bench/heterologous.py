@@ -6,13 +6,23 @@ training seed it trains and scores on the new scene's val frames:
 * ``baseline``   — BEVHeight (BSM off), trained on the known cameras only;
 * ``bsm``        — + background suppression;
 * ``bsm_ssdg``   — + SSDG self-training, after 1 round and after ``--rounds`` rounds;
-* ``homologous`` — reference trained on labelled frames of the new scene itself.
+* ``homologous`` — reference trained on labelled frames of the new scene itself;
+* the controls (:mod:`sgv3d_cli.benchmark_controls`), each for as many steps as the
+  teacher: ``labeled_plus_new_truth`` (the labelled set plus the new scene's unlabelled
+  frames with their true labels) and ``oracle_composition`` (the labelled set plus images
+  composed from the new scene's own labelled instances on its background).
+
+The run counts as converged when ``labeled_plus_new_truth`` reaches 80 % of the
+homologous reference (``convergence`` in the results file,
+:func:`~sgv3d_data.evaluation.comparison.convergence_verdict`); when it does not, the
+file's ``verdict`` and the printed tables say so, and the paired differences are not
+printed: such a run measures the training budget, not the methods.
 
 Reports Vehicle / Pedestrian / Cyclist AP3D|R40 moderate (loose IoU), means over seeds
 and per seed, with 95 % bootstrap intervals (val frames and seeds resampled) for every
 method and for the paired differences (BSM - baseline, SSDG - BSM, round k - round k-1),
-to ``docs/results/heterologous.json`` (layout: ``sgv3d_data.evaluation.comparison``) and
-a table on stdout.
+to ``docs/results/heterologous.json`` (layout: ``sgv3d_data.evaluation.comparison``; the
+steps every model trained under ``settings.steps_per_model``) and a table on stdout.
 
 Usage: python bench/heterologous.py [--seeds 0 1 2] [--rounds 2] [--frames 30] [--val-frames 110]
                                     [--frame-interval 10] [--epochs 8] [--student-epochs 5]
