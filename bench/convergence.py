@@ -33,8 +33,9 @@ Writes ``--json`` (default ``docs/results/convergence.json``) and the chart ``--
                                                   [--parallel 2] [--bootstrap 1000] [--out bench_out/convergence]
 
 ``--parallel N`` trains N models at once, one process each (:mod:`_processes`); every
-training is resumable, so rerunning the same command continues, and rerunning with fewer
-step counts scores the ones that finished.
+training is resumable, so rerunning the same command continues. ``--models`` trains a
+subset; ``--score-only`` trains nothing and scores what has finished, marking the rest
+``"trained": false`` (a curve with a missing point has no converged budget).
 """
 from __future__ import annotations
 
@@ -71,6 +72,15 @@ JOBS = {"loop": ("teacher", "loop_composition"), "homologous": ("homologous",),
 
 def job_dir(out: Path, steps: int, seed: int, job: str) -> Path:
     return out / f"steps{steps}" / f"seed{seed}" / job
+
+
+def model_run(out: Path, steps: int, seed: int, model: str) -> Path:
+    """The training run (``RUN/checkpoints``, ``RUN/metrics.jsonl``) of a model."""
+    if model in ("teacher", "loop_composition"):
+        return job_dir(out, steps, seed, "loop") / ("round-0/teacher" if model == "teacher" else "round-1/student")
+    if model == "homologous":
+        return job_dir(out, steps, seed, "homologous") / "round-0" / "teacher"
+    return job_dir(out, steps, seed, model) / "model"
 
 
 def val_predictions(out: Path, steps: int, seed: int, model: str) -> Path:
@@ -115,8 +125,16 @@ def controls_of(args, shards: dict, seed: int) -> dict[str, list]:
 
 
 def pieces_of(args) -> list[tuple]:
-    """Every (steps, seed, job), the smallest step counts first (so early results come early)."""
-    return [(s, seed, job) for s in sorted(args.steps) for seed in args.seeds for job in JOBS]
+    """Every (steps, seed, job) that trains one of ``args.models``, the smallest step counts
+    first (so early results come early)."""
+    jobs = [job for job, models in JOBS.items() if set(models) & set(args.models)]
+    return [(s, seed, job) for s in sorted(args.steps) for seed in args.seeds for job in jobs]
+
+
+def finished(out: Path, steps: int, seed: int, model: str) -> bool:
+    """Whether a model's val predictions are complete (their step's ``.done`` marker)."""
+    path = val_predictions(out, steps, seed, model)
+    return path.with_name(path.name + ".done").exists()
 
 
 def run_pieces(argv: list, args) -> dict:
@@ -131,19 +149,23 @@ def run_pieces(argv: list, args) -> dict:
 
 
 def curves(args, shards: dict) -> dict:
-    """Per model, one entry per step count (AP, intervals, per seed, actual steps) and the gains
-    between consecutive step counts; scored from the models' val predictions."""
+    """Per model, one entry per step count (AP, intervals, per seed, the steps each seed's run
+    took; ``"trained": False`` where a seed's model has not finished) and the gains between
+    consecutive trained step counts; scored from the models' val predictions."""
     gt = load_frames(shards["val"], predictions=False)
     resampling = Resampling.draw(len(gt), args.bootstrap, 0)
-    counts = {(m, s): [run_counts(gt, load_frames(val_predictions(args.out, s, seed, m), predictions=True),
-                                  RULES["toolkit"]) for seed in args.seeds]
-              for m in MODELS for s in args.steps}
     grid = sorted(args.steps)
+    done = {(m, s) for m in MODELS for s in grid if all(finished(args.out, s, seed, m) for seed in args.seeds)}
+    counts = {(m, s): [run_counts(gt, load_frames(val_predictions(args.out, s, seed, m), predictions=True),
+                                  RULES["toolkit"]) for seed in args.seeds] for m, s in done}
     models = {}
     for m in MODELS:
-        points = [{"steps_requested": s, **method_entry(counts[m, s], resampling)} for s in grid]
+        points = [{"steps_requested": s, "trained": True, **method_entry(counts[m, s], resampling),
+                   "steps_by_seed": [trained_steps(model_run(args.out, s, seed, m)) for seed in args.seeds]}
+                  if (m, s) in done else {"steps_requested": s, "trained": False} for s in grid]
+        trained = [s for s in grid if (m, s) in done]
         gains = [{"from_steps": a, "to_steps": b, **difference_entry(counts[m, b], counts[m, a], resampling)}
-                 for a, b in zip(grid, grid[1:])]
+                 for a, b in zip(trained, trained[1:])]
         flat = next((g["from_steps"] for g in gains if g["ci95"][0] <= 0.0), None)
         models[m] = {"points": points, "gains": gains, "flat_from_steps": flat}
     return {"evaluation": evaluation_stamp(RULES["toolkit"], resampling), "models": models}
@@ -154,9 +176,11 @@ def convergence_summary(result: dict, grid: list[int]) -> dict:
     model is flat, provided the run is converged there (None otherwise)."""
     models = result["models"]
     flats = [models[m]["flat_from_steps"] for m in MODELS]
-    verdicts = {str(s): convergence_verdict(models["labeled_plus_new_truth"]["points"][k],
-                                            models["homologous"]["points"][k]) for k, s in enumerate(grid)}
-    budget = None if None in flats else max(flats)
+    truth, reference = models["labeled_plus_new_truth"]["points"], models["homologous"]["points"]
+    verdicts = {str(s): convergence_verdict(truth[k], reference[k]) for k, s in enumerate(grid)
+                if truth[k]["trained"] and reference[k]["trained"]}
+    complete = all(p["trained"] for m in MODELS for p in models[m]["points"])
+    budget = None if None in flats or not complete else max(flats)
     if budget is not None and not verdicts[str(budget)]["converged"]:
         budget = None  # flat, but short of what the same frames teach alone: stuck, not converged
     return {"converged_budget_steps": budget, "verdict_by_steps": verdicts}
@@ -164,19 +188,21 @@ def convergence_summary(result: dict, grid: list[int]) -> dict:
 
 def figure(result: dict) -> np.ndarray:
     """The chart: Vehicle AP3D [95 % interval] of every model against the step count (BGR)."""
-    series = {m: [(p["steps_requested"], p["vehicle_ap3d_moderate"], p["ci95"]) for p in result["models"][m]["points"]]
-              for m in MODELS}
+    series = {m: [(p["steps_requested"], p["vehicle_ap3d_moderate"], p["ci95"]) for p in result["models"][m]["points"]
+                  if p["trained"]] for m in MODELS}
     return draw_lines(series, "training steps (one image each)", size=(860, 440), legend_px=230,
                       title="Vehicle AP3D|R40 moderate, loose IoU, 95 % interval")
 
 
 def markdown(result: dict) -> str:
+    """The curves as a Markdown table (Vehicle AP3D [95 % interval]; "-": not trained) and the verdicts."""
     grid = [p["steps_requested"] for p in result["models"]["teacher"]["points"]]
     lines = ["| model | " + " | ".join(f"{s} steps" for s in grid) + " | flat from |",
              "| --- |" + " --- |" * (len(grid) + 1)]
     for m in MODELS:
         e = result["models"][m]
-        cells = [f"{p['vehicle_ap3d_moderate']:.1f} [{p['ci95'][0]:.1f}, {p['ci95'][1]:.1f}]" for p in e["points"]]
+        cells = [f"{p['vehicle_ap3d_moderate']:.1f} [{p['ci95'][0]:.1f}, {p['ci95'][1]:.1f}]" if p["trained"] else "-"
+                 for p in e["points"]]
         lines.append(f"| {m} | " + " | ".join(cells) + f" | {e['flat_from_steps'] or 'still rising'} |")
     lines.append("")
     for s, v in result["verdict_by_steps"].items():
@@ -195,6 +221,10 @@ def main(argv=None) -> None:
     parser.add_argument("--preset", default="bench", help="detector preset of every model")
     parser.add_argument("--backbone-weights", type=Path, default=None,
                         help="torchvision ImageNet ResNet .pth, required by r50 / r101")
+    parser.add_argument("--models", nargs="+", choices=MODELS, default=list(MODELS),
+                        help="train only these (the loop trains the teacher and its student together)")
+    parser.add_argument("--score-only", action="store_true",
+                        help="train nothing: score the models that have finished (the others are marked untrained)")
     parser.add_argument("--parallel", type=int, default=2, help="trainings at once, one process each")
     parser.add_argument("--bootstrap", type=int, default=1000, help="bootstrap resamples of the 95 %% intervals")
     parser.add_argument("--out", type=Path, default=Path("bench_out/convergence"))
@@ -209,20 +239,16 @@ def main(argv=None) -> None:
         steps, seed, job = int(args.piece[0]), int(args.piece[1]), args.piece[2]
         args.piece_result.write_text(json.dumps(run_job(args, shards, steps, seed, job), indent=2) + "\n")
         return
-    for seed in args.seeds:
-        controls_of(args, shards, seed)
     argv = sys.argv[1:] if argv is None else list(argv)
-    pieces = run_pieces(argv, args)
+    if not args.score_only:
+        for seed in args.seeds:
+            controls_of(args, shards, seed)
+        run_pieces(argv, args)
     result = {"settings": {"preset": args.preset, "steps_grid": sorted(args.steps), "seeds": args.seeds,
                            "frames_per_scene": args.frames, "val_frames_requested": args.val_frames,
                            "frame_interval_s": args.frame_interval, "size": args.size,
                            "unlabeled_share": args.unlabeled_share},
               **curves(args, shards)}
-    for m in MODELS:
-        for point in result["models"][m]["points"]:
-            point["steps_by_seed"] = [next(r[m]["steps"] for (s, seed, _), r in pieces.items()
-                                           if s == point["steps_requested"] and seed == each and m in r)
-                                      for each in args.seeds]
     result.update(convergence_summary(result, sorted(args.steps)),
                   commands=["python bench/convergence.py " + " ".join(argv)],
                   seconds_this_invocation=round(time.monotonic() - start, 1))
