@@ -29,7 +29,7 @@ otherwise: a model still improves, or all are flat short of what they are shown)
 Writes ``--json`` (default ``docs/results/convergence.json``) and the chart ``--figure``
 (default ``docs/images/convergence.png``).
 
-    OMP_NUM_THREADS=1 python bench/convergence.py [--steps 500 1500 3000] [--seeds 0] [--preset bench]
+    OMP_NUM_THREADS=1 python bench/convergence.py [--steps 500 1500 3000] [--seeds 0] [--preset tiny]
                                                   [--parallel 2] [--bootstrap 1000] [--out bench_out/convergence]
 
 ``--parallel N`` trains N models at once, one process each (:mod:`_processes`); every
@@ -218,7 +218,8 @@ def main(argv=None) -> None:
     parser.add_argument("--steps", type=int, nargs="+", default=[500, 1500, 3000], help="the step counts of the grid")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0])
     add_world_options(parser)
-    parser.add_argument("--preset", default="bench", help="detector preset of every model")
+    parser.add_argument("--preset", default="tiny",
+                        help="detector preset of every model (bench: 4.6x cheaper per step, short of the over-fit bar)")
     parser.add_argument("--backbone-weights", type=Path, default=None,
                         help="torchvision ImageNet ResNet .pth, required by r50 / r101")
     parser.add_argument("--models", nargs="+", choices=MODELS, default=list(MODELS),

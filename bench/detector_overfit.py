@@ -169,6 +169,7 @@ def main() -> None:
     ap.add_argument("--bsm-rule", choices=["predicted", "teacher_forced"], help="default: the preset's (predicted)")
     ap.add_argument("--regression-radius", type=int, help="cells around the centre with regression targets "
                     "(default: the preset's)")
+    ap.add_argument("--min-radius", type=int, help="smallest heatmap Gaussian radius in cells (default: the preset's)")
     ap.add_argument("--height-bins", type=int, help="number of height bins over the preset's range (default: the preset's)")
     ap.add_argument("--score-threshold", type=float, default=0.1)
     ap.add_argument("--checkpoint", help="score this checkpoint on --shards instead of training")
@@ -189,6 +190,8 @@ def main() -> None:
         cfg = replace(cfg, height_bins=replace(cfg.height_bins, num=args.height_bins))
     if args.regression_radius is not None:
         cfg = replace(cfg, head=replace(cfg.head, regression_radius=args.regression_radius))
+    if args.min_radius is not None:
+        cfg = replace(cfg, head=replace(cfg.head, min_radius=args.min_radius))
     t0 = time.perf_counter()
     result = None if args.checkpoint else train(shards, out / "run", cfg, overwrite=True, progress=True)
     train_s = time.perf_counter() - t0
@@ -214,6 +217,7 @@ def main() -> None:
                "preset": cfg.preset, "bsm": cfg.bsm.enabled,
                "bsm_config": {k: getattr(cfg.bsm, k) for k in ("seg_loss", "seg_loss_weight", "seg_scales", "rule")},
                "pose_aug": cfg.augment.pose.p > 0, "regression_radius": cfg.head.regression_radius,
+               "min_radius": cfg.head.min_radius,
                "height_bins": cfg.height_bins.num,
                "input": [cfg.image.height, cfg.image.width], "bev_cells": list(cfg.bev.shape), "seed": cfg.train.seed,
                "epochs": cfg.train.epochs, "steps": result and result.step, "train_seconds": round(train_s, 1),

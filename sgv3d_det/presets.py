@@ -80,7 +80,7 @@ def tiny() -> DetectorConfig:
 
 
 def bench() -> DetectorConfig:
-    """``tiny`` made about 4x cheaper per training step, so that a converged benchmark fits a CPU.
+    """``tiny`` made 4.6x cheaper per training step, so that a converged benchmark fits a CPU.
 
     What changes against :func:`tiny`, value by value (FLOPs from ``bench/preset_cost.py``,
     ``torch.utils.flop_counter`` on one image; the over-fit bar as for ``tiny``;
@@ -98,6 +98,10 @@ def bench() -> DetectorConfig:
       a 3x3 convolution costs in proportion to in x out channels, so 0.44x.
     - everything else (48 height bins, BSM, head losses, augmentation, optimiser, 60 epochs)
       as ``tiny``.
+
+    Measured: 2.20 forward GFLOP and 6.57 per training step, 4.6x fewer than ``tiny``
+    (>= 4x asked). The over-fit bar is **not** met: 59.2 Car BEV AP (seed 0; >= 90 asked,
+    ``tiny`` 92.4), the 90th-percentile centre error 1.60 m against ``tiny``'s 0.62 m.
     """
     cfg = tiny()
     return replace(cfg, image=ImageSize(height=224, width=416), fpn_channels=64, context_channels=32,
