@@ -203,7 +203,8 @@ def markdown(result: dict) -> str:
         e = result["models"][m]
         cells = [f"{p['vehicle_ap3d_moderate']:.1f} [{p['ci95'][0]:.1f}, {p['ci95'][1]:.1f}]" if p["trained"] else "-"
                  for p in e["points"]]
-        lines.append(f"| {m} | " + " | ".join(cells) + f" | {e['flat_from_steps'] or 'still rising'} |")
+        flat = e["flat_from_steps"] or ("still rising" if e["gains"] else "-")
+        lines.append(f"| {m} | " + " | ".join(cells) + f" | {flat} |")
     lines.append("")
     for s, v in result["verdict_by_steps"].items():
         share = "-" if v["share_of_homologous"] is None else f"{v['share_of_homologous']:.0%}"
