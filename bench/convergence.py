@@ -22,7 +22,8 @@ resampled when several), and for each model the paired difference between consec
 step counts: a model has stopped improving at the first step count after which the gain's
 interval holds 0 (``flat_from_steps``). At each step count the run's convergence verdict
 (:func:`sgv3d_data.evaluation.comparison.convergence_verdict`: the labelled set plus the new
-camera's true labels at >= 80 % of the homologous reference); the converged budget is the
+camera's true labels at >= 80 % of the homologous reference, itself at >= 10 AP3D); the
+converged budget is the
 largest ``flat_from_steps`` over the models when the verdict there is "converged" (None
 otherwise: a model still improves, or all are flat short of what they are shown).
 
@@ -208,8 +209,9 @@ def markdown(result: dict) -> str:
     lines.append("")
     for s, v in result["verdict_by_steps"].items():
         share = "-" if v["share_of_homologous"] is None else f"{v['share_of_homologous']:.0%}"
-        lines.append(f"- {s} steps: labeled_plus_new_truth {share} of homologous "
-                     f"(>= {v['required_share']:.0%} asked): {'converged' if v['converged'] else 'not converged'}")
+        lines.append(f"- {s} steps: labeled_plus_new_truth {share} of homologous (>= {v['required_share']:.0%} "
+                     f"asked, homologous {v['homologous']:.1f} against >= {v['min_reference_ap']:g}): "
+                     f"{'converged' if v['converged'] else 'not converged'}")
     lines.append(f"- converged budget (every model flat): {result['converged_budget_steps'] or 'not reached'}")
     return "\n".join(lines)
 

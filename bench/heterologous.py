@@ -13,7 +13,8 @@ training seed it trains and scores on the new scene's val frames:
   composed from the new scene's own labelled instances on its background).
 
 The run counts as converged when ``labeled_plus_new_truth`` reaches 80 % of the
-homologous reference (``convergence`` in the results file,
+homologous reference, and that reference has learnt the new camera (10 AP3D or more;
+``convergence`` in the results file,
 :func:`~sgv3d_data.evaluation.comparison.convergence_verdict`); when it does not, the
 file's ``verdict`` and the printed tables say so, and the paired differences are not
 printed: such a run measures the training budget, not the methods.
@@ -279,7 +280,8 @@ def verdict_line(convergence: dict) -> str:
     """One line: whether the run is converged (its controls' verdict) and what it may claim."""
     share = "-" if convergence["share_of_homologous"] is None else f"{convergence['share_of_homologous']:.0%}"
     head = (f"labelled + the new camera's true labels: {convergence['labeled_plus_new_truth']:.2f} AP3D, {share} of "
-            f"the homologous reference's {convergence['homologous']:.2f} ({convergence['required_share']:.0%} asked)")
+            f"the homologous reference's {convergence['homologous']:.2f} ({convergence['required_share']:.0%} asked, "
+            f"with the reference at {convergence['min_reference_ap']:g} or more)")
     if convergence["converged"]:
         return f"**Converged**: {head}."
     return (f"**Not converged**: {head}. The models have not learnt what they are shown, so this run measures "

@@ -19,8 +19,9 @@ self-training round; and the paired differences that the claims rest on::
 ``controls`` (when given) are models that show whether the run can tell data apart; the
 run counts as converged when ``labeled_plus_new_truth`` (the labelled set plus the new
 camera's frames with their true labels) reaches :data:`CONVERGED_SHARE` of the homologous
-reference (:func:`convergence_verdict`); a run that is not has not trained its models long
-enough to measure what a change of their data is worth.
+reference and that reference has learnt the new camera (:data:`MIN_REFERENCE_AP`;
+:func:`convergence_verdict`); a run that is not has not trained its models long enough to
+measure what a change of their data is worth.
 
 ``bsm`` is round 0 of the self-training run (the BSM teacher) and ``bsm_ssdg`` its final
 round (not the best one). All methods are resampled with the same frame draws.
@@ -38,24 +39,32 @@ PROTOCOL, METRIC, THRESHOLD_SET, LEVEL = "dair-v2x-i", "AP3D", "loose", "moderat
 
 #: Share of the homologous reference that ``labeled_plus_new_truth`` must reach for a run to count as converged.
 CONVERGED_SHARE = 0.8
+#: Vehicle AP3D below which the homologous reference has not learnt the new camera yet (ours): a
+#: share of two models that both learnt nothing says nothing.
+MIN_REFERENCE_AP = 10.0
 
 
-def convergence_verdict(new_truth: dict, homologous: dict, required_share: float = CONVERGED_SHARE) -> dict:
+def convergence_verdict(new_truth: dict, homologous: dict, required_share: float = CONVERGED_SHARE,
+                        min_reference_ap: float = MIN_REFERENCE_AP) -> dict:
     """Did a run train long enough? ``new_truth`` and ``homologous``: results entries (their
     ``vehicle_ap3d_moderate``) of the labelled set plus the new camera's truly labelled frames,
     and of those frames alone. Converged when the first reaches ``required_share`` of the
-    second (a reference at 0 AP learnt nothing: not converged, share None).
+    second and the second has learnt the new camera (at least ``min_reference_ap``; a
+    reference at 0 AP gives no share: None).
 
     >>> convergence_verdict({"vehicle_ap3d_moderate": 43.4}, {"vehicle_ap3d_moderate": 57.6})["converged"]
     False
     >>> v = convergence_verdict({"vehicle_ap3d_moderate": 53.4}, {"vehicle_ap3d_moderate": 61.9})
     >>> v["converged"], round(v["share_of_homologous"], 3)
     (True, 0.863)
+    >>> convergence_verdict({"vehicle_ap3d_moderate": 0.6}, {"vehicle_ap3d_moderate": 0.45})["converged"]
+    False
     """
     got, reference = new_truth["vehicle_ap3d_moderate"], homologous["vehicle_ap3d_moderate"]
     share = got / reference if reference > 0 else None
-    return {"converged": share is not None and share >= required_share, "share_of_homologous": share,
-            "required_share": required_share, "labeled_plus_new_truth": got, "homologous": reference}
+    return {"converged": share is not None and share >= required_share and reference >= min_reference_ap,
+            "share_of_homologous": share, "required_share": required_share, "min_reference_ap": min_reference_ap,
+            "labeled_plus_new_truth": got, "homologous": reference}
 
 
 def run_counts(gt_frames: dict, pred_frames: dict, rules: EvalRules) -> dict:

@@ -69,6 +69,7 @@ def test_a_step_budget_sets_the_epochs_from_the_training_sets_size(world):
     (4.25, 23.65, False, 0.180),  # 480 steps of the tiny preset
     (53.36, 61.88, True, 0.862),  # 3,840 steps
     (5.0, 0.0, False, None),  # a reference that learnt nothing cannot vouch for anything
+    (0.60, 0.45, False, 1.333),  # nor one that learnt almost nothing (below 10 AP3D)
 ])
 def test_a_run_is_converged_when_the_truth_control_reaches_80_percent_of_the_reference(truth, reference, converged,
                                                                                        share):
