@@ -41,23 +41,29 @@ from sgv3d_det.train.curves import trained_steps
 CONVERGENCE_RESULTS = Path(__file__).resolve().parents[1] / "docs" / "results" / "convergence.json"
 
 
-def convergence_line(steps: dict[str, int], results: Path = CONVERGENCE_RESULTS) -> str:
-    """One line: how far models trained ``steps`` (``{model: steps}``) are from the converged
-    budget that the convergence curves measured (their results file ``results``)."""
-    trained = ", ".join(f"{name} {n} steps" for name, n in steps.items())
+def convergence_line(steps: dict[str, int], preset: str, results: Path = CONVERGENCE_RESULTS) -> str:
+    """One line: how far models of ``preset`` trained ``steps`` (``{model: steps}``) are from the
+    converged budget that the convergence curves measured (their results file ``results``)."""
+    trained = ", ".join(f"{name} {n} steps" for name, n in steps.items()) + f" (preset {preset})"
     if not results.is_file():
         return f"convergence: {trained}; no convergence measurement ({results.name} is written by bench/convergence.py)"
     curves = json.loads(results.read_text())
-    grid, budget = curves["settings"]["steps_grid"], curves["converged_budget_steps"]
-    where = f"bench/convergence.py, preset {curves['settings']['preset']}, {len(curves['settings']['seeds'])} seed(s)"
+    grid, budget, measured = curves["settings"]["steps_grid"], curves["converged_budget_steps"], \
+        curves["settings"]["preset"]
+    where = f"bench/convergence.py, preset {measured}, {len(curves['settings']['seeds'])} seed(s)"
+    other = "" if measured == preset else f"; measured with preset {measured}, not {preset}"
     if budget is not None:
         return (f"convergence: {trained}; the measured converged budget is {budget} steps ({where}): "
-                f"these models had {min(steps.values()) / budget:.0%} to {max(steps.values()) / budget:.0%} of it")
-    verdict = curves["verdict_by_steps"][str(max(grid))]
+                f"these models had {min(steps.values()) / budget:.0%} to {max(steps.values()) / budget:.0%} of it{other}")
+    at = max(curves["verdict_by_steps"], key=int)
+    verdict = curves["verdict_by_steps"][at]
     share = "-" if verdict["share_of_homologous"] is None else f"{verdict['share_of_homologous']:.0%}"
-    return (f"convergence: {trained}; not converged: even at {max(grid)} steps, the largest of the measured grid "
-            f"{grid} ({where}), the labelled set + the new camera's true labels reach {share} of the homologous "
-            f"reference ({verdict['required_share']:.0%} asked), so these models are further from convergence still")
+    reading = ("so these models are short of convergence" if not other and max(steps.values()) <= int(at) else
+               "no measurement says whether these models, at their budget and preset, are converged")
+    return (f"convergence: {trained}; the curves ({where}, grid {grid}) found no converged budget: at {at} steps "
+            f"the labelled set + the new camera's true labels reach {share} of a homologous reference at "
+            f"{verdict['homologous']:.1f} AP3D ({verdict['required_share']:.0%} of a reference at >= "
+            f"{verdict['min_reference_ap']:g} asked), {reading}")
 
 
 def preview_exit_code(shards: Path, out: Path) -> int:
@@ -119,7 +125,8 @@ def main(out: Path, frames: int, val_frames: int, frame_interval: float, size: s
     click.echo(format_ap_table(table))
     click.echo("\n" + teacher_and_student_intervals(shards["val"], rounds_dir, rounds))
     click.echo("\n" + convergence_line({"teacher": trained_steps(rounds_dir / "round-0" / "teacher"),
-                                         "student": trained_steps(rounds_dir / f"round-{rounds}" / "student")}))
+                                         "student": trained_steps(rounds_dir / f"round-{rounds}" / "student")},
+                                        config.teacher.preset))
     click.echo(f"\npredictions: {sheet}\npreviews: {out / 'previews'}   AP per round: {rounds_dir / 'ap_per_round.png'}")
 
 

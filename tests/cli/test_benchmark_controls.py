@@ -81,14 +81,21 @@ def test_a_run_is_converged_when_the_truth_control_reaches_80_percent_of_the_ref
 def _curves(path, budget, share):
     path.write_text(json.dumps({"settings": {"steps_grid": [200, 600], "preset": "bench", "seeds": [0]},
                                 "converged_budget_steps": budget,
-                                "verdict_by_steps": {"600": {"share_of_homologous": share, "required_share": 0.8}}}))
+                                "verdict_by_steps": {"200": {"share_of_homologous": 0.1, "required_share": 0.8,
+                                                             "homologous": 0.1, "min_reference_ap": 10.0},
+                                                     "600": {"share_of_homologous": share, "required_share": 0.8,
+                                                             "homologous": 5.0, "min_reference_ap": 10.0}}}))
     return path
 
 
 def test_the_demo_says_how_far_its_models_are_from_the_measured_convergence(tmp_path):
     steps = {"teacher": 480, "student": 500}
-    line = convergence_line(steps, _curves(tmp_path / "c.json", 2000, 0.9))
-    assert line.startswith("convergence: teacher 480 steps, student 500 steps;") and "24% to 25% of it" in line
-    line = convergence_line(steps, _curves(tmp_path / "c.json", None, 0.42))
-    assert "not converged: even at 600 steps" in line and "reach 42% of the homologous" in line
-    assert "no convergence measurement" in convergence_line(steps, tmp_path / "missing.json")
+    line = convergence_line(steps, "bench", _curves(tmp_path / "c.json", 2000, 0.9))
+    assert line.startswith("convergence: teacher 480 steps, student 500 steps (preset bench);")
+    assert line.endswith("these models had 24% to 25% of it")
+    line = convergence_line(steps, "bench", _curves(tmp_path / "c.json", None, 0.42))
+    assert "found no converged budget: at 600 steps" in line and "reach 42% of a homologous reference at 5.0" in line
+    assert line.endswith("so these models are short of convergence")
+    line = convergence_line(steps, "tiny", _curves(tmp_path / "c.json", None, 0.42))  # another preset: no claim
+    assert line.endswith("no measurement says whether these models, at their budget and preset, are converged")
+    assert "no convergence measurement" in convergence_line(steps, "bench", tmp_path / "missing.json")
