@@ -121,11 +121,16 @@ def test_the_benchmark_writes_this_layout_from_its_prediction_folders(tmp_path, 
         dirs = bench.val_predictions(args.out / f"seed{seed}", args.rounds)
         for k, path in enumerate([dirs["baseline"], *dirs["rounds"], dirs["homologous"]]):
             write_kitti(path, predictions=True, shift=0.5 / (k + 1))  # later methods closer to the truth
+        for name in ("labeled_plus_new_truth", "oracle_composition"):
+            write_kitti(dirs[name], predictions=True, shift=0.1)
     shards = {"val": write_shards(tmp_path / "val")}
     result = bench.results_with_intervals(args, shards, {"rounds": 2})
     assert result["val_frames"] == N_FRAMES and result["seeds"] == [0, 1] and len(result["rounds"]) == 3
     assert result["homologous"]["vehicle_ap3d_moderate"] > result["baseline"]["vehicle_ap3d_moderate"]
     assert result["differences"]["bsm_minus_baseline"]["mean"] > 0
+    assert set(result["controls"]) == {"labeled_plus_new_truth", "oracle_composition"}
+    assert result["convergence"]["labeled_plus_new_truth"] == result["controls"]["labeled_plus_new_truth"][
+        "vehicle_ap3d_moderate"]
     table = bench.results_markdown({**result, "diagnostics": {"mean_over_seeds": {
         "background_ghost_share": 0.01, "background_boxes_vehicle_precision": None,
         "background_boxes_vehicle_recall": 0.1, "rounds": []}}})
