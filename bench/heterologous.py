@@ -108,15 +108,16 @@ def run_controls(seed_dir: Path, shards: dict, seed: int, teacher_epochs: int, m
     rows = {}
     for name, sources in control_data(shards["labeled"], shards["homologous"], seed_dir / "controls",
                                       selftrain_config(rounds=1, seed=seed, **model_options), steps).items():
-        detector = detector_config(model_options["preset"], seed=seed, backbone_weights=model_options["backbone_weights"],
-                                   epochs=epochs_for_steps(teacher_steps, len(ShardReader(sources))))
+        detector = detector_config(model_options["preset"], seed=seed,
+                                   backbone_weights=model_options["backbone_weights"], epochs=epochs_for_steps(teacher_steps, len(ShardReader(sources))))
         rows[name] = train_control(sources, shards["val"], seed_dir / name, detector, steps)
     return rows
 
 
 def steps_per_model(seed_dir: Path, rounds: int) -> dict:
     """The steps every model of one seed trained (from the runs' own metrics)."""
-    runs = {"baseline": seed_dir / "baseline" / "round-0" / "teacher", "bsm": seed_dir / "bsm_ssdg" / "round-0" / "teacher",
+    runs = {"baseline": seed_dir / "baseline" / "round-0" / "teacher",
+            "bsm": seed_dir / "bsm_ssdg" / "round-0" / "teacher",
             **{f"student_round_{k}": seed_dir / "bsm_ssdg" / f"round-{k}" / "student" for k in range(1, rounds + 1)},
             "homologous": seed_dir / "homologous" / "round-0" / "teacher",
             **{name: seed_dir / name / "model" for name in CONTROLS}}
@@ -304,7 +305,8 @@ def results_markdown(result: dict) -> str:
         ("oracle_composition", "control: labelled + oracle composition")) if key in controls]
     convergence = result.get("convergence")
     lines = [verdict_line(convergence), ""] if convergence else []
-    lines += ["| method | Vehicle AP3D [95 % CI] | per seed | Pedestrian | Cyclist |", "| --- | --- | --- | --- | --- |"]
+    lines += ["| method | Vehicle AP3D [95 % CI] | per seed | Pedestrian | Cyclist |",
+              "| --- | --- | --- | --- | --- |"]
     for e, name in methods:
         seeds = " / ".join(f"{s['vehicle_ap3d_moderate']:.1f}" for s in e["per_seed"])
         lines.append(f"| {name} | **{e['vehicle_ap3d_moderate']:.2f}** {ci(e)} | {seeds} | "

@@ -50,16 +50,24 @@ def control_data(labeled: Path, new_truth: Path, out: Path, config: SelfTrainCon
     jobs = JobOptions(seed=config.seed, workers=config.workers, progress=False)
     segmenter = config.segment.create()
     masked = {}
+
+    def ssdg(part) -> dict:  # what an SSDG step's output depends on besides its inputs (as the loop's)
+        return {"seed": config.seed, "config": part}
+
     for name, shards in (("labeled", labeled), ("new-truth", new_truth)):
         bg, masked[name] = out / "backgrounds" / name, out / f"{name}-masked"
-        steps.run("extract-bg", bg, lambda _: extract_backgrounds(shards, bg, config.background, jobs).exit_code)
+        steps.run("extract-bg", bg, lambda _: extract_backgrounds(shards, bg, config.background, jobs).exit_code,
+                  ssdg(config.background), inputs=[shards])
         steps.run("segment", masked[name],
-                  lambda _: segment_shards(shards, masked[name], segmenter, jobs, bg).exit_code)
+                  lambda _: segment_shards(shards, masked[name], segmenter, jobs, bg).exit_code,
+                  ssdg(config.segment), inputs=[shards, bg])
     bg_new, rectified, composed = out / "backgrounds" / "new-truth", out / "oracle-rectified", out / "oracle-composed"
     steps.run("rectify", rectified, lambda _: rectify_shards([masked["new-truth"]], bg_new, rectified, config.rectify,
-                                                             jobs)[0].exit_code)
+                                                             jobs)[0].exit_code,
+              ssdg(config.rectify), inputs=[masked["new-truth"], bg_new])
     steps.run("compose", composed, lambda _: compose_shards(rectified, bg_new, composed, config.compose,
-                                                            jobs)[0].exit_code)
+                                                            jobs)[0].exit_code,
+              ssdg(config.compose), inputs=[rectified, bg_new])
     return {"labeled_plus_new_truth": [masked["labeled"], masked["new-truth"]],
             "oracle_composition": [masked["labeled"], composed]}
 
@@ -71,5 +79,5 @@ def train_control(sources: list, val: Path, out: Path, config: DetectorConfig, s
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     model = out / "model"
-    steps.run("train control", model, train_step(sources, model, config, device))
+    steps.run("train control", model, train_step(sources, model, config, device), config, inputs=sources)
     return evaluate_model(steps, model, val, out, device)

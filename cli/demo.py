@@ -53,8 +53,9 @@ def convergence_line(steps: dict[str, int], preset: str, results: Path = CONVERG
     where = f"bench/convergence.py, preset {measured}, {len(curves['settings']['seeds'])} seed(s)"
     other = "" if measured == preset else f"; measured with preset {measured}, not {preset}"
     if budget is not None:
+        share = f"{min(steps.values()) / budget:.0%} to {max(steps.values()) / budget:.0%}"
         return (f"convergence: {trained}; the measured converged budget is {budget} steps ({where}): "
-                f"these models had {min(steps.values()) / budget:.0%} to {max(steps.values()) / budget:.0%} of it{other}")
+                f"these models had {share} of it{other}")
     at = max(curves["verdict_by_steps"], key=int)
     verdict = curves["verdict_by_steps"][at]
     share = "-" if verdict["share_of_homologous"] is None else f"{verdict['share_of_homologous']:.0%}"

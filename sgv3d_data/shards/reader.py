@@ -3,9 +3,11 @@
 Opening a set checks what is cheap: the manifest, and for every part file listed in it
 that it exists, has the byte size the manifest records and a readable Parquet footer
 with the recorded row count (a truncated or replaced part fails here, named).
-:meth:`ShardSet.verify` also compares every part's SHA-256 with the manifest (a flipped
-bit of the same size); it reads every byte, so only ``ssdg inspect --verify`` runs it.
-A part that fails while being read later raises ShardSetError naming the part.
+Every data page is read with its CRC-32 checked (:func:`open_part`; the writer stores
+one per page), so a flipped bit in any row that is read, image bytes included, raises
+ShardSetError naming the part. :meth:`ShardSet.verify` also compares every part's
+SHA-256 with the manifest (the footer and every page, whether read or not); it reads
+every byte, so only ``ssdg inspect --verify`` runs it.
 """
 from __future__ import annotations
 
@@ -15,10 +17,12 @@ from contextlib import contextmanager
 from pathlib import Path
 
 import pyarrow as pa
+import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
 from sgv3d_data.errors import DataError
 from sgv3d_data.sample import Sample
+from sgv3d_data.shards.folder_kinds import folder_kind
 from sgv3d_data.shards.manifest import sha256_of
 from sgv3d_data.shards.schema import MANIFEST_NAME, SCHEMA_VERSION, sample_from_row
 
@@ -40,6 +44,16 @@ def reading_part(path: Path):
         raise ShardSetError(f"{path}: damaged part file ({first}); {_RERUN}") from None
 
 
+def open_part(path) -> pq.ParquetFile:
+    """A part file opened for reading with every data page's checksum verified."""
+    return pq.ParquetFile(path, page_checksum_verification=True)
+
+
+def read_part_table(path, columns: list[str] | None = None) -> pa.Table:
+    """``columns`` of a whole part file, pages checksum-verified (:func:`open_part`)."""
+    return open_part(path).read(columns=columns)
+
+
 def check_part(path: Path, entry: dict) -> None:
     """The cheap checks of one listed part: present, byte size and footer row count as recorded."""
     if not path.is_file():
@@ -59,20 +73,32 @@ class ShardSet:
     >>> # ShardSet("out/labeled").manifest["total_rows"]  # doctest: +SKIP
     """
 
-    def __init__(self, path):
+    def __init__(self, path, manifest: dict | None = None):
+        """Open the set at ``path``; ``manifest`` (if given) is used instead of its
+        ``_manifest.json`` (e.g. the parts an unfinished job has finished, ``jobs.finished_so_far``)."""
         self.path = Path(path)
         manifest_path = self.path / MANIFEST_NAME
         if not self.path.is_dir():
             raise ShardSetError(f"{self.path}: not a directory")
-        if not manifest_path.exists():
+        if manifest is not None:
+            self.manifest = manifest
+        elif not manifest_path.exists():
+            kind = folder_kind(self.path)
+            if kind is not None:
+                raise ShardSetError(f"{self.path}: {kind}")
             raise ShardSetError(
-                f"{self.path}: incomplete shard set (no {MANIFEST_NAME}); the run that writes it was "
-                "interrupted or is still running; rerun it with the same arguments to complete it"
+                f"{self.path}: no {MANIFEST_NAME}: an incomplete shard set (its run was interrupted or is still "
+                "running: rerun it with the same arguments to complete it), or not a shard set at all (ssdg import "
+                "and the other ssdg steps write them)"
             )
+        else:
+            try:
+                self.manifest = json.loads(manifest_path.read_text())
+            except (json.JSONDecodeError, UnicodeDecodeError) as err:
+                raise ShardSetError(f"{manifest_path}: not a shard-set manifest ({type(err).__name__}: {err})") from None
         try:
-            self.manifest = json.loads(manifest_path.read_text())
             entries = self.manifest["files"]
-        except (json.JSONDecodeError, UnicodeDecodeError, KeyError, TypeError) as err:
+        except (KeyError, TypeError) as err:
             raise ShardSetError(f"{manifest_path}: not a shard-set manifest ({type(err).__name__}: {err})") from None
         if self.manifest.get("schema_version") != SCHEMA_VERSION:
             raise ShardSetError(
@@ -93,6 +119,15 @@ class ShardSet:
     def __len__(self) -> int:
         return int(self.manifest["total_rows"])
 
+    def num_objects(self) -> int:
+        """Objects over every row (reads only the ``objects`` column)."""
+        total = 0
+        for path in self.files:
+            with reading_part(path):
+                column = read_part_table(path, columns=["objects"])["objects"]
+            total += int(pc.sum(pc.list_value_length(column)).as_py() or 0)
+        return total
+
     def iter_samples(self, columns: list[str] | None = None) -> Iterator[Sample]:
         """Yield samples in manifest order, reading one row group at a time.
 
@@ -100,7 +135,7 @@ class ShardSet:
         """
         for path in self.files:
             with reading_part(path):
-                pf = pq.ParquetFile(path)
+                pf = open_part(path)
             for g in range(pf.num_row_groups):
                 with reading_part(path):
                     rows = pf.read_row_group(g, columns=columns).to_pylist()
@@ -115,7 +150,7 @@ class ShardSet:
         out = []
         for path in self.files:
             with reading_part(path):
-                table = pq.read_table(path, columns=["sample_id", "camera_id", "kind"])
+                table = read_part_table(path, columns=["sample_id", "camera_id", "kind"])
             out += list(zip(*(table.column(c).to_pylist() for c in ("sample_id", "camera_id", "kind"))))
         return out
 

@@ -59,7 +59,8 @@ def test_control_sets_are_the_labelled_set_plus_the_new_cameras_truth_or_its_ora
 def test_a_step_budget_sets_the_epochs_from_the_training_sets_size(world):
     n = len(ShardSet(world["labeled"]))  # 2 known scenes x 4 train frames
     assert with_step_budget(micro_config(epochs=1, batch_size=1), 5 * n, [world["labeled"]]).train.epochs == 5
-    assert with_step_budget(micro_config(epochs=7, batch_size=1), 1, [world["labeled"]]).train.epochs == 1  # at least one epoch
+    one = with_step_budget(micro_config(epochs=7, batch_size=1), 1, [world["labeled"]])
+    assert one.train.epochs == 1  # at least one epoch
     assert epochs_for_steps(480, 60) == 8 and epochs_for_steps(480, 20) == 24 and epochs_for_steps(500, 100, 2) == 10
 
 
