@@ -58,7 +58,7 @@ from sgv3d_det.config import DetectorConfig, without_pose_augment
 from sgv3d_det.model import pretrained
 from sgv3d_det.model.pretrained import with_backbone_weights
 from sgv3d_det.presets import PRESETS, tiny
-from sgv3d_det.train.loop import initialised_from, train
+from sgv3d_det.train.loop import initialised_from, train, with_step_budget
 
 #: Score threshold of the predictions the loop writes (that of ``sgv3d predict``).
 PREDICTION_SCORE_THRESHOLD = 0.1
@@ -90,6 +90,9 @@ class SelfTrainConfig:
         pseudo_frames: also train each student on the pseudo-labelled frames themselves.
         student_init: ``"imagenet"``: every student starts from the preset's initialisation (the
             paper's self-training); ``"teacher"``: from its teacher's weights (fine-tuning).
+        student_steps: None: every student trains ``student.train.epochs``; else about this many
+            steps, the epochs set from the size of its training set once that is composed
+            (:func:`~sgv3d_det.train.loop.with_step_budget`).
         score_threshold: the predictions of every model (for the pseudo-labels and on the
             validation set) keep boxes scoring above this (``sgv3d predict --score-threshold``).
         workers: local worker processes of every SSDG step.
@@ -108,6 +111,7 @@ class SelfTrainConfig:
     seed: int = 0
     pseudo_frames: bool = False
     student_init: str = "imagenet"
+    student_steps: int | None = None
     score_threshold: float = PREDICTION_SCORE_THRESHOLD
     workers: int = 1
     device: str | None = None
@@ -163,11 +167,13 @@ def selftrain_config(*, rounds: int = 5, preset: str = "tiny", epochs: int | Non
                      from_scratch: bool = False, pose_aug: bool = True, bsm_rule: str = "predicted",
                      student_init: str = "imagenet", batch_size: int | None = None, lr: float | None = None,
                      sources_per_image: int = ComposeConfig().sources_per_image,
-                     score_threshold: float = PREDICTION_SCORE_THRESHOLD) -> SelfTrainConfig:
+                     score_threshold: float = PREDICTION_SCORE_THRESHOLD,
+                     student_steps: int | None = None) -> SelfTrainConfig:
     """A :class:`SelfTrainConfig` from the loop's command-line knobs (``sgv3d selftrain``).
 
     ``epochs`` (None: the preset's) trains the teacher, ``student_epochs`` (None: as
-    ``epochs``) each student; ``bsm=False`` trains the BEVHeight baseline; ``batch_size`` and
+    ``epochs``) each student unless ``student_steps`` gives its budget in steps;
+    ``bsm=False`` trains the BEVHeight baseline; ``batch_size`` and
     ``lr`` (None: the preset's) apply to every model.
     """
     def model(n_epochs):
@@ -189,6 +195,7 @@ def selftrain_config(*, rounds: int = 5, preset: str = "tiny", epochs: int | Non
         seed=seed,
         pseudo_frames=pseudo_frames,
         student_init=student_init,
+        student_steps=student_steps,
         workers=workers,
         device=device,
     )
@@ -329,8 +336,11 @@ def self_train(labeled: Path, unlabeled: Path, val: Path | None, out: Path, conf
         student_config = (initialised_from(config.student, checkpoint_of(teacher))
                           if config.student_init == "teacher" else config.student)
         sources = student_sources(masked, composed, pseudo_masked, config)
+        if config.student_steps is not None:
+            student_config = with_step_budget(student_config, config.student_steps, sources)
         steps.run("train student", student, train_step(sources, student, student_config, config.device),
-                  config.student, inputs=[*sources, *([teacher] if config.student_init == "teacher" else [])])
+                  config.student if config.student_steps is None else student_config,
+                  inputs=[*sources, *([teacher] if config.student_init == "teacher" else [])])
         table.append({"round": k, "model": "student", **evaluate_model(steps, student, val, rd, config.device,
                                                                        config.score_threshold)})
         teacher = student
