@@ -27,7 +27,13 @@ from sgv3d_data.imageio import encode_rgb
 from sgv3d_data.errors import DataError, Rejected
 from sgv3d_data.jobs import JobOptions, JobResult, ItemContext, run_shard_job
 from sgv3d_data.outdir import file_stem
-from sgv3d_data.pipeline.background import BackgroundConfig, FrameStack, evenly_sampled, temporal_median
+from sgv3d_data.pipeline.background import (
+    BackgroundConfig,
+    BackgroundEstimate,
+    FrameStack,
+    evenly_sampled,
+    temporal_median,
+)
 from sgv3d_data.pipeline.background_fill import fill_ghosts
 from sgv3d_data.pipeline.background_foreground import refine_with_foreground
 from sgv3d_data.pipeline.lighting import foreground_colour
@@ -85,12 +91,29 @@ def shadow_band(mask: np.ndarray, width_px: int) -> np.ndarray:
     return (dist <= width_px) & ~mask
 
 
+def map_background(median: BackgroundEstimate, background: np.ndarray, refined: bool, fill: bool) -> np.ndarray:
+    """(H, W, 3) uint8 background the traffic map's foreground is taken against: the plain median's.
+
+    ``median`` is the first temporal median, ``background`` the finished one; with the
+    foreground rounds (``refined``) the map uses the median before them (filled like the
+    background when ``fill``). Those rounds put the road under a queue that stands in most
+    frames, against which the stopped cars are foreground in most frames. On the
+    synthetic world (``docs/ssdg.md``, the new camera) the map against the masked
+    background lost lanes (489 busy vehicle cells against 651), and traffic placement put
+    70.2 % of the objects on the traffic area and 47.0 % of the vehicles with their lane,
+    against 94.4 % and 93.7 % with the map of the plain median.
+    """
+    if not refined:
+        return background
+    return fill_ghosts(median).image if fill else median.image
+
+
 def camera_background(frames: list[RowLocation], config: BackgroundConfig) -> tuple[Sample, TrafficMap | None]:
     """The background row of one camera's frames and its traffic map (None when not configured).
 
     With ``config.fill`` (and masks), never-free pixels and shadows next to objects are
     filled from the surrounding road; the filled share goes to the provenance. The
-    traffic map is built from the same frames against the finished background.
+    traffic map is built from the same frames against the plain median (:func:`map_background`).
     """
     chosen = [frames[i] for i in evenly_sampled(len(frames), config.max_frames)]
     first = read_row(chosen[0])
@@ -113,6 +136,7 @@ def camera_background(frames: list[RowLocation], config: BackgroundConfig) -> tu
             stack.put(t, image, mask, shadow_band(mask, band_px) if band_px else None)
             objects.append(sample.objects)
         estimate = temporal_median(stack, use_masks=config.mask_objects, band_bytes=config.band_bytes)
+        median = estimate
         refined = None
         if config.foreground_iterations:
             refined = refine_with_foreground(stack, estimate, config.foreground_iterations, config.busy_share,
@@ -124,10 +148,11 @@ def camera_background(frames: list[RowLocation], config: BackgroundConfig) -> tu
         tmap = None
         if config.traffic_map is not None:
             traffic = TrafficAccumulator(first.camera_id, first.camera, config.traffic_map)
+            against = map_background(median, background, refined is not None, fill)
             for t, boxes in enumerate(objects):
                 image, _ = stack.frame(t)
                 known = hull_masks(first.camera, boxes.boxes).any(axis=0) if len(boxes) else None
-                traffic.add(image, background, boxes, known)
+                traffic.add(image, against, boxes, known)
             tmap = traffic.finish()
     row = Sample(
         sample_id=f"background@{first.camera_id}",

@@ -11,6 +11,7 @@ from sgv3d_cli.ssdg import ssdg
 from sgv3d_data.imageio import decode_rgb
 from sgv3d_data.pipeline.background import BackgroundConfig, FrameStack, evenly_sampled, temporal_median
 from sgv3d_data.pipeline.background_step import object_pixels, shadow_band
+from sgv3d_data.pipeline.traffic_map import load_traffic_map, traffic_map_path
 from sgv3d_data.shards.reader import ShardSet
 from tests.shard_fixtures import write_shard_set
 
@@ -97,6 +98,22 @@ def test_extract_bg_command_masked_median_removes_a_stopped_truck(tmp_path):
     assert burnt["masked"] < 0.01
     assert burnt["own foreground"] < 0.05  # no labels: the frames' own foreground masks it
     assert psnr(results["masked"], empty) > 35
+
+
+def test_the_traffic_map_is_taken_against_the_plain_median(tmp_path):
+    """The foreground rounds change the background, not the traffic map (built against the plain median)."""
+    frames = write_shard_set(tmp_path / "frames", moving_traffic(10, 0.7))
+    maps, images = {}, {}
+    for rounds in ("0", "2"):
+        out = tmp_path / f"bg-{rounds}"
+        res = CliRunner().invoke(ssdg, ["extract-bg", str(frames), str(out), "--no-mask-objects",
+                                        "--foreground-iterations", rounds, "--json", "--quiet"])
+        assert res.exit_code == 0, res.output
+        maps[rounds] = load_traffic_map(traffic_map_path(out, "cam0"))
+        images[rounds] = decode_rgb(next(iter(ShardSet(out))).image)
+    assert np.abs(images["0"].astype(int) - images["2"].astype(int)).max() > 60  # the stopped truck: kept vs masked
+    for name in ("occupancy", "heading", "coherence", "per_frame", "front"):
+        assert np.array_equal(getattr(maps["0"], name), getattr(maps["2"], name)), name
 
 
 def test_extract_bg_rejects_a_camera_with_frames_of_two_sizes(tmp_path):
