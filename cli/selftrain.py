@@ -344,6 +344,7 @@ def self_train(labeled: Path, unlabeled: Path, val: Path | None, out: Path, conf
         table.append({"round": k, "model": "student", **evaluate_model(steps, student, val, rd, config.device,
                                                                        config.score_threshold)})
         teacher = student
+    steps.drop_later_steps()  # rounds of an earlier run with a higher --rounds: config.json no longer has them
     if val is not None:  # without a validation set there is nothing to plot
         (out / "ap_per_round.json").write_text(json.dumps(table, indent=2) + "\n")
         cv2.imwrite(str(out / "ap_per_round.png"), draw_ap_per_round(table))

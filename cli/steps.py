@@ -142,8 +142,24 @@ class Steps:
         write_text_atomic(marker, json.dumps(record, indent=1, sort_keys=True) + "\n")
         return True
 
-    def _remove_from(self, position: int) -> None:
-        """Remove the outputs (and markers) of this job's steps at ``position`` or later."""
+    def drop_later_steps(self) -> list[Path]:
+        """Remove the outputs of steps that an earlier run of this job had after this run's
+        last step (the rounds beyond a lowered ``--rounds``), so that what is on disk is what
+        this run describes; folders left empty go too. Returns the removed outputs, each
+        logged as ``removed``.
+        """
+        removed = self._remove_from(self.position + 1)
+        for out in removed:
+            for folder in out.parents:
+                if folder == self.log.parent or not folder.is_dir() or any(folder.iterdir()):
+                    break
+                folder.rmdir()
+            self._write(0, 0.0, f"removed {out} (no longer a step of this run)")
+        return removed
+
+    def _remove_from(self, position: int) -> list[Path]:
+        """Remove the outputs (and markers) of this job's steps at ``position`` or later; returns the outputs."""
+        removed = []
         log = self.log.resolve()
         for marker in sorted(self.log.parent.rglob("*.done")):
             record = read_marker(marker)
@@ -156,6 +172,8 @@ class Steps:
             elif out.exists():
                 out.unlink()
             marker.unlink()
+            removed.append(out)
+        return removed
 
     def _write(self, code: int, seconds: float, line: str) -> None:
         with open(self.log, "a") as f:

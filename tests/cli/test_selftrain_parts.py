@@ -103,6 +103,25 @@ def test_a_changed_step_removes_the_later_outputs_before_it_runs(tmp_path):
     assert seen["later"] == (False, False)  # gone while the changed step ran: no stale output beside it
 
 
+def test_steps_an_earlier_run_had_after_this_runs_last_are_removed(tmp_path):
+    # a loop rerun with fewer rounds: round-2's outputs are not this run's, and config.json says so
+    def job(rounds):
+        steps = Steps(tmp_path / "steps.log", quiet=True)
+        (tmp_path / "round-0").mkdir(exist_ok=True)
+        steps.run("teacher", tmp_path / "round-0" / "teacher", _make(tmp_path / "round-0" / "teacher", []))
+        for k in range(1, rounds + 1):
+            out = tmp_path / f"round-{k}" / "student"
+            out.parent.mkdir(exist_ok=True)
+            steps.run("student", out, _make(out, []), {"round": k})
+        return steps.drop_later_steps()
+
+    assert job(2) == []
+    assert job(1) == [tmp_path / "round-2" / "student"]
+    assert not (tmp_path / "round-2").exists() and (tmp_path / "round-1" / "student.done").exists()
+    assert "removed " in (tmp_path / "steps.log").read_text()
+    assert job(1) == []
+
+
 def test_ap_table_and_plot(tmp_path):
     result = {"AP3D": {c: {"loose": {"moderate": v}} for c, v in (("Car", 41.5), ("Pedestrian", 12.25),
                                                                    ("Cyclist", 3.0))}}
