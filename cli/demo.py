@@ -25,6 +25,7 @@ import click
 
 from sgv3d_cli.benchmark_world import WorldConfig, benchmark_world
 from sgv3d_cli.compare import prediction_sheet
+from sgv3d_cli.entry import run
 from sgv3d_cli.options import seed_option
 from sgv3d_cli.selftrain import checkpoint_of, format_ap_table, self_train, selftrain_config
 from sgv3d_cli.steps import Steps
@@ -132,4 +133,4 @@ def main(out: Path, frames: int, val_frames: int, frame_interval: float, size: s
 
 
 if __name__ == "__main__":
-    main()
+    run(main, "python -m sgv3d_cli.demo")  # the commands' exit codes: Ctrl-C exits 130, a rerun resumes

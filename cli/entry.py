@@ -32,8 +32,9 @@ def how_to_resume(prog_name: str, args: list[str]) -> str:
     return "rerun the same command to complete it"
 
 
-def run(group: click.Group, prog_name: str) -> None:
-    """Run ``group`` on ``sys.argv`` and exit with the code of the table above."""
+def run(group: click.Command, prog_name: str) -> None:
+    """Run ``group`` (a command group, or one command such as the demo) on ``sys.argv`` and exit
+    with the code of the table above."""
     signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         rv = group.main(prog_name=prog_name, standalone_mode=False)
