@@ -183,7 +183,7 @@ def camera_background(frames: list[RowLocation], config: BackgroundConfig) -> tu
             "foreground_rgb": (colour_total / colour_pixels).tolist() if colour_pixels else None,
             "foreground_pixels": colour_pixels,
             "traffic_map": None if tmap is None else {
-                "file": traffic_map_path("", first.camera_id).as_posix(), **tmap.provenance,
+                "file": traffic_map_path("", first.camera_id).as_posix(), "sha256": tmap.sha256, **tmap.provenance,
                 "per_frame": dict(zip(GROUPS, tmap.per_frame.round(3).tolist()))},
         },
     )

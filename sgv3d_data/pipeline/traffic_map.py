@@ -32,6 +32,8 @@ Stored beside the background shard set as ``OUT/_traffic/<camera>.npz`` (see
 """
 from __future__ import annotations
 
+import hashlib
+
 import io
 import json
 from dataclasses import asdict, dataclass, field
@@ -136,6 +138,15 @@ class TrafficMap:
     front: np.ndarray
     front_range: np.ndarray
     provenance: dict = field(default_factory=dict)
+
+    @property
+    def sha256(self) -> str:
+        """Hash of the map's arrays: the background row records it, so a changed map changes the
+        background set's manifest (and so reruns what composes on it)."""
+        digest = hashlib.sha256()
+        for array in (self.occupancy, self.heading, self.coherence, self.per_frame, self.front, self.front_range):
+            digest.update(np.ascontiguousarray(array).tobytes())
+        return digest.hexdigest()
 
     @property
     def grid(self) -> BevGrid:

@@ -1,6 +1,8 @@
 """Temporal median (plain and masked) against a per-pixel loop, and the extract-bg step."""
 from __future__ import annotations
 
+import dataclasses
+
 import json
 
 import numpy as np
@@ -110,10 +112,15 @@ def test_the_traffic_map_is_taken_against_the_plain_median(tmp_path):
                                         "--foreground-iterations", rounds, "--json", "--quiet"])
         assert res.exit_code == 0, res.output
         maps[rounds] = load_traffic_map(traffic_map_path(out, "cam0"))
-        images[rounds] = decode_rgb(next(iter(ShardSet(out))).image)
+        row = next(iter(ShardSet(out)))
+        images[rounds] = decode_rgb(row.image)
+        # the row records the map's hash, so a changed map changes the set's manifest
+        assert row.provenance["traffic_map"]["sha256"] == maps[rounds].sha256
     assert np.abs(images["0"].astype(int) - images["2"].astype(int)).max() > 60  # the stopped truck: kept vs masked
     for name in ("occupancy", "heading", "coherence", "per_frame", "front"):
         assert np.array_equal(getattr(maps["0"], name), getattr(maps["2"], name)), name
+    moved = dataclasses.replace(maps["0"], occupancy=np.roll(maps["0"].occupancy, 1, axis=-1))
+    assert moved.sha256 != maps["0"].sha256
 
 
 def test_extract_bg_rejects_a_camera_with_frames_of_two_sizes(tmp_path):
