@@ -16,7 +16,6 @@ run (it is one sequential pass).
 """
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -24,21 +23,20 @@ import cv2
 import numpy as np
 
 from sgv3d_cli.predictions import load_model, predicted_objects
-from sgv3d_data.atomic import temp_path_for, write_text_atomic
+from sgv3d_data.atomic import write_text_atomic
 from sgv3d_data.calibration.file import read_calibration
 from sgv3d_data.errors import DataError
 from sgv3d_data.export_kitti import label_texts
 from sgv3d_data.jobs import OutputExistsError, prepare_output_dir
 from sgv3d_data.progress import Progress
 from sgv3d_data.sample import Sample
-from sgv3d_data.video import open_source, sample_times
+from sgv3d_data.video import CODECS, open_source, sample_times, video_writer
 from sgv3d_data.viz.palette import category_color
 from sgv3d_det.draw import draw, draw_bev
 from sgv3d_det.predict import predict_image
 
 COMMAND = "sgv3d predict"
 VIDEO_NAME = "predictions.mp4"
-VIDEO_CODEC = "mp4v"  # MPEG-4 part 2: every OpenCV build with FFmpeg writes it (H.264 needs a system encoder)
 INSET_SHARE = 0.4  # BEV inset height as a share of the frame height
 
 
@@ -111,37 +109,27 @@ def predict_video(video: Path, out: Path, config: VideoPredictConfig, *, overwri
     fingerprint = {"command": COMMAND, "video": str(video.resolve()), "model": str(Path(config.model).resolve()),
                    "calib": str(Path(config.calib).resolve())}
     video_path = Path(config.video) if config.video else out / VIDEO_NAME
+    if video_path.suffix[1:].lower() not in CODECS:
+        raise DataError(f"{video_path}: the annotated video is written as {' or '.join('.' + c for c in CODECS)}")
     if config.video and video_path.exists() and not overwrite:
         raise OutputExistsError(f"{video_path} exists; pass --overwrite to replace it")
     prepare_output_dir(out, overwrite=overwrite, fingerprint=fingerprint)
     step_s = frames[1].time_s - frames[0].time_s if len(frames) > 1 else 1.0
-    reserved = temp_path_for(video_path)  # a hidden unique name; the writer needs it to end in .mp4
-    tmp = reserved.with_suffix(".mp4")
-    writer = cv2.VideoWriter(str(tmp), cv2.VideoWriter_fourcc(*VIDEO_CODEC), 1.0 / step_s,
-                             (source.width, source.height))
     camera_id = config.camera_id or video.stem
     boxes = 0
-    try:
-        if not writer.isOpened():
-            raise DataError(f"{video_path}: this OpenCV build cannot write {VIDEO_CODEC} MP4 video")
-        with Progress(len(frames), COMMAND, progress) as bar:
-            times = {f.index: f.time_s for f in frames}
-            for index, image in source.frames([f.index for f in frames]):
-                prediction = predict_image(model, image, camera.K, camera.cam_from_ground, config.score_threshold)
-                sample = Sample(sample_id=f"{camera_id}_{round(times[index] * 1000):09d}", camera_id=camera_id,
-                                kind="pseudo", image=b"", image_format="jpeg", width=camera.width,
-                                height=camera.height, K=camera.K, cam_from_ground=camera.cam_from_ground,
-                                objects=predicted_objects(prediction, camera))
-                fine, evaluated = label_texts(sample, camera, scores=True)
-                write_text_atomic(out / f"{sample.sample_id}.txt", fine if config.fine_classes else evaluated)
-                writer.write(cv2.cvtColor(annotate(image, sample, model.bev), cv2.COLOR_RGB2BGR))
-                boxes += len(prediction.boxes)
-                bar.update()
-        writer.release()
-        os.replace(tmp, video_path)
-    finally:
-        writer.release()
-        tmp.unlink(missing_ok=True)
-        reserved.unlink(missing_ok=True)
+    with video_writer(video_path, 1.0 / step_s, (source.width, source.height)) as writer, \
+            Progress(len(frames), COMMAND, progress) as bar:
+        times = {f.index: f.time_s for f in frames}
+        for index, image in source.frames([f.index for f in frames]):
+            prediction = predict_image(model, image, camera.K, camera.cam_from_ground, config.score_threshold)
+            sample = Sample(sample_id=f"{camera_id}_{round(times[index] * 1000):09d}", camera_id=camera_id,
+                            kind="pseudo", image=b"", image_format="jpeg", width=camera.width,
+                            height=camera.height, K=camera.K, cam_from_ground=camera.cam_from_ground,
+                            objects=predicted_objects(prediction, camera))
+            fine, evaluated = label_texts(sample, camera, scores=True)
+            write_text_atomic(out / f"{sample.sample_id}.txt", fine if config.fine_classes else evaluated)
+            writer.write(cv2.cvtColor(annotate(image, sample, model.bev), cv2.COLOR_RGB2BGR))
+            boxes += len(prediction.boxes)
+            bar.update()
     return {"command": COMMAND, "out": str(out), "items": len(frames), "rows": len(frames), "rejected": 0,
             "boxes": boxes, "video": str(video_path), "extra": f"{boxes} boxes, video {video_path}"}

@@ -35,7 +35,7 @@ from sgv3d_det.train.checkpoint import CheckpointError
 @click.option("--fps", "folder_fps", type=click.FloatRange(min=0, min_open=True), default=1.0, show_default=True,
               help="Frame-folder input: its frame rate.")
 @click.option("--video", "video_out", type=click.Path(dir_okay=False), default=None,
-              help="Video input: where the annotated MP4 goes [default: OUT/predictions.mp4].")
+              help="Video input: where the annotated video goes (.mp4 or .avi) [default: OUT/predictions.mp4].")
 @device_option
 @job_options
 @guarded(out="out", inputs=("model", "shards", "calib"),

@@ -12,7 +12,9 @@ as (H, W, 3) uint8 RGB by :meth:`FrameSource.read` (one frame) or
 """
 from __future__ import annotations
 
+import os
 from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -20,11 +22,15 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from sgv3d_data.atomic import temp_path_for
 from sgv3d_data.errors import DataError
 from sgv3d_data.pipeline.background import evenly_sampled
 from sgv3d_data.shards.schema import MANIFEST_NAME
 
 FRAME_SUFFIXES = (".jpg", ".jpeg", ".png")
+#: The codec written per container: MPEG-4 part 2 and Motion-JPEG, which every OpenCV build with
+#: FFmpeg writes (H.264 needs a system encoder).
+CODECS = {"mp4": "mp4v", "avi": "MJPG"}
 #: Frames skipped by decoding rather than by a seek (seeks are slow and inexact for some codecs).
 _MAX_SKIP = 250
 
@@ -193,3 +199,29 @@ def sample_times(source: FrameSource, every_s: float, max_frames: int | None = N
     if max_frames is not None:
         indices = indices[evenly_sampled(len(indices), max_frames)]
     return [FrameTime(int(i), float(i / source.fps)) for i in indices]
+
+
+@contextmanager
+def video_writer(path: Path, fps: float, size: tuple[int, int]) -> Iterator[cv2.VideoWriter]:
+    """A ``cv2.VideoWriter`` for ``path`` (``.mp4`` or ``.avi``, :data:`CODECS`) of ``size`` =
+    (width, height) frames in BGR, writing under a hidden temporary name that becomes ``path``
+    only when the block ends without an error; otherwise nothing is left behind.
+    DataError when this OpenCV build cannot write that container.
+    """
+    path = Path(path)
+    codec = CODECS.get(path.suffix[1:].lower())
+    if codec is None:
+        raise DataError(f"{path}: videos are written as {', '.join('.' + s for s in CODECS)}")
+    reserved = temp_path_for(path)
+    tmp = reserved.with_suffix(path.suffix)  # the writer picks the container from the suffix
+    writer = cv2.VideoWriter(str(tmp), cv2.VideoWriter_fourcc(*codec), fps, size)
+    try:
+        if not writer.isOpened():
+            raise DataError(f"{path}: this OpenCV build cannot write {codec} {path.suffix} video")
+        yield writer
+        writer.release()
+        os.replace(tmp, path)
+    finally:
+        writer.release()
+        tmp.unlink(missing_ok=True)
+        reserved.unlink(missing_ok=True)

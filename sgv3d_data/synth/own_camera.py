@@ -17,19 +17,18 @@ is fitted):
 from __future__ import annotations
 
 import json
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
 import cv2
 import numpy as np
 
-from sgv3d_data.atomic import temp_path_for, write_text_atomic
+from sgv3d_data.atomic import write_text_atomic
 from sgv3d_data.errors import DataError
 from sgv3d_data.geometry.camera import Camera
 from sgv3d_data.jobs import OutputExistsError
+from sgv3d_data.video import CODECS, video_writer
 
-CODECS = {"mp4": "mp4v", "avi": "MJPG"}
 SURVEY_YAW_DEG, SURVEY_SHIFT_M = 25.0, (350.0, 120.0)
 #: Where the control points are, as fractions of the image (u, v): two rows across the road.
 POINT_SPOTS = ((0.2, 0.62), (0.45, 0.6), (0.7, 0.64), (0.9, 0.7), (0.15, 0.85), (0.4, 0.92), (0.65, 0.88),
@@ -76,22 +75,10 @@ def control_points(camera: Camera) -> np.ndarray:
 
 def _write_video(files: list[Path], path: Path, fps: float) -> None:
     """Write ``files`` as the video ``path``, under a hidden temporary name first."""
-    reserved = temp_path_for(path)
-    tmp = reserved.with_suffix(path.suffix)  # the writer picks the container from the suffix
     first = cv2.imread(str(files[0]))
-    writer = cv2.VideoWriter(str(tmp), cv2.VideoWriter_fourcc(*CODECS[path.suffix[1:]]), fps,
-                             (first.shape[1], first.shape[0]))
-    try:
-        if not writer.isOpened():
-            raise DataError(f"{path}: this OpenCV build cannot write {path.suffix} videos")
+    with video_writer(path, fps, (first.shape[1], first.shape[0])) as writer:
         for file in files:
             writer.write(cv2.imread(str(file)))
-        writer.release()
-        os.replace(tmp, path)
-    finally:
-        writer.release()
-        tmp.unlink(missing_ok=True)
-        reserved.unlink(missing_ok=True)
 
 
 def write_own_camera(world: Path, out: Path, video_format: str = "mp4", overwrite: bool = False) -> OwnCamera:
