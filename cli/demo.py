@@ -7,6 +7,10 @@
 3. A table of teacher vs student AP on the new camera, their Vehicle AP with 95 % bootstrap
    intervals over the val frames and the student - teacher difference, preview images of
    the composed samples and the val frames, and teacher vs student predictions side by side.
+4. What the students trained on, scored against the world's truth: the new camera's
+   background ghosts, each round's pseudo-label precision and recall, and the composed
+   objects per image against the real frames' (the new camera's unlabelled frames are
+   imported a second time with their true labels for this; no training step reads them).
 
 Sized to finish within 20 minutes on a 2-core CPU (the models see each image only 5-8
 times, so expect low absolute AP). With its defaults the demo is seed 0 of
@@ -28,12 +32,14 @@ from sgv3d_cli.compare import prediction_sheet
 from sgv3d_cli.entry import run
 from sgv3d_cli.options import seed_option
 from sgv3d_cli.selftrain import checkpoint_of, format_ap_table, self_train, selftrain_config
+from sgv3d_cli.selftrain_diagnostics import diagnostics_lines, round_diagnostics
 from sgv3d_cli.steps import Steps
 from sgv3d_data.evaluation import load_frames
 from sgv3d_data.pipeline.compose import ComposeConfig
 from sgv3d_data.evaluation.bootstrap import Resampling
 from sgv3d_data.evaluation.comparison import difference_entry, method_entry, run_counts
 from sgv3d_data.evaluation.rules import RULES
+from sgv3d_data.evaluation.ssdg_diagnostics import objects_per_image
 from sgv3d_data.viz.preview import write_previews
 from sgv3d_det.train.curves import trained_steps
 
@@ -110,8 +116,7 @@ def main(out: Path, frames: int, val_frames: int, frame_interval: float, size: s
     """Run the demo into OUT (rerunning resumes; delete OUT to start over)."""
     out.mkdir(parents=True, exist_ok=True)
     steps = Steps(out / "steps.log")
-    world = WorldConfig(frames=frames, val_frames=val_frames, size=size, frame_interval=frame_interval, seed=seed,
-                        homologous=False)
+    world = WorldConfig(frames=frames, val_frames=val_frames, size=size, frame_interval=frame_interval, seed=seed)
     shards = benchmark_world(out, world, steps)
     config = selftrain_config(rounds=rounds, epochs=epochs, student_epochs=student_epochs,
                               images_per_background=images_per_background, seed=seed)
@@ -129,6 +134,9 @@ def main(out: Path, frames: int, val_frames: int, frame_interval: float, size: s
     click.echo("\n" + convergence_line({"teacher": trained_steps(rounds_dir / "round-0" / "teacher"),
                                          "student": trained_steps(rounds_dir / f"round-{rounds}" / "student")},
                                         config.teacher.preset))
+    diagnostics = round_diagnostics(rounds_dir, shards["homologous"], out / "world", world.new_camera)
+    click.echo("\nSSDG data on the new camera, against the world's truth:\n  "
+               + "\n  ".join(diagnostics_lines(diagnostics, objects_per_image(shards["homologous"]))))
     click.echo(f"\npredictions: {sheet}\npreviews: {out / 'previews'}   AP per round: {rounds_dir / 'ap_per_round.png'}")
 
 

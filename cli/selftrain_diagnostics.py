@@ -124,3 +124,38 @@ def summary_over_seeds(runs: list[dict]) -> dict:
             "background_boxes_vehicle_precision": _mean([b["precision"] for b in boxes]),
             "background_boxes_vehicle_recall": _mean([b["recall"] for b in boxes]),
             "rounds": rounds}
+
+
+def _percent(share: float | None) -> str:
+    """``share`` (0-1) as ``"80 %"``; ``"-"`` for None."""
+    return "-" if share is None else f"{100 * share:.0f} %"
+
+
+def diagnostics_lines(diagnostics: dict, real_frames: dict) -> list[str]:
+    """A terminal summary of :func:`round_diagnostics`: what each round trained its student on.
+
+    ``real_frames`` is :func:`objects_per_image` of the new camera's frames with their true
+    labels, so composed density reads against the real one.
+
+    >>> diag = {"background_ghost_share": 0.004, "rounds": [{"round": 1,
+    ...     "pseudo_labels": {"overall": {"pseudo_labels": 45}, "vehicle": {"precision": 0.8, "recall": 0.14}},
+    ...     "objects_per_image": {"images": 40, "all": {"mean": 6.25}, "vehicle": {"mean": 4.5}}}]}
+    >>> print("\\n".join(diagnostics_lines(diag, {"images": 20, "all": {"mean": 15.5}})))
+    new camera's background: 0.40 % of pixels not empty road (ghosts)
+    round 1: 45 pseudo-labels (vehicle precision 80 %, recall 14 %); 40 composed images, 6.2 objects each (4.5 vehicles); real frames 15.5
+    """
+    ghost = diagnostics["background_ghost_share"]
+    lines = ["new camera's background: " + ("not extracted" if ghost is None else
+                                         f"{100 * ghost:.2f} % of pixels not empty road (ghosts)")]
+    real = real_frames["all"]["mean"]
+    for entry in diagnostics["rounds"]:
+        vehicle, per_image = entry["pseudo_labels"]["vehicle"], entry["objects_per_image"]
+        composed = per_image["all"]["mean"]
+        lines.append(f"round {entry['round']}: {entry['pseudo_labels']['overall']['pseudo_labels']} pseudo-labels "
+                     f"(vehicle precision {_percent(vehicle['precision'])}, recall {_percent(vehicle['recall'])}); "
+                     f"{per_image['images']} composed images, "
+                     + ("none" if composed is None else
+                        f"{composed:.1f} objects each ({per_image['vehicle']['mean']:.1f} vehicles)")
+                     + ("" if real is None else f"; real frames {real:.1f}"))
+    return lines
+
