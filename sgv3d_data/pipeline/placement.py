@@ -10,7 +10,9 @@ Per composed image (:func:`plan_placements`):
    its heading (traffic keeps to strips: a cell where the map cannot tell the direction,
    or a stray blob, is drawn less; cells below ``MIN_OCCUPANCY`` of the busiest, or for
    vehicles below ``MIN_COHERENCE``, never), jittered inside the cell; the heading there
-   is the map's (axial: either way along it);
+   is the map's (axial: either way along it). Cells taken by the slots before it are not
+   drawn (:func:`taken_cells`), so later spots fall on free road rather than on the
+   footprints of the busiest cells' first occupants;
 3. the source cameras with instances of the group seen within ``MAX_ANGLE_RAD`` of the
    spot's heading, the one with the fewest slots so far first (ties at random; so every
    source camera contributes alike, whatever its number of frames), and from each the
@@ -185,12 +187,36 @@ def fits(camera: Camera, box: np.ndarray, placed_boxes: list, placed_2d: list, t
     return proj.box2d[0]
 
 
+def drawable(weights: list, mix: np.ndarray) -> tuple[list[list[int]], np.ndarray]:
+    """Per class group the maps (``MAPS_OF_GROUP``) that still have cells to draw (``weights[m]`` not
+    None), and ``mix`` (3,) with the groups that have none set to 0."""
+    maps = [[m for m in MAPS_OF_GROUP[g] if weights[m] is not None] for g in range(3)]
+    return maps, mix * [bool(m) for m in maps]
+
+
+def taken_cells(centres: np.ndarray, box: np.ndarray) -> np.ndarray:
+    """(N,) whether a road user of ``box``'s size and heading centred on each of ``centres`` (N, 2)
+    would share road with ``box`` (7,): centres within ``box``'s length along its heading and its
+    width across it (the footprint grown by itself).
+
+    Only what the spot draw skips; :func:`fits` still tests each placed box exactly.
+
+    >>> taken_cells(np.array([[10.0, 0.0], [14.0, 0.0], [15.0, 0.0], [10.0, 1.5], [10.0, 2.0]]),
+    ...             np.array([10.0, 0.0, 0.0, 4.5, 1.8, 1.5, 0.0])).tolist()
+    [True, True, False, True, False]
+    """
+    d = centres - box[:2]
+    c, s = np.cos(box[6]), np.sin(box[6])
+    return (np.abs(d @ [c, s]) < box[3]) & (np.abs(d @ [-s, c]) < box[4])
+
+
 def plan_placements(tmap: TrafficMap, pool: InstancePool, density: float, rng: np.random.Generator,
                     camera: Camera, t_iou: float) -> tuple[list[Placement], int]:
     """The slots of one image in ``camera`` (the background's; see the module docstring) and the objects wanted.
 
     Slots are planned until ``wanted + SPARE_SLOTS`` fit together (:func:`fits`, the
-    compose gates on the projected boxes) or ``OVERDRAW * wanted`` spots were drawn.
+    compose gates on the projected boxes), ``OVERDRAW * wanted`` spots were drawn, or no
+    free cell is left.
     """
     mix = np.asarray(tmap.per_frame, dtype=np.float64) * [np.any(pool.group == g) for g in range(3)]
     if not len(pool) or mix.sum() <= 0:
@@ -204,11 +230,11 @@ def plan_placements(tmap: TrafficMap, pool: InstancePool, density: float, rng: n
         busy = (occ >= MIN_OCCUPANCY * ref) & (strip >= min_coherence(g) ** 2)
         w = np.where(busy, occ * strip, 0.0) if ref > 0 else np.zeros_like(occ)
         weights.append(w / w.sum() if w.sum() > 0 else None)
-    maps = [[m for m in MAPS_OF_GROUP[g] if weights[m] is not None] for g in range(3)]
-    mix = mix * [bool(m) for m in maps]
+    maps, mix = drawable(weights, mix)
     if mix.sum() <= 0:
         return [], 0
-    cols = tmap.occupancy.shape[2]
+    rows, cols = tmap.occupancy.shape[1:]
+    centres = tmap.cell_centres(*np.divmod(np.arange(rows * cols), cols))
     used: set[int] = set()
     slots = np.zeros(len(pool.cameras), int)
     planned, planned_2d, out = [], [], []
@@ -245,5 +271,10 @@ def plan_placements(tmap: TrafficMap, pool: InstancePool, density: float, rng: n
         slots[source] += 1
         out.append(Placement(int(pick), theta, scale))
         if len(out) == wanted + SPARE_SLOTS:
+            break
+        free = ~taken_cells(centres, moved)
+        weights = [None if w is None or not (w * free).sum() > 0 else w * free / (w * free).sum() for w in weights]
+        maps, mix = drawable(weights, mix)
+        if mix.sum() <= 0:
             break
     return out, wanted

@@ -158,8 +158,8 @@ class TrafficMap:
 
     def cell_centres(self, rows, cols) -> np.ndarray:
         """(..., 2) ground points (x, y) at the centres of cells ``(rows, cols)``."""
-        x = self.config.x_range[1] - (np.asarray(rows) + 1.0) * self.config.cell_m
-        y = self.config.y_range[1] - (np.asarray(cols) + 1.0) * self.config.cell_m
+        x = self.config.x_range[1] - (np.asarray(rows) + 0.5) * self.config.cell_m
+        y = self.config.y_range[1] - (np.asarray(cols) + 0.5) * self.config.cell_m
         return np.stack([x, y], axis=-1)
 
     def occupancy_at(self, group: int, xy) -> np.ndarray:

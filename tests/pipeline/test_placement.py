@@ -11,9 +11,9 @@ from sgv3d_data.geometry.boxes import box_corners
 from sgv3d_data.geometry.camera import Camera
 from sgv3d_data.geometry.ground import cam_from_ground_from_plane
 from sgv3d_data.pipeline.compose import Candidate, ComposeConfig, compose_candidates
-from sgv3d_data.pipeline.placement import axial_difference
-from sgv3d_data.pipeline.relocate import relocate, step_error_px, turn_homography, turned_boxes
-from sgv3d_data.pipeline.traffic_map import TrafficAccumulator, TrafficMapConfig
+from sgv3d_data.pipeline.placement import InstancePool, axial_difference, plan_placements
+from sgv3d_data.pipeline.relocate import relocate, step_error_px, stepped_boxes, turn_homography, turned_boxes
+from sgv3d_data.pipeline.traffic_map import TrafficAccumulator, TrafficMap, TrafficMapConfig
 from sgv3d_data.sample import Objects
 from sgv3d_data.synth import SceneRenderer, make_scene
 from sgv3d_data.synth.traffic import build_paths
@@ -207,3 +207,46 @@ def test_traffic_composition_through_the_commands(tmp_path):
             assert tmap.occupancy_at(group, row.objects.boxes[k, :2]) >= MIN_OCCUPANCY - 1e-6
         objects += len(row.objects)
     assert objects >= 6
+
+
+def test_cell_centres_lie_in_the_middle_of_their_cells():
+    """``cell_centres`` and ``cells`` agree: a centre maps back to its cell, and so does any point less
+    than half a cell from it (the spot jitter), while one more than half a cell off leaves it."""
+    config = TrafficMapConfig(cell_m=0.5)
+    rows, cols = config.grid.size[1], config.grid.size[0]
+    shape = (3, rows, cols)
+    tmap = TrafficMap("x", config, np.zeros(shape, np.float32), np.zeros(shape, np.float32),
+                      np.zeros(shape, np.float32), np.zeros(3), np.zeros((2, 2), bool), np.zeros((2, 2), np.float32))
+    r, c = np.array([0, 5, rows - 1, 117]), np.array([0, 9, cols - 1, 40])
+    centres = tmap.cell_centres(r, c)
+    for offset in ([0.0, 0.0], [0.24, -0.24], [-0.24, 0.24]):
+        back_r, back_c, inside = tmap.cells(centres + offset)
+        assert inside.all() and (back_r == r).all() and (back_c == c).all()
+    for offset in ([0.26, 0.0], [0.0, -0.26]):
+        back_r, back_c, _ = tmap.cells(centres[[1, 3]] + offset)  # inner cells (cells() clips)
+        assert ((back_r != r[[1, 3]]) | (back_c != c[[1, 3]])).all()
+    assert np.allclose(tmap.cell_centres(0, 0), [config.x_range[1] - 0.25, config.y_range[1] - 0.25])
+
+
+def test_later_spots_avoid_taken_road():
+    """A crossing whose middle cell draws nearly every spot (its direction is the only clear one): the
+    first pedestrian takes it, and the later slots spread along the crossing instead of landing on
+    the same road again until the draws run out."""
+    config = TrafficMapConfig(cell_m=0.5)
+    shape = (3, config.grid.size[1], config.grid.size[0])
+    occupancy, coherence = np.zeros(shape, np.float32), np.full(shape, 0.01, np.float32)
+    crossing = TrafficMap("x", config, occupancy, np.zeros(shape, np.float32), coherence, np.array([0.0, 2.0, 0.0]),
+                          np.zeros((360, 640), bool), np.zeros((360, 640), np.float32))
+    r, c, _ = crossing.cells(np.array([[30.0, y] for y in np.arange(-6.0, 6.01, 0.5)]))
+    occupancy[1, r, c] = 1.0
+    coherence[1, r[12], c[12]] = 1.0  # weight 1 against 1e-4 for each other cell
+    y = np.linspace(-5.0, 5.0, 30)
+    boxes = np.stack([np.full(30, 30.0), y, np.full(30, 0.85), np.full(30, 0.6), np.full(30, 0.6),
+                      np.full(30, 1.7), np.zeros(30)], axis=1)
+    people = Objects(category=["pedestrian"] * 30, source_category=["Pedestrian"] * 30, boxes=boxes,
+                     score=np.ones(30), box2d=np.zeros((30, 4)), truncated=np.zeros(30), occluded=np.zeros(30, int))
+    pool = InstancePool.of([(people, "src", None)])
+    placed, wanted = plan_placements(crossing, pool, 3.0, np.random.default_rng(0), CAMERA, 0.9)
+    assert wanted >= 3 and len(placed) >= 3
+    ys = np.sort([stepped_boxes(turned_boxes(pool.boxes[p.pool_index], p.theta)[0], p.scale)[0][1] for p in placed])
+    assert np.diff(ys).min() >= 0.6  # side by side along the crossing, none on another's road
