@@ -158,6 +158,7 @@ def main() -> None:
     ap.add_argument("--data", choices=["fixtures", "synth"], default="fixtures")
     ap.add_argument("--preset", default="tiny", choices=sorted(PRESETS), help="detector preset (default: tiny)")
     ap.add_argument("--image", help="network input HEIGHTxWIDTH instead of the preset's (multiples of 32)")
+    ap.add_argument("--cell", type=float, help="BEV cell size in metres instead of the preset's (same range)")
     ap.add_argument("--frames", type=int, default=16)
     ap.add_argument("--epochs", type=int, default=60)
     ap.add_argument("--seed", type=int, default=0, help="training seed (initialisation, data order, augmentation)")
@@ -186,6 +187,8 @@ def main() -> None:
     if args.image:
         height, width = (int(v) for v in args.image.lower().split("x"))
         cfg = replace(cfg, image=replace(cfg.image, height=height, width=width))
+    if args.cell is not None:
+        cfg = replace(cfg, bev=replace(cfg.bev, cell_m=args.cell))
     if args.height_bins is not None:
         cfg = replace(cfg, height_bins=replace(cfg.height_bins, num=args.height_bins))
     if args.regression_radius is not None:

@@ -1,6 +1,9 @@
 """What a training step of each preset costs: FLOPs by module group, and seconds per step.
 
-For each preset (default: ``tiny`` and ``bench``, side by side, with the ratio):
+For each preset (default: ``tiny`` and ``bench``, side by side, with the ratio; a preset
+may be a variant ``PRESET@HxW/CELL``, e.g. ``bench@352x640/0.8``: the preset with another
+network input and BEV cell size in metres, as ``bench/detector_overfit.py --image --cell``
+trains it):
 
 * FLOPs (``torch.utils.flop_counter.FlopCounterMode``: convolutions, matrix products and
   the other ops it counts; the scatter-add of the voxel pooling and element-wise ops are
@@ -16,7 +19,7 @@ For each preset (default: ``tiny`` and ``bench``, side by side, with the ratio):
   two warm-up steps; both presets in the same run, one after the other, so that they share
   the machine's load.
 
-    OMP_NUM_THREADS=1 .venv/bin/python bench/preset_cost.py [--presets tiny bench] [--steps 20]
+    OMP_NUM_THREADS=1 .venv/bin/python bench/preset_cost.py [--presets tiny bench bench@352x640/1.6] [--steps 20]
                                                               [--out bench_out/preset_cost]
 
 Prints one table and writes ``OUT/preset_cost.json``.
@@ -28,6 +31,7 @@ import json
 import os
 import platform
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import torch
@@ -63,9 +67,30 @@ def flops_by_group(counter: FlopCounterMode) -> dict[str, int]:
     return out
 
 
+def variant_config(spec: str):
+    """The config of ``PRESET[@HxW][/CELL]``: a named preset, optionally with another input size
+    (pixels, height x width) and BEV cell size (m).
+
+    >>> c = variant_config("bench@352x640/0.8"); (c.image.height, c.image.width, c.bev.cell_m, c.preset)
+    (352, 640, 0.8, 'bench')
+    """
+    spec, _, cell = spec.partition("/")
+    name, _, size = spec.partition("@")
+    if name not in PRESETS:
+        raise SystemExit(f"unknown preset {name!r} in {spec!r} (known: {', '.join(sorted(PRESETS))})")
+    config = PRESETS[name]()
+    if size:
+        height, width = (int(v) for v in size.lower().split("x"))
+        config = replace(config, image=replace(config.image, height=height, width=width))
+    if cell:
+        config = replace(config, bev=replace(config.bev, cell_m=float(cell)))
+    return config
+
+
 def measure(preset: str, shards: Path, steps: int) -> dict:
-    """FLOPs of one forward and one training step, and seconds per training step, of ``preset``."""
-    config = PRESETS[preset]()
+    """FLOPs of one forward and one training step, and seconds per training step, of ``preset``
+    (a :func:`variant_config` spec)."""
+    config = variant_config(preset)
     session = _build([shards], config, None, DistInfo(), "cpu")
     dataset = session.dataset
     batch = collate([dataset[0]])
@@ -89,13 +114,14 @@ def measure(preset: str, shards: Path, steps: int) -> dict:
 def table(results: list[dict]) -> str:
     """Side-by-side GFLOP table with the ratio of the first preset to each other one."""
     first = results[0]
-    head = f"{'':<22}" + "".join(f"{r['preset']:>10}" for r in results) + \
-        "".join(f"{first['preset'] + '/' + r['preset']:>14}" for r in results[1:])
-    lines = [head]
+    width = max(10, *(len(r["preset"]) + 1 for r in results))
+    head = f"{'':<22}" + "".join(f"{r['preset']:>{width}}" for r in results) + \
+        "".join(f"{'/ ' + r['preset']:>{width + 2}}" for r in results[1:])
+    lines = [f"(ratios: {first['preset']} / each)", head]
 
-    def row(name, values, spec="10.3f"):
-        ratios = "".join(f"{values[0] / v:14.2f}" if v else f"{'-':>14}" for v in values[1:])
-        lines.append(f"{name:<22}" + "".join(format(v, spec) for v in values) + ratios)
+    def row(name, values, spec=".3f"):
+        ratios = "".join(f"{values[0] / v:{width + 2}.2f}" if v else f"{'-':>{width + 2}}" for v in values[1:])
+        lines.append(f"{name:<22}" + "".join(format(v, f"{width}{spec}") for v in values) + ratios)
 
     for g in (*GROUPS, "total"):
         row(f"forward {g} GFLOP", [r["forward_flops"][g] / 1e9 for r in results])
@@ -107,7 +133,8 @@ def table(results: list[dict]) -> str:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--presets", nargs="+", default=["tiny", "bench"], choices=sorted(PRESETS))
+    parser.add_argument("--presets", nargs="+", default=["tiny", "bench"],
+                        help="presets or variants PRESET@HxW/CELL (see the module docstring)")
     parser.add_argument("--steps", type=int, default=20, help="timed training steps per preset")
     parser.add_argument("--out", type=Path, default=Path("bench_out/preset_cost"))
     args = parser.parse_args()

@@ -101,7 +101,9 @@ def bench() -> DetectorConfig:
 
     Measured: 2.20 forward GFLOP and 6.57 per training step, 4.6x fewer than ``tiny``
     (>= 4x asked). The over-fit bar is **not** met: 59.2 Car BEV AP (seed 0; >= 90 asked,
-    ``tiny`` 92.4), the 90th-percentile centre error 1.60 m against ``tiny``'s 0.62 m.
+    ``tiny`` 92.4), the 90th-percentile centre error 1.60 m against ``tiny``'s 0.62 m. The
+    input size is what costs it: with 0.8 m cells at this input 51.2; at 352x640 with these
+    cells and channels 79.9, with either of them as ``tiny``'s 79.5-80.5 (one seed each).
     """
     cfg = tiny()
     return replace(cfg, image=ImageSize(height=224, width=416), fpn_channels=64, context_channels=32,
