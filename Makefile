@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install test demo example-own-camera bench bench-generalization bench-ablations clean
+.PHONY: install test demo example-own-camera bench bench-generalization bench-convergence bench-ablations clean
 
 install: $(STAMP)
 
@@ -29,6 +29,9 @@ bench: install
 
 bench-generalization: install
 	OMP_NUM_THREADS=1 $(BIN)/python bench/heterologous.py
+
+bench-convergence: install
+	OMP_NUM_THREADS=1 $(BIN)/python bench/convergence.py
 
 bench-ablations: install  # after bench-generalization: it reuses that run's models
 	OMP_NUM_THREADS=1 $(BIN)/python bench/heterologous_ablations.py

@@ -1,7 +1,8 @@
 """`make bench`: run every speed benchmark in this folder, one after the other.
 
-The generalisation benchmark (`heterologous.py`, hours on a CPU) and its ablations have
-their own targets, `make bench-generalization` and `make bench-ablations`. Each benchmark prints its side-by-side ratios; copy them
+The generalisation benchmark (`heterologous.py`, hours on a CPU), its ablations and the
+convergence curves (`convergence.py`, hours too) have their own targets, `make
+bench-generalization`, `make bench-ablations` and `make bench-convergence`. Each benchmark prints its side-by-side ratios; copy them
 into docs/benchmarks.md with the machine they ran on.
 """
 from __future__ import annotations
@@ -11,6 +12,7 @@ import sys
 from pathlib import Path
 
 SKIP = {"run_all.py", "heterologous.py", "heterologous_ablations.py",  # make bench-generalization, bench-ablations
+        "convergence.py",  # make bench-convergence
         "gpu_check.py"}  # gpu_check: its own command on a GPU machine
 
 
