@@ -235,7 +235,9 @@ def _build(shards, config: DetectorConfig, state: dict | None, info: DistInfo, d
     tc = config.train
     dev = device_for(info, device)
     torch.manual_seed(tc.seed)
-    model = build_detector(config=config, load_weights=state is None).to(dev)
+    # channels_last: 1.20x faster per tiny step on CPU (bench/train_step_layout.py); the same model in another
+    # memory layout (convolutions may sum in another order: float rounding differs, nothing else)
+    model = build_detector(config=config, load_weights=state is None).to(dev, memory_format=torch.channels_last)
     dataset = ShardDataset(shards, config, train=True, seed=tc.seed)
     steps_per_epoch = len(epoch_batches(len(dataset), 0, tc.seed, tc.batch_size, info.world_size, info.rank))
     total = steps_per_epoch * tc.epochs
