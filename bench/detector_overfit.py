@@ -151,6 +151,17 @@ def sgv3d_eval(checkpoint: Path, shards: list[Path], out: Path) -> dict:
             for m in ("APBEV", "AP3D") if m in scores}
 
 
+def with_input_and_cells(cfg, image: str | None, cell_m: float | None):
+    """``cfg`` with the network input ``image`` (``"HxW"`` pixels) and the BEV cell size ``cell_m``
+    (metres, same range) where given."""
+    if image:
+        height, width = (int(v) for v in image.lower().split("x"))
+        cfg = replace(cfg, image=replace(cfg.image, height=height, width=width))
+    if cell_m is not None:
+        cfg = replace(cfg, bev=replace(cfg.bev, cell_m=cell_m))
+    return cfg
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="bench_out/overfit")
@@ -184,11 +195,7 @@ def main() -> None:
     cfg = replace(cfg, train=replace(cfg.train, epochs=args.epochs, seed=args.seed), bsm=replace(cfg.bsm, enabled=not args.no_bsm, **bsm))
     if args.no_pose_aug:
         cfg = without_pose_augment(cfg)
-    if args.image:
-        height, width = (int(v) for v in args.image.lower().split("x"))
-        cfg = replace(cfg, image=replace(cfg.image, height=height, width=width))
-    if args.cell is not None:
-        cfg = replace(cfg, bev=replace(cfg.bev, cell_m=args.cell))
+    cfg = with_input_and_cells(cfg, args.image, args.cell)
     if args.height_bins is not None:
         cfg = replace(cfg, height_bins=replace(cfg.height_bins, num=args.height_bins))
     if args.regression_radius is not None:

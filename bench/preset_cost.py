@@ -31,13 +31,12 @@ import json
 import os
 import platform
 import time
-from dataclasses import replace
 from pathlib import Path
 
 import torch
 from torch.utils.flop_counter import FlopCounterMode, conv_flop_count
 
-from detector_overfit import make_data
+from detector_overfit import make_data, with_input_and_cells
 from sgv3d_det.data.dataset import collate
 from sgv3d_det.presets import PRESETS
 from sgv3d_det.train.ddp import DistInfo
@@ -78,13 +77,7 @@ def variant_config(spec: str):
     name, _, size = spec.partition("@")
     if name not in PRESETS:
         raise SystemExit(f"unknown preset {name!r} in {spec!r} (known: {', '.join(sorted(PRESETS))})")
-    config = PRESETS[name]()
-    if size:
-        height, width = (int(v) for v in size.lower().split("x"))
-        config = replace(config, image=replace(config.image, height=height, width=width))
-    if cell:
-        config = replace(config, bev=replace(config.bev, cell_m=float(cell)))
-    return config
+    return with_input_and_cells(PRESETS[name](), size or None, float(cell) if cell else None)
 
 
 def measure(preset: str, shards: Path, steps: int) -> dict:
