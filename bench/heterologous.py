@@ -26,7 +26,7 @@ to ``docs/results/heterologous.json`` (layout: ``sgv3d_data.evaluation.compariso
 steps every model trained under ``settings.steps_per_model``) and a table on stdout.
 
 Usage: python bench/heterologous.py [--seeds 0 1 2] [--rounds 2] [--frames 30] [--val-frames 110]
-                                    [--frame-interval 10] [--epochs 8] [--student-epochs 5]
+                                    [--frame-interval 10] [--epochs 8] [--student-epochs 5 | --student-steps N]
                                     [--homologous-epochs 24] [--t-conf 0.7] [--t-iou 0.25] [--t-fg 0.55]
                                     [--unlabeled-share 1.0] [--pseudo-frames]
                                     [--parallel 2] [--bootstrap 1000] [--out bench_out/heterologous]
@@ -34,9 +34,11 @@ Usage: python bench/heterologous.py [--seeds 0 1 2] [--rounds 2] [--frames 30] [
 The defaults are the run recorded in docs/results.md. ``bench/heterologous_ablations.py``
 varies one setting at a time against this run's own teachers and students.
 
-``--parallel N`` trains N seeds at once, each in its own process with ``cores / N``
-threads (on a 2-core CPU two single-threaded trainings get more done than one
-two-threaded one). Every step is resumable: rerunning the same command continues.
+``--parallel N`` trains N jobs at once (:data:`JOBS`: per seed the self-training loop,
+the baseline, the homologous reference and each control), each in its own process with
+``cores / N`` threads (on a 2-core CPU two single-threaded trainings get more done than
+one two-threaded one), so even one seed keeps every core busy. Every step is resumable:
+rerunning the same command continues.
 """
 from __future__ import annotations
 
@@ -69,49 +71,60 @@ def scores(row: dict) -> dict:
     return {f"{name}_ap3d_moderate": float(row[cls]) for name, cls in CLASSES.items()}
 
 
-def run_seed(out: Path, shards: dict, seed: int, rounds: int, epochs: dict, ssdg_options: dict,
-             model_options: dict) -> dict:
-    """Every method for one training seed: ``{method: {class_ap3d_moderate: x}}``.
+#: A seed's training jobs, each in its own process under ``--parallel``: the methods it gives.
+JOBS = ("bsm_ssdg", "baseline", "homologous", *CONTROLS)
 
-    ``epochs``: ``{"teacher", "student", "homologous"}`` epochs (None: the preset's);
+
+def run_job(out: Path, shards: dict, seed: int, job: str, rounds: int, epochs: dict, ssdg_options: dict,
+            model_options: dict) -> dict:
+    """Train and score one job of one seed (:data:`JOBS`); its part of the seed's result.
+
+    ``epochs``: ``{"teacher", "student", "homologous"}`` epochs (None: the preset's) and
+    ``"student_steps"`` (None: the student trains ``epochs["student"]`` epochs);
     ``ssdg_options``: :func:`~sgv3d_cli.selftrain.selftrain_config` knobs of the SSDG rounds (t_conf, ...);
     ``model_options``: its ``preset`` and ``backbone_weights``, for every model.
+    A control's data must exist (:func:`control_sets`).
     """
+    seed_dir = out / f"seed{seed}"
     base = dict(seed=seed, epochs=epochs["teacher"], student_epochs=epochs["student"], **model_options)
-    baseline = self_train(shards["labeled"], shards["unlabeled"], shards["val"], out / f"seed{seed}" / "baseline",
-                          selftrain_config(rounds=0, bsm=False, **base), quiet=True)
-    ssdg_dir = out / f"seed{seed}" / "bsm_ssdg"
-    table = self_train(shards["labeled"], shards["unlabeled"], shards["val"], ssdg_dir,
-                       selftrain_config(rounds=rounds, **base, **ssdg_options), quiet=True)
-    homologous = self_train(shards["homologous"], shards["unlabeled"], shards["val"],
-                            out / f"seed{seed}" / "homologous",
-                            selftrain_config(rounds=0, seed=seed, epochs=epochs["homologous"], **model_options),
-                            quiet=True)
-    controls = {name: scores(row) for name, row in run_controls(out / f"seed{seed}", shards, seed, epochs["teacher"],
-                                                                     model_options).items()}
-    return {
-        "controls": controls,
-        "baseline": scores(baseline[0]),
-        "bsm": scores(table[0]),
-        "bsm_ssdg_1round": scores(table[1]) if rounds >= 1 else None,
-        "bsm_ssdg": scores(table[-1]),
-        "homologous": scores(homologous[0]),
-        "rounds": [scores(row) for row in table],
-    }
+    if job == "baseline":
+        table = self_train(shards["labeled"], shards["unlabeled"], shards["val"], seed_dir / "baseline",
+                           selftrain_config(rounds=0, bsm=False, **base), quiet=True)
+        return {"baseline": scores(table[0])}
+    if job == "bsm_ssdg":
+        table = self_train(shards["labeled"], shards["unlabeled"], shards["val"], seed_dir / "bsm_ssdg",
+                           selftrain_config(rounds=rounds, student_steps=epochs["student_steps"], **base,
+                                            **ssdg_options), quiet=True)
+        return {"bsm": scores(table[0]), "bsm_ssdg_1round": scores(table[1]) if rounds >= 1 else None,
+                "bsm_ssdg": scores(table[-1]), "rounds": [scores(row) for row in table]}
+    if job == "homologous":
+        table = self_train(shards["homologous"], shards["unlabeled"], shards["val"], seed_dir / "homologous",
+                           selftrain_config(rounds=0, seed=seed, epochs=epochs["homologous"], **model_options),
+                           quiet=True)
+        return {"homologous": scores(table[0])}
+    steps = Steps(seed_dir / f"{job}.steps.log", quiet=True)
+    sources = control_sets(seed_dir, shards, seed, model_options)[job]
+    teacher_steps = epochs["teacher"] * len(ShardReader([shards["labeled"]]))
+    detector = detector_config(model_options["preset"], seed=seed, backbone_weights=model_options["backbone_weights"],
+                               epochs=epochs_for_steps(teacher_steps, len(ShardReader(sources))))
+    return {"controls": {job: scores(train_control(sources, shards["val"], seed_dir / job, detector, steps))}}
 
 
-def run_controls(seed_dir: Path, shards: dict, seed: int, teacher_epochs: int, model_options: dict) -> dict:
-    """The controls of one seed (:mod:`sgv3d_cli.benchmark_controls`), each trained for as many
-    steps as the teacher (``teacher_epochs`` of the labelled set); ``{control: {class: AP3D}}``."""
-    steps = Steps(seed_dir / "controls.log", quiet=True)
-    teacher_steps = teacher_epochs * len(ShardReader([shards["labeled"]]))
-    rows = {}
-    for name, sources in control_data(shards["labeled"], shards["homologous"], seed_dir / "controls",
-                                      selftrain_config(rounds=1, seed=seed, **model_options), steps).items():
-        detector = detector_config(model_options["preset"], seed=seed,
-                                   backbone_weights=model_options["backbone_weights"], epochs=epochs_for_steps(teacher_steps, len(ShardReader(sources))))
-        rows[name] = train_control(sources, shards["val"], seed_dir / name, detector, steps)
-    return rows
+def control_sets(seed_dir: Path, shards: dict, seed: int, model_options: dict) -> dict[str, list]:
+    """The controls' training sets of one seed (:mod:`sgv3d_cli.benchmark_controls`, made once
+    under ``SEED_DIR/controls``). Each control trains for as many steps as the teacher."""
+    return control_data(shards["labeled"], shards["homologous"], seed_dir / "controls",
+                        selftrain_config(rounds=1, seed=seed, **model_options),
+                        Steps(seed_dir / "controls.log", quiet=True))
+
+
+def seed_result(parts: list[dict]) -> dict:
+    """One seed's result from its jobs' parts (:func:`run_job`): the methods and ``controls``."""
+    result = {"controls": {}}
+    for part in parts:
+        result["controls"].update(part.get("controls", {}))
+        result.update({k: v for k, v in part.items() if k != "controls"})
+    return result
 
 
 def steps_per_model(seed_dir: Path, rounds: int) -> dict:
@@ -124,19 +137,31 @@ def steps_per_model(seed_dir: Path, rounds: int) -> dict:
     return {name: trained_steps(run) for name, run in runs.items()}
 
 
-def run_seeds_in_processes(argv: list, args) -> list[dict]:
-    """Run each seed as a child process, ``args.parallel`` at a time; their per-seed results.
+def run_jobs(argv: list, args) -> list[dict]:
+    """Every (seed, job) of ``args``, one child process each, ``args.parallel`` at a time
+    (``--parallel 1``: in this process); the per-seed results, in ``args.seeds`` order.
 
-    A child gets this command's own ``argv`` followed by ``--seeds S --parallel 1
-    --seed-result PATH`` (argparse keeps the last value of a repeated option), so every
-    option reaches it without being listed twice.
+    The controls' data of every seed are made first, here, so that the two control jobs
+    of a seed do not both make them. A child gets this command's own ``argv`` followed by
+    ``--job SEED JOB --job-result PATH``, so every option reaches it without being listed twice.
     """
-    def command_of(seed):
-        path, log = args.out / f"seed{seed}" / "result.json", args.out / f"seed{seed}" / "bench.log"
-        return [__file__, *argv, "--seeds", str(seed), "--parallel", "1", "--seed-result", str(path)], path, log
+    epochs, options = epochs_of(args), model_options_of(args)
+    shards = world_of(args)
+    for seed in args.seeds:
+        control_sets(args.out / f"seed{seed}", shards, seed, options)
+    pieces = [(seed, job) for seed in args.seeds for job in JOBS]
+    if args.parallel <= 1:
+        parts = {(seed, job): run_job(args.out, shards, seed, job, args.rounds, epochs, ssdg_options_of(args), options)
+                 for seed, job in pieces}
+    else:
+        def command_of(piece):
+            seed, job = piece
+            stem = args.out / f"seed{seed}" / job
+            path, log = Path(f"{stem}.result.json"), Path(f"{stem}.log")
+            return [__file__, *argv, "--job", str(seed), job, "--job-result", str(path)], path, log
 
-    results = run_in_processes(list(args.seeds), command_of, args.parallel)
-    return [results[seed] for seed in args.seeds]
+        parts = run_in_processes(pieces, command_of, args.parallel)
+    return [seed_result([parts[seed, job] for job in JOBS]) for seed in args.seeds]
 
 
 def write_figures(args, shards: dict, rounds: list[dict]) -> None:
@@ -183,6 +208,8 @@ def add_run_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--epochs", type=int, default=8, help="teacher and baseline epochs")
     parser.add_argument("--student-epochs", type=int, default=5,
                         help="student epochs (its set is about 100 images to the teacher's 60)")
+    parser.add_argument("--student-steps", type=int, default=None,
+                        help="each student's budget in steps (one image each), instead of --student-epochs")
     parser.add_argument("--homologous-epochs", type=int, default=24,
                         help="epochs of the reference trained on the new scene's 20 frames (as many steps as 8 of 60)")
     parser.add_argument("--preset", default="tiny", help="detector preset of every model (r50 / r101: on a GPU)")
@@ -226,7 +253,7 @@ def world_of(args) -> dict[str, Path]:
 def epochs_of(args) -> dict:
     """Teacher, student and homologous-reference epochs of ``args``."""
     return {"teacher": args.epochs, "student": args.student_epochs or args.epochs,
-            "homologous": args.homologous_epochs or args.epochs}
+            "student_steps": args.student_steps, "homologous": args.homologous_epochs or args.epochs}
 
 
 def ssdg_options_of(args) -> dict:
@@ -329,20 +356,18 @@ def main(argv=None) -> None:
     parser.add_argument("--json", type=Path, default=Path("docs/results/heterologous.json"))
     parser.add_argument("--figures", type=Path, default=Path("docs/images"),
                         help="where heterologous_ap_per_round.png and heterologous_predictions.png go")
-    parser.add_argument("--seed-result", type=Path, help=argparse.SUPPRESS)  # child process of --parallel
+    parser.add_argument("--job", nargs=2, help=argparse.SUPPRESS)  # child process of --parallel: SEED JOB
+    parser.add_argument("--job-result", type=Path, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     start = time.monotonic()
     shards = world_of(args)
-    epochs, ssdg_options = epochs_of(args), ssdg_options_of(args)
-    if args.seed_result:
-        result = run_seed(args.out, shards, args.seeds[0], args.rounds, epochs, ssdg_options, model_options_of(args))
-        args.seed_result.write_text(json.dumps(result, indent=2) + "\n")
+    if args.job:
+        seed, job = int(args.job[0]), args.job[1]
+        part = run_job(args.out, shards, seed, job, args.rounds, epochs_of(args), ssdg_options_of(args),
+                       model_options_of(args))
+        args.job_result.write_text(json.dumps(part, indent=2) + "\n")
         return
-    if args.parallel > 1:
-        per_seed = run_seeds_in_processes(sys.argv[1:] if argv is None else list(argv), args)
-    else:
-        per_seed = [run_seed(args.out, shards, seed, args.rounds, epochs, ssdg_options, model_options_of(args))
-                    for seed in args.seeds]
+    per_seed = run_jobs(sys.argv[1:] if argv is None else list(argv), args)
     settings = {**settings_of(args), "rounds": args.rounds,
                 "steps_per_model": steps_per_model(args.out / f"seed{args.seeds[0]}", args.rounds)}
     result = results_with_intervals(args, shards, settings)

@@ -69,6 +69,7 @@ def variant_config(args, seed: int, overrides: dict):
     """The loop config of a variant: the benchmark's own, with ``overrides``."""
     epochs = epochs_of(args)
     return selftrain_config(rounds=args.rounds, seed=seed, epochs=epochs["teacher"], student_epochs=epochs["student"],
+                            student_steps=epochs["student_steps"],
                             **model_options_of(args), **{**ssdg_options_of(args), **overrides})
 
 
