@@ -27,6 +27,10 @@ converged budget is the
 largest ``flat_from_steps`` over the models when the verdict there is "converged" (None
 otherwise: a model still improves, or all are flat short of what they are shown).
 
+For the loop, per step count, the figures that say why its student scores what it does
+(``loop_diagnostics``: the teacher's pseudo-labels against the synthetic truth, objects per
+composed image, the background's ghosts; as ``bench/heterologous.py`` reports them).
+
 Writes ``--json`` (default ``docs/results/convergence.json``) and the chart ``--figure``
 (default ``docs/images/convergence.png``).
 
@@ -50,9 +54,10 @@ import cv2
 import numpy as np
 
 from _processes import run_in_processes
-from heterologous import add_world_options, world_of
+from heterologous import add_world_options, diagnostics_table, world_config_of, world_of
 from sgv3d_cli.benchmark_controls import CONTROLS, control_data, train_control
 from sgv3d_cli.selftrain import detector_config, self_train, selftrain_config
+from sgv3d_cli.selftrain_diagnostics import round_diagnostics, summary_over_seeds
 from sgv3d_cli.steps import Steps
 from sgv3d_cli.viz import draw_lines
 from sgv3d_data.evaluation import load_frames
@@ -172,6 +177,21 @@ def curves(args, shards: dict) -> dict:
     return {"evaluation": evaluation_stamp(RULES["toolkit"], resampling), "models": models}
 
 
+def loop_diagnostics(args, shards: dict) -> dict:
+    """Why the loop's student scores what it scores, per step count whose loop has composed its
+    images in every seed: the teacher's pseudo-labels against the synthetic truth, objects per
+    composed image and the background's ghosts (:mod:`sgv3d_cli.selftrain_diagnostics`,
+    averaged over seeds); ``{str(steps): summary}``."""
+    camera = world_config_of(args).new_camera
+    out = {}
+    for s in sorted(args.steps):
+        runs = [job_dir(args.out, s, seed, "loop") for seed in args.seeds]
+        if all((run / "round-1" / "composed.done").exists() for run in runs):
+            out[str(s)] = summary_over_seeds([round_diagnostics(run, shards["homologous"], args.out / "world", camera)
+                                              for run in runs])
+    return out
+
+
 def convergence_summary(result: dict, grid: list[int]) -> dict:
     """The verdict at each step count and the converged budget: the step count from which every
     model is flat, provided the run is converged there (None otherwise)."""
@@ -213,6 +233,8 @@ def markdown(result: dict) -> str:
                      f"asked, homologous {v['homologous']:.1f} against >= {v['min_reference_ap']:g}): "
                      f"{'converged' if v['converged'] else 'not converged'}")
     lines.append(f"- converged budget (every model flat): {result['converged_budget_steps'] or 'not reached'}")
+    for s, summary in result.get("loop_diagnostics", {}).items():
+        lines += ["", f"The loop at {s} steps:", "", diagnostics_table(summary)]
     return "\n".join(lines)
 
 
@@ -252,7 +274,7 @@ def main(argv=None) -> None:
                            "frames_per_scene": args.frames, "val_frames_requested": args.val_frames,
                            "frame_interval_s": args.frame_interval, "size": args.size,
                            "unlabeled_share": args.unlabeled_share},
-              **curves(args, shards)}
+              **curves(args, shards), "loop_diagnostics": loop_diagnostics(args, shards)}
     result.update(convergence_summary(result, sorted(args.steps)),
                   commands=["python bench/convergence.py " + " ".join(argv)],
                   seconds_this_invocation=round(time.monotonic() - start, 1))

@@ -1,0 +1,86 @@
+"""bench/convergence.py: the curves are scored from the models' val predictions, a model is
+flat from the first step count whose gain's interval holds 0, and the converged budget
+exists only when every model is flat and the run's verdict there is "converged"."""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import pytest
+
+from tests.evaluation.test_cli import write_kitti, write_shards
+
+BENCH = Path(__file__).parents[2] / "bench"
+GRID = [100, 200]
+
+
+@pytest.fixture()
+def convergence(monkeypatch):
+    monkeypatch.syspath_prepend(str(BENCH))
+    import convergence
+    yield convergence
+    for name in ("convergence", "heterologous", "_processes"):
+        sys.modules.pop(name, None)
+
+
+def _fabricate(convergence, out: Path, shifts: dict) -> None:
+    """Val predictions (``shifts[model][k]``: how far off at ``GRID[k]``; None: unfinished) and
+    the metrics that record each run's steps, in the layout the benchmark writes."""
+    for model, per_step in shifts.items():
+        for steps, shift in zip(GRID, per_step):
+            if shift is None:
+                continue
+            predictions = convergence.val_predictions(out, steps, 0, model)
+            write_kitti(predictions, predictions=True, shift=shift)
+            predictions.with_name(predictions.name + ".done").write_text("")
+            run = convergence.model_run(out, steps, 0, model)
+            run.mkdir(parents=True, exist_ok=True)
+            (run / "metrics.jsonl").write_text(json.dumps({"type": "step", "step": steps - 1}) + "\n")
+
+
+def _result(convergence, tmp_path: Path, shifts: dict) -> dict:
+    args = argparse.Namespace(out=tmp_path / "out", steps=GRID, seeds=[0], bootstrap=50)
+    _fabricate(convergence, args.out, shifts)
+    result = convergence.curves(args, {"val": write_shards(tmp_path / "val")})
+    result.update(convergence.convergence_summary(result, GRID))
+    return result
+
+
+def test_a_rising_model_has_no_converged_budget(tmp_path, convergence):
+    flat = [0.0, 0.0]
+    shifts = {m: flat for m in convergence.MODELS}
+    shifts["oracle_composition"] = [2.0, 0.0]  # still improving from 100 to 200 steps
+    result = _result(convergence, tmp_path, shifts)
+    oracle = result["models"]["oracle_composition"]
+    assert [p["steps_by_seed"] for p in oracle["points"]] == [[99], [199]]
+    assert oracle["gains"][0]["mean"] > 0 and oracle["gains"][0]["ci95"][0] > 0
+    assert oracle["flat_from_steps"] is None
+    assert result["models"]["teacher"]["flat_from_steps"] == 100
+    assert result["verdict_by_steps"]["100"]["converged"]
+    assert result["converged_budget_steps"] is None
+
+
+def test_every_model_flat_and_converged_gives_the_budget(tmp_path, convergence):
+    result = _result(convergence, tmp_path, {m: [0.0, 0.0] for m in convergence.MODELS})
+    assert result["converged_budget_steps"] == 100
+    assert "converged budget (every model flat): 100" in convergence.markdown(result)
+
+
+def test_flat_but_short_of_the_reference_is_not_converged(tmp_path, convergence):
+    shifts = {m: [0.0, 0.0] for m in convergence.MODELS}
+    shifts["labeled_plus_new_truth"] = [3.0, 3.0]  # flat, far below the homologous reference
+    result = _result(convergence, tmp_path, shifts)
+    assert result["models"]["labeled_plus_new_truth"]["flat_from_steps"] == 100
+    assert not result["verdict_by_steps"]["100"]["converged"]
+    assert result["converged_budget_steps"] is None
+
+
+def test_an_unfinished_point_is_marked_and_blocks_the_budget(tmp_path, convergence):
+    shifts = {m: [0.0, 0.0] for m in convergence.MODELS}
+    shifts["loop_composition"] = [0.0, None]
+    result = _result(convergence, tmp_path, shifts)
+    assert result["models"]["loop_composition"]["points"][1] == {"steps_requested": 200, "trained": False}
+    assert result["converged_budget_steps"] is None
+    assert "| loop_composition | " in convergence.markdown(result)
