@@ -599,6 +599,13 @@ class SourceTruth:
             self._cache[key] = (hidden.sum() / max(sil.sum(), 1), owners)
         return self._cache[key]
 
+    def source_pixels(self, sid: str, index: int) -> np.ndarray:
+        """(n, 3) the object's visible pixels in its source frame (the frame as imported)."""
+        key = ("frame", sid)
+        if key not in self._cache:
+            self._cache[key] = load_rgb(self.world / "training" / "image_2" / f"{sid}.jpg")
+        return self._cache[key][self.instance(sid) == index + 1]
+
     def relit_pixels(self, sid: str, index: int) -> np.ndarray:
         """(n, 3) the object's visible pixels of its source frame rendered under the new camera's light."""
         key = ("relit", sid)
@@ -636,9 +643,13 @@ def light_scores(composed: Path, truth: SourceTruth) -> dict:
     """Mean RGB of the pasted pixels against the same objects rendered under the new camera's light.
 
     Per object, its reference is the mean of its source-frame pixels re-rendered under the
-    new light, weighted by its pasted pixel count.
+    new light, weighted by its pasted pixel count. Per source camera, the same weighting of
+    the object's pixels in its source frame gives the gain that pasting realised (pasted /
+    source) and the true gain of these objects (re-rendered / source): the first against
+    ``ssdg compose``'s gain tells whether pasting keeps the gain, the second against the true
+    gain of all the camera's road users whether the pasted objects are lit like the rest.
     """
-    pasted, reference, count = np.zeros(3), np.zeros(3), 0
+    sums: dict[str, np.ndarray] = {}  # per source camera: pasted, source-frame and re-rendered RGB sums, pixels
     for row in ShardSet(composed):
         image, inst = decode_rgb(row.image), decode_instance_mask(row.instance_mask)
         for m, origin in enumerate(row.objects.origin):
@@ -647,13 +658,30 @@ def light_scores(composed: Path, truth: SourceTruth) -> dict:
             ref = truth.relit_pixels(sid, int(index))
             if not mine.any() or not len(ref):
                 continue
-            pasted += image[mine].sum(axis=0)
-            reference += ref.mean(axis=0) * mine.sum()
-            count += int(mine.sum())
-    pasted, reference = pasted / count, reference / count
+            n = int(mine.sum())
+            acc = sums.setdefault(truth.objects[sid]["scene"], np.zeros(10))
+            acc[:3] += image[mine].sum(axis=0)
+            acc[3:6] += truth.source_pixels(sid, int(index)).mean(axis=0) * n
+            acc[6:9] += ref.mean(axis=0) * n
+            acc[9] += n
+    total = sum(sums.values())
+    pasted, reference = total[:3] / total[9], total[6:9] / total[9]
     return {"pasted_rgb": pasted.round(1).tolist(), "true_rgb": reference.round(1).tolist(),
             "luminance_ratio": float(luminance(pasted) / luminance(reference)),
-            "rgb_ratio": (pasted / reference).round(3).tolist()}
+            "rgb_ratio": (pasted / reference).round(3).tolist(),
+            "per_source": {cam: {"pixels": int(a[9]), "source_rgb": (a[3:6] / a[9]).round(2).tolist(),
+                                 "true_rgb": (a[6:9] / a[9]).round(2).tolist(),
+                                 "pasted_over_source": (a[:3] / a[3:6]).round(3).tolist(),
+                                 "true_over_source": (a[6:9] / a[3:6]).round(3).tolist()}
+                           for cam, a in sorted(sums.items())}}
+
+
+def luminance_ratio_with_gains(per_source: dict, gains: dict) -> float:
+    """The luminance ratio (pasted / true render) :func:`light_scores`' pasted objects would have if
+    each source camera's objects took the gain ``gains[camera]`` (3,) exactly."""
+    pasted = sum(np.asarray(v["source_rgb"]) * np.asarray(gains[cam]) * v["pixels"] for cam, v in per_source.items())
+    true = sum(np.asarray(v["true_rgb"]) * v["pixels"] for v in per_source.values())
+    return float(luminance(pasted) / luminance(true))
 
 
 def gain_scores(truth: SourceTruth, rectified: Path, bg_new: Path, world: Path) -> dict:
@@ -749,6 +777,9 @@ def look_report(width: int, height: int, images_dir: Path | None, results: Path 
                             "light": light_scores(out["composed"], truth),
                             "skipped_cut": summary.get("skipped_cut", 0), "skipped_hole": summary.get("skipped_hole", 0)}
         report["gain"] = gain_scores(truth, runs["new"]["rectified"], runs["new"]["bg-new"], world)
+        report["new"]["light"]["luminance_ratio_with_true_gain"] = luminance_ratio_with_gains(
+            report["new"]["light"]["per_source"], {cam: v["true_gain"] for cam, v in report["gain"].items()
+                                                   if cam != "new_camera"})
         report["busy_share"] = busy_share_sweep(root, paths, world, new_camera)
         for name in LOOK_SETTINGS:
             r = report[name]
@@ -773,6 +804,12 @@ def look_report(width: int, height: int, images_dir: Path | None, results: Path 
             if cam != "new_camera":
                 print(f"  gain {cam} -> {new_camera}: true {tuple(v['true_gain'])}, compose {tuple(v['compose_gain'])}, "
                       f"road to road {tuple(v['road_to_road'])}")
+                pasted = report["new"]["light"]["per_source"].get(cam)
+                if pasted:
+                    print(f"    its pasted objects: pasting realised {tuple(pasted['pasted_over_source'])}, their own "
+                          f"true gain {tuple(pasted['true_over_source'])}")
+        print(f"  with each source camera's true gain the pasted objects would reach a luminance ratio of "
+              f"{report['new']['light']['luminance_ratio_with_true_gain']:.3f}")
         if images_dir is not None:
             write_look_pictures(images_dir, runs, world, new_camera)
     if results is not None:
