@@ -64,7 +64,7 @@ from sgv3d_data.evaluation.ssdg_diagnostics import GHOST_LEVELS, background_ghos
 from sgv3d_data.geometry.boxes import bev_footprints, box_corners
 from sgv3d_data.geometry.projection import project_boxes
 from sgv3d_data.imageio import decode_instance_mask, decode_rgb
-from sgv3d_data.pipeline.compose import HULL_TOLERANCE_PX
+from sgv3d_data.pipeline.compose import HULL_TOLERANCE_PX, ComposeConfig
 from sgv3d_data.pipeline.lighting import light_gain, source_colours
 from sgv3d_data.pipeline.masks import grown_hull_in_window, hull_masks
 from sgv3d_data.pipeline.overlap import box_iou, footprints_overlap
@@ -384,6 +384,34 @@ def source_share(origins: list[str], camera_of: dict[str, str]) -> dict:
     return {c: cams.count(c) / len(cams) for c in sorted(set(cams))} if cams else {}
 
 
+#: The ``ssdg compose --max-step-error`` values the placement check compares (px; 1 is the default).
+MAX_STEP_ERROR_SWEEP_PX = (0.0, 1.0, 2.0, 3.0)
+#: The figures the sweep keeps of each value.
+SWEEP_FIGURES = ("objects_per_image", "on_traffic_area", "vehicles_with_traffic_20deg", "inside_bev_grid",
+                 "over_nearer_scenery")
+
+
+def composed_figures(out: Path, camera_of: dict[str, str]) -> dict:
+    """:func:`placement_rows` of a composed set, its invariants, the share of each source camera
+    and, for ``--placement traffic``, its relocation moves (turn, range step, their label-corner error)."""
+    rows = [(r.objects.boxes, list(r.objects.category), decode_instance_mask(r.instance_mask), r.camera,
+             list(r.objects.origin)) for r in ShardSet(out)]
+    figures = placement_rows(rows)
+    counts = sum(compose_invariants(r, inst) for r, (_, _, inst, _, _) in zip(ShardSet(out), rows))
+    figures["invariants"] = dict(zip(("bev_overlaps", "iou_over_0.25", "pixels_beyond_hull_dilated_1",
+                                      "pixels_beyond_polygon"), counts.tolist()))
+    figures["share_per_source_camera"] = source_share(figures.pop("origins"), camera_of)
+    moves = [m for r in ShardSet(out).iter_samples(columns=METADATA_COLUMNS) for m in r.provenance.get("relocation", [])]
+    if moves:
+        moves = np.array(moves).reshape(-1, 3)
+        figures["relocation"] = {"turn_deg_abs_median": float(np.median(np.abs(moves[:, 0]))),
+                                 "range_step_abs_median": float(np.median(np.abs(moves[:, 1] - 1))),
+                                 "step_error_px_median": float(np.median(moves[:, 2])),
+                                 "step_error_px_p90": float(np.percentile(moves[:, 2], 90)),
+                                 "step_error_px_max": float(moves[:, 2].max())}
+    return figures
+
+
 def placement_report(root: Path, images_dir: Path | None) -> dict:
     """Paper placement against the traffic default on the check's world (see the module docstring)."""
     world, cfg = root / "pw", PLACEMENT_WORLD
@@ -420,23 +448,19 @@ def placement_report(root: Path, images_dir: Path | None) -> dict:
         out = root / f"p-composed-{placement}"
         flags = ["--allow-incomplete"] if placement.endswith("incomplete") else []
         ssdg_run("compose", p["R"], p["BGU"], out, "--t-iou", "0.25", "--placement", placement.split("-")[0], *flags)
-        rows = [(r.objects.boxes, list(r.objects.category), decode_instance_mask(r.instance_mask), r.camera,
-                 list(r.objects.origin)) for r in ShardSet(out)]
-        figures = placement_rows(rows)
-        counts = sum(compose_invariants(r, inst) for r, (_, _, inst, _, _) in zip(ShardSet(out), rows))
-        figures["invariants"] = dict(zip(("bev_overlaps", "iou_over_0.25", "pixels_beyond_hull_dilated_1",
-                                          "pixels_beyond_polygon"), counts.tolist()))
-        figures["share_per_source_camera"] = source_share(figures.pop("origins"), camera_of)
-        if placement.startswith("traffic"):
-            moves = np.array([m for r in ShardSet(out) for m in r.provenance["relocation"]]).reshape(-1, 3)
-            figures["relocation"] = {"turn_deg_abs_median": float(np.median(np.abs(moves[:, 0]))),
-                                     "range_step_abs_median": float(np.median(np.abs(moves[:, 1] - 1))),
-                                     "step_error_px_median": float(np.median(moves[:, 2])),
-                                     "step_error_px_p90": float(np.percentile(moves[:, 2], 90)),
-                                     "step_error_px_max": float(moves[:, 2].max())}
-        results[placement] = figures
+        results[placement] = composed_figures(out, camera_of)
         if images_dir is not None and placement == "traffic":
             write_composed_picture(images_dir / "ssdg_placement.png", root / "p-composed-source", out)
+    results["max_step_error_sweep"] = {}
+    for px in MAX_STEP_ERROR_SWEEP_PX:
+        out = root / f"p-composed-step{px:g}"
+        if px == ComposeConfig().max_step_error_px:
+            figures = results["traffic"]
+        else:
+            ssdg_run("compose", p["R"], p["BGU"], out, "--t-iou", "0.25", "--max-step-error", px)
+            figures = composed_figures(out, camera_of)
+        results["max_step_error_sweep"][f"{px:g}"] = {k: figures[k] for k in SWEEP_FIGURES} | {
+            "step_error_px_p90": figures["relocation"]["step_error_px_p90"]}
     results["relocation"] = relocation_error(cfg.width, cfg.height)
     header = f"  {'figure':46s} {'real frames':>12s} {'source':>10s} {'traffic':>10s} {'incomplete':>10s}"
     print(header)
@@ -468,6 +492,10 @@ def placement_report(root: Path, images_dir: Path | None) -> dict:
               f"median {100 * m['range_step_abs_median']:.1f} %, its label corner error median "
               f"{m['step_error_px_median']:.3f} px, p90 {m['step_error_px_p90']:.3f} px, max "
               f"{m['step_error_px_max']:.3f} px")
+    print("  --max-step-error (px): " + "; ".join(
+        f"{px}: {v['objects_per_image']:.1f} objects / image, {100 * v['on_traffic_area']:.1f} % on the traffic area, "
+        f"{100 * v['vehicles_with_traffic_20deg']:.1f} % of vehicles with it, step error p90 {v['step_error_px_p90']:.2f}"
+        for px, v in results["max_step_error_sweep"].items()))
     print(f"  traffic map: {results['traffic_map']['blobs']} blobs in {results['traffic_map']['frames']} frames, "
           f"road users per frame {results['traffic_map']['per_frame']}, {results['traffic_map']['front_pixels']} "
           f"scenery-in-front pixels")

@@ -17,7 +17,7 @@ from sgv3d_cli.options import (
     sources_per_image_option,
     t_iou_option,
 )
-from sgv3d_data.pipeline.compose import MAX_DENSITY, MAX_FEATHER_PX, ComposeConfig
+from sgv3d_data.pipeline.compose import MAX_DENSITY, MAX_FEATHER_PX, MAX_STEP_ERROR_LIMIT_PX, ComposeConfig
 from sgv3d_data.pipeline.completeness import skipped_counts
 from sgv3d_data.pipeline.lighting import LIGHT_MODES
 from sgv3d_data.pipeline.compose_step import compose_shards
@@ -32,6 +32,10 @@ from sgv3d_data.pipeline.compose_step import compose_shards
 @click.option("--density", type=click.FloatRange(0.0, MAX_DENSITY, min_open=True), default=ComposeConfig().density,
               show_default=True,
               help="With --placement traffic: objects per image relative to the road users per frame of the map.")
+@click.option("--max-step-error", "max_step_error_px", type=click.FloatRange(0.0, MAX_STEP_ERROR_LIMIT_PX),
+              default=ComposeConfig().max_step_error_px, show_default=True,
+              help="With --placement traffic: the largest label-corner error (px) that moving an instance along "
+                   "its ray toward a spot may leave (0: turns only, which are exact).")
 @sources_per_image_option
 @images_per_background_option
 @click.option("--feather-px", type=click.IntRange(0, MAX_FEATHER_PX), default=0, show_default=True,
@@ -46,7 +50,8 @@ from sgv3d_data.pipeline.compose_step import compose_shards
 @seed_option
 @job_options
 @guarded(out="out", inputs=("rectified", "backgrounds"))
-def command(rectified, backgrounds, out, t_iou, placement, density, sources_per_image, images_per_background,
+def command(rectified, backgrounds, out, t_iou, placement, density, max_step_error_px, sources_per_image,
+            images_per_background,
             feather_px, light, whole_instances, image_format, seed, **kwargs):
     """Compose images from the RECTIFIED instances of each camera in BACKGROUNDS; write OUT.
 
@@ -65,7 +70,7 @@ def command(rectified, backgrounds, out, t_iou, placement, density, sources_per_
     config = ComposeConfig(t_iou=t_iou, sources_per_image=sources_per_image,
                            images_per_background=images_per_background, feather_px=feather_px,
                            light=light, image_format=image_format, whole_instances=whole_instances,
-                           placement=placement, density=density)
+                           placement=placement, density=density, max_step_error_px=max_step_error_px)
     result, plan = compose_shards(rectified, backgrounds, out, config, options)
     summary = dict(result.summary, sources_without_objects=plan.sources_without_objects)
     extra = [f"{plan.sources_without_objects} sources without objects left out"] if plan.sources_without_objects else []

@@ -26,6 +26,7 @@ from sgv3d_data.pipeline.completeness import whole_picks
 from sgv3d_data.pipeline.lighting import LIGHT_MODES, with_gain
 from sgv3d_data.pipeline.masks import box_window, boxes_from_instance, grown_hull_in_window, occlusion_level
 from sgv3d_data.pipeline.overlap import box_iou, footprints_overlap
+from sgv3d_data.pipeline.placement import MAX_STEP_ERROR_PX
 from sgv3d_data.sample import Objects
 
 #: Pasted pixels may lie this far (pixels) outside their object's projected hull (nearest-neighbour warping).
@@ -37,6 +38,9 @@ MAX_FEATHER_PX = 3
 PLACEMENTS = ("traffic", "source")
 #: Largest ``density`` (objects per image relative to the traffic map's road users per frame).
 MAX_DENSITY = 10.0
+#: Largest ``max_step_error_px``: beyond it a moved instance's label misses its pixels by more than
+#: the p90 the composition aims for (3 px).
+MAX_STEP_ERROR_LIMIT_PX = 3.0
 
 
 @dataclass(frozen=True)
@@ -57,6 +61,8 @@ class ComposeConfig:
             sources per image).
         density: with ``traffic``, objects per image relative to the road users per frame
             of the traffic map (1.0: as many as the camera's own frames show).
+        max_step_error_px: with ``traffic``, the largest label-corner error (px) that moving an
+            instance along its ray toward a spot's range may leave (the turn leaves none).
         whole_instances: paste only instances that are whole (``completeness.whole_picks``: not cut
             by a source border inside the image, their source occluders pasted with them; with
             ``traffic``, where each instance moves alone: none with a source occluder);
@@ -71,6 +77,7 @@ class ComposeConfig:
     image_format: str = "png"
     placement: str = "traffic"
     density: float = 3.5
+    max_step_error_px: float = MAX_STEP_ERROR_PX
     whole_instances: bool = True
 
     def __post_init__(self):
@@ -90,6 +97,8 @@ class ComposeConfig:
             raise ValueError(f"placement must be traffic or source, got {self.placement!r}")
         if not 0.0 < self.density <= MAX_DENSITY:
             raise ValueError(f"density must be in (0, {MAX_DENSITY}], got {self.density}")
+        if not 0.0 <= self.max_step_error_px <= MAX_STEP_ERROR_LIMIT_PX:
+            raise ValueError(f"max_step_error_px must be in [0, {MAX_STEP_ERROR_LIMIT_PX:g}], got {self.max_step_error_px}")
 
 
 @dataclass(frozen=True)

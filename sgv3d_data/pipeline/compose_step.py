@@ -239,7 +239,8 @@ def compose_on_traffic(background: Sample, tmap: TrafficMap, pool: InstancePool,
     """
     if background_image is None:
         background_image = decoded_image(background)
-    placements, wanted = plan_placements(tmap, pool, config.density, rng, background.camera, config.t_iou)
+    placements, wanted = plan_placements(tmap, pool, config.density, rng, background.camera, config.t_iou,
+                                        config.max_step_error_px)
     used = sorted({int(pool.row[p.pool_index]) for p in placements})
     layers = {i: layer(i) for i in used}
     cands = relocated_candidates(placements, pool, [layers[int(pool.row[p.pool_index])] for p in placements],

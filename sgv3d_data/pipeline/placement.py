@@ -21,8 +21,8 @@ Per composed image (:func:`plan_placements`):
    works (step 4) takes the slot;
 4. the turn ``theta`` = spot azimuth - instance azimuth: exact (:mod:`relocate`); then
    the range step toward the spot's range, as far as it keeps the label-corner error
-   within ``MAX_STEP_ERROR_PX`` (:func:`~sgv3d_data.pipeline.relocate.step_error_px`,
-   halved until it does); it works when the moved instance stands on the map heading
+   within ``max_step_error_px`` (default ``MAX_STEP_ERROR_PX``;
+   :func:`~sgv3d_data.pipeline.relocate.step_error_px`, halved until it does); it works when the moved instance stands on the map heading
    with its traffic (:func:`stands_with_traffic`) and fits with the slots before it (:func:`fits`: wholly
    in the image, no shared road, 2D IoU below T_iou).
 
@@ -60,7 +60,8 @@ RANGE_SCALE_M, ANGLE_SCALE_RAD = 3.0, np.deg2rad(5.0)
 MAX_ANGLE_RAD = np.deg2rad(20.0)
 #: The instance is drawn among this many best matches (variety across images).
 NEAR_BEST = 8
-#: Largest label-corner error (px) a range step may leave.
+#: Largest label-corner error (px) a range step may leave, by default (``ssdg compose --max-step-error``;
+#: on the synthetic check 2 and 3 px fill more spots but put fewer vehicles along their lane: docs/ssdg.md).
 MAX_STEP_ERROR_PX = 1.0
 #: Range steps tried: the full step toward the spot, then halved this many times.
 STEP_HALVINGS = 4
@@ -146,11 +147,12 @@ def match_cost(pool: InstancePool, candidates: np.ndarray, spot_range: float, sp
     return dr * dr + da * da
 
 
-def exact_enough_scale(camera: Camera, box, target: float) -> float:
-    """The range step toward ``target`` (scale) for turned ``box`` (7,), halved until within ``MAX_STEP_ERROR_PX``."""
+def exact_enough_scale(camera: Camera, box, target: float, max_error_px: float = MAX_STEP_ERROR_PX) -> float:
+    """The range step toward ``target`` (scale) for turned ``box`` (7,), halved until its label-corner
+    error is within ``max_error_px``; 1.0 (no step) when no halving gets there."""
     scale = target
     for _ in range(STEP_HALVINGS + 1):
-        if step_error_px(camera, box, scale) <= MAX_STEP_ERROR_PX:
+        if step_error_px(camera, box, scale) <= max_error_px:
             return scale
         scale = 1.0 + (scale - 1.0) / 2.0
     return 1.0
@@ -211,7 +213,8 @@ def taken_cells(centres: np.ndarray, box: np.ndarray) -> np.ndarray:
 
 
 def plan_placements(tmap: TrafficMap, pool: InstancePool, density: float, rng: np.random.Generator,
-                    camera: Camera, t_iou: float) -> tuple[list[Placement], int]:
+                    camera: Camera, t_iou: float, max_step_error_px: float = MAX_STEP_ERROR_PX
+                    ) -> tuple[list[Placement], int]:
     """The slots of one image in ``camera`` (the background's; see the module docstring) and the objects wanted.
 
     Slots are planned until ``wanted + SPARE_SLOTS`` fit together (:func:`fits`, the
@@ -254,7 +257,7 @@ def plan_placements(tmap: TrafficMap, pool: InstancePool, density: float, rng: n
             for pick in rng.permutation(best):
                 theta = float(wrap_angle(spot_az - pool.azimuth[pick]))
                 turned = turned_boxes(pool.boxes[pick], theta)[0]
-                scale = exact_enough_scale(camera, turned, spot_range / pool.range_m[pick])
+                scale = exact_enough_scale(camera, turned, spot_range / pool.range_m[pick], max_step_error_px)
                 moved = stepped_boxes(turned, scale)[0]
                 box2d = None
                 if stands_with_traffic(tmap, m, moved):

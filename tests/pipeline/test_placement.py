@@ -44,6 +44,22 @@ def test_turn_keeps_labels_exact(theta_deg):
     assert step_error_px(CAMERA, boxes[0], 1.5) > 1.0  # a big range step is not exact, and says so
 
 
+@pytest.mark.parametrize("max_error_px", [0.0, 0.5, 1.0, 3.0])
+def test_range_step_stays_within_its_bound(max_error_px):
+    """The range step toward a far spot is halved until its label-corner error is within the bound;
+    a looser bound steps at least as far, and a bound of 0 leaves the instance at its range."""
+    from sgv3d_data.pipeline.placement import exact_enough_scale
+
+    box = turned_boxes(np.array([24.0, 3.0, 0.8, 4.4, 1.9, 1.6, 0.7]), 0.2)[0]
+    scale = exact_enough_scale(CAMERA, box, 1.8, max_error_px)
+    assert step_error_px(CAMERA, box, scale) <= max_error_px + 1e-9
+    assert 1.0 <= scale <= 1.8
+    if max_error_px == 0.0:
+        assert scale == 1.0
+    looser = exact_enough_scale(CAMERA, box, 1.8, max_error_px + 1.0)
+    assert looser >= scale
+
+
 def test_relocated_pixels_land_on_the_turned_label():
     """The warped mask of a rendered-like box silhouette covers the turned box's projected hull."""
     from sgv3d_data.pipeline.masks import hull_masks
@@ -121,6 +137,8 @@ CAMERA_SMALL = Camera(np.array([[150.0, 0, 100], [0, 150.0, 40], [0, 0, 1]]),
     ("placement", "lanes", "placement must be traffic or source"),
     ("density", 0.0, "density must be in"),
     ("density", 11.0, "density must be in"),
+    ("max_step_error_px", -0.5, "max_step_error_px must be in"),
+    ("max_step_error_px", 3.5, "max_step_error_px must be in"),
 ])
 def test_compose_config_validates(field, value, message):
     with pytest.raises(ValueError, match=message):
@@ -142,7 +160,8 @@ def test_traffic_map_config_validates(kwargs, message):
 def test_cli_rejects_bad_placement_options(tmp_path):
     (tmp_path / "r").mkdir()
     (tmp_path / "b").mkdir()
-    for args, text in ((["--placement", "lanes"], "'lanes' is not one of"), (["--density", "0"], "--density")):
+    for args, text in ((["--placement", "lanes"], "'lanes' is not one of"), (["--density", "0"], "--density"),
+                       (["--max-step-error", "4"], "--max-step-error")):
         res = CliRunner().invoke(ssdg, ["compose", str(tmp_path / "r"), str(tmp_path / "b"), str(tmp_path / "o"),
                                         *args])
         assert res.exit_code == 2 and text in res.output
