@@ -35,7 +35,12 @@ Writes ``--json`` (default ``docs/results/convergence.json``) and the chart ``--
 (default ``docs/images/convergence.png``).
 
     OMP_NUM_THREADS=1 python bench/convergence.py [--steps 500 1500 3000] [--seeds 0] [--preset tiny]
-                                                  [--parallel 2] [--bootstrap 1000] [--out bench_out/convergence]
+                                                  [--placement traffic|source] [--parallel 2] [--bootstrap 1000]
+                                                  [--out bench_out/convergence]
+
+``--placement source`` composes the oracle's and the loop's images with the paper's
+placement (each instance where it stood relative to its own camera) instead of the
+traffic map's, into its own ``--out``: the two placements side by side.
 
 ``--parallel N`` trains N models at once, one process each (:mod:`_processes`); every
 training is resumable, so rerunning the same command continues. ``--models`` trains a
@@ -107,7 +112,8 @@ def run_job(args, shards: dict, steps: int, seed: int, job: str) -> dict:
     if job == "loop":
         epochs = epochs_for_steps(steps, len(ShardReader([shards["labeled"]])))
         table = self_train(shards["labeled"], shards["unlabeled"], shards["val"], out,
-                           selftrain_config(rounds=1, epochs=epochs, student_steps=steps, **model_options), quiet=True)
+                           selftrain_config(rounds=1, epochs=epochs, student_steps=steps, placement=args.placement,
+                                            **model_options), quiet=True)
         return {"teacher": {"steps": trained_steps(out / "round-0" / "teacher"), **table[0]},
                 "loop_composition": {"steps": trained_steps(out / "round-1" / "student"), **table[1]}}
     if job == "homologous":
@@ -125,7 +131,7 @@ def run_job(args, shards: dict, steps: int, seed: int, job: str) -> dict:
 def controls_of(args, shards: dict, seed: int) -> dict[str, list]:
     """The controls' training sets of ``seed`` (made once, under ``OUT/controls/seedS``)."""
     out = args.out / "controls" / f"seed{seed}"
-    config = selftrain_config(rounds=1, preset=args.preset, seed=seed)
+    config = selftrain_config(rounds=1, preset=args.preset, seed=seed, placement=args.placement)
     return control_data(shards["labeled"], shards["homologous"], out, config, Steps(out.parent / f"seed{seed}.log",
                                                                                     quiet=True))
 
@@ -249,6 +255,9 @@ def main(argv=None) -> None:
                         help="torchvision ImageNet ResNet .pth, required by r50 / r101")
     parser.add_argument("--models", nargs="+", choices=MODELS, default=list(MODELS),
                         help="train only these (the loop trains the teacher and its student together)")
+    parser.add_argument("--placement", choices=("traffic", "source"), default="traffic",
+                        help="where composed instances go, in the oracle and the loop (source: the paper's; give "
+                             "it its own --out)")
     parser.add_argument("--score-only", action="store_true",
                         help="train nothing: score the models that have finished (the others are marked untrained)")
     parser.add_argument("--parallel", type=int, default=2, help="trainings at once, one process each")
@@ -270,7 +279,8 @@ def main(argv=None) -> None:
         for seed in args.seeds:
             controls_of(args, shards, seed)
         run_pieces(argv, args)
-    result = {"settings": {"preset": args.preset, "steps_grid": sorted(args.steps), "seeds": args.seeds,
+    result = {"settings": {"preset": args.preset, "placement": args.placement, "steps_grid": sorted(args.steps),
+                           "seeds": args.seeds,
                            "frames_per_scene": args.frames, "val_frames_requested": args.val_frames,
                            "frame_interval_s": args.frame_interval, "size": args.size,
                            "unlabeled_share": args.unlabeled_share},

@@ -60,7 +60,8 @@ class ComposeConfig:
             instance stays where it stood relative to its own camera, ``sources_per_image``
             sources per image).
         density: with ``traffic``, objects per image relative to the road users per frame
-            of the traffic map (1.0: as many as the camera's own frames show).
+            of the traffic map (1.0: as many as the camera's own frames show, the map's
+            estimate: ``traffic_map.BLOB_ROAD_USERS`` per blob, one per box).
         max_step_error_px: with ``traffic``, the largest label-corner error (px) that moving an
             instance along its ray toward a spot's range may leave (the turn leaves none).
         whole_instances: paste only instances that are whole (``completeness.whole_picks``: not cut
@@ -76,7 +77,7 @@ class ComposeConfig:
     light: str = "match"
     image_format: str = "png"
     placement: str = "traffic"
-    density: float = 3.5
+    density: float = 1.0
     max_step_error_px: float = MAX_STEP_ERROR_PX
     whole_instances: bool = True
 

@@ -20,7 +20,10 @@ draws it, one cell per ``cell_m``):
   the mean of the input boxes' headings where they are, else the direction along which the
   occupancy stretches (a lane is a long strip: the structure tensor's weak axis);
   ``coherence`` (3, R, C) in [0, 1] how clear that direction is;
-* ``per_frame`` (3,): mean road users per frame per group (the density compose draws);
+* ``per_frame`` (3,): mean road users per frame per group (the density compose draws):
+  each box counts as one, each blob as ``BLOB_ROAD_USERS`` (a queue or a group merges
+  into one blob, and far road users fall below ``min_blob_px``), so that a map from boxes
+  and one from blobs count alike;
 * ``front`` (H, W) bool, image pixels of static scenery in front of the traffic: inside
   a blob's closed extent, never foreground themselves (a pole, a sign, a trunk that
   traffic passes behind), seen so in at least ``min_gap_frames`` frames; ``front_range``
@@ -59,6 +62,10 @@ TRAFFIC_DIR = "_traffic"
 #: ground depth, more for vehicles, whose shadow and lower edge reach nearer (2.0 m put the most map mass on
 #: lanes in the synthetic check, against 1.0 and 3.0).
 HALF_DEPTH_M = (2.0, 0.3, 0.6)
+#: Road users one foreground blob stands for in ``per_frame``: on the synthetic check (docs/ssdg.md) the
+#: blobs of the new camera's unlabelled frames count 4.25 per frame where its frames hold 15.5 labelled
+#: road users; boxes (labels, a teacher's detections) count one each.
+BLOB_ROAD_USERS = 3.5
 
 
 def group_index(categories) -> np.ndarray:
@@ -262,8 +269,10 @@ class TrafficAccumulator:
             coherence[g] = np.where(from_boxes, np.clip(box_coherence, 0, 1), tensor_coherence)
         front = (self.gaps >= cfg.min_gap_frames) & (self.covered == 0)
         provenance = {"frames": self.frames, "blobs": self.blobs, "boxes": self.boxes,
-                      "front_pixels": int(front.sum()), "config": _jsonable(asdict(cfg))}
-        per_frame = self.counts.sum(axis=(1, 2)) / max(self.frames, 1)
+                      "blob_road_users": BLOB_ROAD_USERS, "front_pixels": int(front.sum()),
+                      "config": _jsonable(asdict(cfg))}
+        from_boxes = self.box_counts.sum(axis=(1, 2))
+        per_frame = (from_boxes + BLOB_ROAD_USERS * (self.counts.sum(axis=(1, 2)) - from_boxes)) / max(self.frames, 1)
         front_range = np.where(front, self.gap_range, np.inf).astype(np.float32)
         return TrafficMap(self.camera_id, cfg, occupancy, heading.astype(np.float32), coherence.astype(np.float32),
                           per_frame.astype(np.float32), front, front_range, provenance)
@@ -339,6 +348,18 @@ def save_traffic_map(path: Path, tmap: TrafficMap) -> None:
     write_bytes_atomic(path, buf.getvalue())
 
 
+def _per_frame_of(stored: np.ndarray, provenance: dict) -> np.ndarray:
+    """``per_frame`` as this version counts it (:data:`BLOB_ROAD_USERS` road users per blob). A map
+    stored before blobs were weighted counted each as one: its counts are scaled by the ratio of
+    the two totals (``provenance`` ``boxes`` and ``blobs``), exact for the total, not per group."""
+    if "blob_road_users" in provenance:
+        return stored
+    boxes, blobs = provenance.get("boxes", 0), provenance.get("blobs", 0)
+    if boxes + blobs == 0:
+        return stored
+    return (stored * (boxes + BLOB_ROAD_USERS * blobs) / (boxes + blobs)).astype(np.float32)
+
+
 def load_traffic_map(path) -> TrafficMap:
     """The :class:`TrafficMap` stored at ``path``; DataError naming the file when it is missing or damaged."""
     path = Path(path)
@@ -349,8 +370,9 @@ def load_traffic_map(path) -> TrafficMap:
             meta = json.loads(str(z["meta"]))
             cfg = meta["config"]
             config = TrafficMapConfig(**{**cfg, "x_range": tuple(cfg["x_range"]), "y_range": tuple(cfg["y_range"])})
-            return TrafficMap(meta["camera_id"], config, z["occupancy"], z["heading"], z["coherence"], z["per_frame"],
-                              z["front"], z["front_range"], meta["provenance"])
+            return TrafficMap(meta["camera_id"], config, z["occupancy"], z["heading"], z["coherence"],
+                              _per_frame_of(z["per_frame"], meta["provenance"]), z["front"], z["front_range"],
+                              meta["provenance"])
     except (OSError, ValueError, KeyError, TypeError) as err:
         raise DataError(f"{path}: damaged traffic map ({err})") from None
 

@@ -269,3 +269,41 @@ def test_later_spots_avoid_taken_road():
     assert wanted >= 3 and len(placed) >= 3
     ys = np.sort([stepped_boxes(turned_boxes(pool.boxes[p.pool_index], p.theta)[0], p.scale)[0][1] for p in placed])
     assert np.diff(ys).min() >= 0.6  # side by side along the crossing, none on another's road
+
+
+def test_road_users_per_frame_count_a_box_as_one_and_a_blob_as_several(tmp_path):
+    """Boxes (labels, a teacher's detections) count one road user each; a map stored before blobs were
+    weighted is scaled to the same count when loaded, so compose's density means the same for both."""
+    import json
+
+    from sgv3d_data.pipeline.traffic_map import (BLOB_ROAD_USERS, load_traffic_map, save_traffic_map,
+                                                 traffic_map_path)
+
+    frame = np.full((120, 200, 3), 90, np.uint8)
+    boxes = np.array([[20.0, 0.0, 0.8, 4.4, 1.9, 1.6, 0.0], [30.0, 2.0, 0.8, 4.4, 1.9, 1.6, 0.1],
+                      [40.0, -2.0, 0.85, 0.6, 0.6, 1.7, 1.0]])
+    cars = Objects(category=["car", "car", "pedestrian"], source_category=["Car", "Car", "Pedestrian"], boxes=boxes,
+                   score=np.ones(3), box2d=np.zeros((3, 4)), truncated=np.zeros(3), occluded=np.zeros(3, int))
+    acc = TrafficAccumulator("x", CAMERA_SMALL, TrafficMapConfig())
+    for _ in range(4):
+        acc.add(frame, frame, cars, None)  # nothing moves: no blob, only the boxes
+    tmap = acc.finish()
+    np.testing.assert_allclose(tmap.per_frame, [2.0, 1.0, 0.0])
+    assert tmap.provenance["blob_road_users"] == BLOB_ROAD_USERS
+    moving = frame.copy()
+    moving[80:100, 70:110] = (20, 20, 160)  # a road user and no box: one blob
+    blobs = TrafficAccumulator("x", CAMERA_SMALL, TrafficMapConfig(min_blob_px=10))
+    blobs.add(moving, frame, Objects(), None)
+    assert blobs.blobs == 1 and blobs.finish().per_frame.sum() == pytest.approx(BLOB_ROAD_USERS)
+    path = traffic_map_path(tmp_path, "x")
+    save_traffic_map(path, tmap)
+    assert np.array_equal(load_traffic_map(path).per_frame, tmap.per_frame)
+    with np.load(path) as z:
+        arrays = {k: z[k] for k in z.files}
+    meta = json.loads(str(arrays["meta"]))
+    meta["provenance"] = {**{k: v for k, v in meta["provenance"].items() if k != "blob_road_users"},
+                          "boxes": 2, "blobs": 2}
+    arrays["meta"] = np.array(json.dumps(meta))
+    np.savez_compressed(path, **arrays)
+    np.testing.assert_allclose(load_traffic_map(path).per_frame, tmap.per_frame * (2 + 2 * BLOB_ROAD_USERS) / 4,
+                               rtol=1e-6)
