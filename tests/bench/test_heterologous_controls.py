@@ -2,7 +2,6 @@
 stays short of the homologous reference says it is not converged and claims nothing."""
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import pytest
@@ -11,16 +10,6 @@ from sgv3d_data.evaluation import load_frames
 from sgv3d_data.evaluation.comparison import heterologous_results
 from tests.evaluation.test_cli import N_FRAMES, write_kitti, write_shards
 
-BENCH = Path(__file__).parents[2] / "bench"
-
-
-@pytest.fixture()
-def heterologous(monkeypatch):
-    monkeypatch.syspath_prepend(str(BENCH))
-    import heterologous
-    yield heterologous
-    for name in ("heterologous", "_processes"):
-        sys.modules.pop(name, None)
 
 
 def _predictions(root: Path, shift: float) -> dict:

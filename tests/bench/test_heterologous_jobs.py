@@ -4,21 +4,8 @@ the student's budget in steps."""
 from __future__ import annotations
 
 import argparse
-import sys
-from pathlib import Path
-
-import pytest
-
-BENCH = Path(__file__).parents[2] / "bench"
 
 
-@pytest.fixture()
-def heterologous(monkeypatch):
-    monkeypatch.syspath_prepend(str(BENCH))
-    import heterologous
-    yield heterologous
-    for name in ("heterologous", "_processes"):
-        sys.modules.pop(name, None)
 
 
 def _args(heterologous, argv: list) -> argparse.Namespace:
@@ -67,4 +54,3 @@ def test_student_steps_reach_the_ablations_variants(heterologous, monkeypatch):
     import heterologous_ablations
     args = _args(heterologous, ["--student-steps", "1234"])
     assert heterologous_ablations.variant_config(args, 0, {}).student_steps == 1234
-    sys.modules.pop("heterologous_ablations", None)
