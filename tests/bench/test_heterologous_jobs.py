@@ -6,8 +6,6 @@ from __future__ import annotations
 import argparse
 
 
-
-
 def _args(heterologous, argv: list) -> argparse.Namespace:
     parser = argparse.ArgumentParser()
     heterologous.add_run_options(parser)
