@@ -63,7 +63,7 @@ from heterologous import add_world_options, diagnostics_table, world_config_of, 
 from sgv3d_cli.benchmark_controls import CONTROLS, control_data, train_control
 from sgv3d_cli.selftrain import detector_config, self_train, selftrain_config
 from sgv3d_cli.selftrain_diagnostics import round_diagnostics, summary_over_seeds
-from sgv3d_cli.steps import Steps
+from sgv3d_cli.steps import Steps, marker_of
 from sgv3d_cli.viz import draw_lines
 from sgv3d_data.evaluation import load_frames
 from sgv3d_data.evaluation.bootstrap import Resampling
@@ -145,8 +145,7 @@ def pieces_of(args) -> list[tuple]:
 
 def finished(out: Path, steps: int, seed: int, model: str) -> bool:
     """Whether a model's val predictions are complete (their step's ``.done`` marker)."""
-    path = val_predictions(out, steps, seed, model)
-    return path.with_name(path.name + ".done").exists()
+    return marker_of(val_predictions(out, steps, seed, model)).exists()
 
 
 def run_pieces(argv: list, args) -> dict:
@@ -192,7 +191,7 @@ def loop_diagnostics(args, shards: dict) -> dict:
     out = {}
     for s in sorted(args.steps):
         runs = [job_dir(args.out, s, seed, "loop") for seed in args.seeds]
-        if all((run / "round-1" / "composed.done").exists() for run in runs):
+        if all(marker_of(run / "round-1" / "composed").exists() for run in runs):
             out[str(s)] = summary_over_seeds([round_diagnostics(run, shards["homologous"], args.out / "world", camera)
                                               for run in runs])
     return out

@@ -137,16 +137,16 @@ def steps_per_model(seed_dir: Path, rounds: int) -> dict:
     return {name: trained_steps(run) for name, run in runs.items()}
 
 
-def run_jobs(argv: list, args) -> list[dict]:
-    """Every (seed, job) of ``args``, one child process each, ``args.parallel`` at a time
-    (``--parallel 1``: in this process); the per-seed results, in ``args.seeds`` order.
+def run_jobs(argv: list, args, shards: dict) -> list[dict]:
+    """Every (seed, job) of ``args`` on the world's ``shards`` (:func:`world_of`), one child
+    process each, ``args.parallel`` at a time (``--parallel 1``: in this process); the
+    per-seed results, in ``args.seeds`` order.
 
     The controls' data of every seed are made first, here, so that the two control jobs
     of a seed do not both make them. A child gets this command's own ``argv`` followed by
     ``--job SEED JOB --job-result PATH``, so every option reaches it without being listed twice.
     """
     epochs, options = epochs_of(args), model_options_of(args)
-    shards = world_of(args)
     for seed in args.seeds:
         control_sets(args.out / f"seed{seed}", shards, seed, options)
     pieces = [(seed, job) for seed in args.seeds for job in JOBS]
@@ -367,7 +367,7 @@ def main(argv=None) -> None:
                        model_options_of(args))
         args.job_result.write_text(json.dumps(part, indent=2) + "\n")
         return
-    per_seed = run_jobs(sys.argv[1:] if argv is None else list(argv), args)
+    per_seed = run_jobs(sys.argv[1:] if argv is None else list(argv), args, shards)
     settings = {**settings_of(args), "rounds": args.rounds,
                 "steps_per_model": steps_per_model(args.out / f"seed{args.seeds[0]}", args.rounds)}
     result = results_with_intervals(args, shards, settings)

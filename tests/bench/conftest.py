@@ -1,4 +1,4 @@
-"""Fixtures of the benchmark scripts' tests: a script under bench/ imported as a module."""
+"""Fixtures of the benchmark scripts' tests: the scripts under bench/ imported as modules."""
 from __future__ import annotations
 
 import sys
@@ -9,11 +9,22 @@ import pytest
 BENCH = Path(__file__).parents[2] / "bench"
 
 
-@pytest.fixture()
-def heterologous(monkeypatch):
-    """``bench/heterologous.py`` as a module (forgotten afterwards, with the modules it brought in)."""
-    monkeypatch.syspath_prepend(str(BENCH))
-    import heterologous
-    yield heterologous
-    for name in ("heterologous", "heterologous_ablations", "_processes"):
-        sys.modules.pop(name, None)
+def _bench_fixture(name: str):
+    """A fixture giving ``bench/<name>.py`` as a module; afterwards every bench module it
+    brought in is forgotten, so each test imports them afresh."""
+    @pytest.fixture()
+    def module(monkeypatch):
+        monkeypatch.syspath_prepend(str(BENCH))
+        before = set(sys.modules)
+        yield __import__(name)
+        for loaded in set(sys.modules) - before:
+            if (BENCH / f"{loaded}.py").is_file():
+                del sys.modules[loaded]
+
+    return module
+
+
+heterologous = _bench_fixture("heterologous")
+ablations = _bench_fixture("heterologous_ablations")
+convergence = _bench_fixture("convergence")
+quality = _bench_fixture("ssdg_quality")

@@ -5,24 +5,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 
-import pytest
 
+from sgv3d_cli.steps import marker_of
 from tests.evaluation.test_cli import write_kitti, write_shards
 
-BENCH = Path(__file__).parents[2] / "bench"
 GRID = [100, 200]
-
-
-@pytest.fixture()
-def convergence(monkeypatch):
-    monkeypatch.syspath_prepend(str(BENCH))
-    import convergence
-    yield convergence
-    for name in ("convergence", "heterologous", "_processes"):
-        sys.modules.pop(name, None)
 
 
 def _fabricate(convergence, out: Path, shifts: dict) -> None:
@@ -34,7 +23,7 @@ def _fabricate(convergence, out: Path, shifts: dict) -> None:
                 continue
             predictions = convergence.val_predictions(out, steps, 0, model)
             write_kitti(predictions, predictions=True, shift=shift)
-            predictions.with_name(predictions.name + ".done").write_text("")
+            marker_of(predictions).write_text("")
             run = convergence.model_run(out, steps, 0, model)
             run.mkdir(parents=True, exist_ok=True)
             (run / "metrics.jsonl").write_text(json.dumps({"type": "step", "step": steps - 1}) + "\n")

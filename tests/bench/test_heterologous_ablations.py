@@ -4,23 +4,11 @@ from __future__ import annotations
 
 import argparse
 import os
-import sys
 from pathlib import Path
 
 import pytest
 
 from tests.evaluation.test_cli import N_FRAMES, write_kitti, write_shards
-
-BENCH = Path(__file__).parents[2] / "bench"
-
-
-@pytest.fixture()
-def ablations(monkeypatch):
-    monkeypatch.syspath_prepend(str(BENCH))
-    import heterologous_ablations
-    yield heterologous_ablations
-    for name in ("heterologous_ablations", "heterologous", "_processes"):
-        sys.modules.pop(name, None)
 
 
 def test_only_finished_steps_are_linked_and_an_existing_one_is_left(tmp_path, ablations):

@@ -11,7 +11,6 @@ from sgv3d_data.evaluation.comparison import heterologous_results
 from tests.evaluation.test_cli import N_FRAMES, write_kitti, write_shards
 
 
-
 def _predictions(root: Path, shift: float) -> dict:
     write_kitti(root, predictions=True, shift=shift)
     return load_frames(root, predictions=True)

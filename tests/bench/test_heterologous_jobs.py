@@ -26,8 +26,6 @@ def test_one_seed_is_assembled_from_its_jobs(tmp_path, heterologous, monkeypatch
         return [_row(10.0), _row(20.0)] if config.rounds else [_row(5.0 if not config.teacher.bsm.enabled else 30.0)]
 
     monkeypatch.setattr(heterologous, "self_train", self_train)
-    monkeypatch.setattr(heterologous, "world_of", lambda args: {k: tmp_path / k for k in
-                                                                 ("labeled", "unlabeled", "val", "homologous")})
     monkeypatch.setattr(heterologous, "control_sets", lambda seed_dir, shards, seed, options: calls.append(seed) or {
         name: [tmp_path / name] for name in heterologous.CONTROLS})
     monkeypatch.setattr(heterologous, "ShardReader", lambda sources: range(60))
@@ -35,7 +33,8 @@ def test_one_seed_is_assembled_from_its_jobs(tmp_path, heterologous, monkeypatch
                         lambda sources, val, out, detector, steps: _row(40.0 if out.name == "oracle_composition" else 50.0))
     args = _args(heterologous, ["--out", str(tmp_path / "out"), "--seeds", "3", "--parallel", "1",
                                 "--epochs", "64", "--student-steps", "3840"])
-    (result,) = heterologous.run_jobs([], args)
+    shards = {k: tmp_path / k for k in ("labeled", "unlabeled", "val", "homologous")}
+    (result,) = heterologous.run_jobs([], args, shards)
     assert result["baseline"]["vehicle_ap3d_moderate"] == 5.0
     assert result["bsm"]["vehicle_ap3d_moderate"] == 10.0 and result["bsm_ssdg"]["vehicle_ap3d_moderate"] == 20.0
     assert result["homologous"]["vehicle_ap3d_moderate"] == 30.0

@@ -2,21 +2,8 @@
 under given per-camera gains, pixel-weighted over the source cameras."""
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
-
-BENCH = Path(__file__).parents[2] / "bench"
-
-
-@pytest.fixture()
-def quality(monkeypatch):
-    monkeypatch.syspath_prepend(str(BENCH))
-    import ssdg_quality
-    yield ssdg_quality
-    sys.modules.pop("ssdg_quality", None)
 
 
 def test_the_objects_own_gain_gives_one_and_another_gain_its_luminance_share(quality):
