@@ -275,8 +275,9 @@ def main(argv=None) -> None:
         return
     argv = sys.argv[1:] if argv is None else list(argv)
     if not args.score_only:
-        for seed in args.seeds:
-            controls_of(args, shards, seed)
+        if set(args.models) & set(CONTROLS):  # made once here, so that two control jobs do not both make them
+            for seed in args.seeds:
+                controls_of(args, shards, seed)
         run_pieces(argv, args)
     result = {"settings": {"preset": args.preset, "placement": args.placement, "steps_grid": sorted(args.steps),
                            "seeds": args.seeds,

@@ -65,7 +65,6 @@ from sgv3d_data.geometry.boxes import bev_footprints, box_corners
 from sgv3d_data.geometry.projection import project_boxes
 from sgv3d_data.imageio import decode_instance_mask, decode_rgb
 from sgv3d_data.pipeline.compose import HULL_TOLERANCE_PX, ComposeConfig
-from sgv3d_data.pipeline.lighting import light_gain, source_colours
 from sgv3d_data.pipeline.masks import grown_hull_in_window, hull_masks
 from sgv3d_data.pipeline.overlap import box_iou, footprints_overlap
 from sgv3d_data.pipeline.rectify import rectify_arrays
@@ -712,12 +711,25 @@ def luminance_ratio_with_gains(per_source: dict, gains: dict) -> float:
     return float(luminance(pasted) / luminance(true))
 
 
-def gain_scores(truth: SourceTruth, rectified: Path, bg_new: Path, world: Path) -> dict:
-    """Per source camera: the true light ratio, the gain ``ssdg compose`` uses, and a road-to-road ratio."""
+def used_gains(composed: Path, truth: SourceTruth) -> dict[str, list]:
+    """The light gain (3,) ``ssdg compose`` gave the pasted objects of each source camera (from the
+    composed rows' ``light_gains``; one per source camera and background)."""
+    gains: dict[str, set] = {}
+    for row in ShardSet(composed).iter_samples(columns=METADATA_COLUMNS):
+        for origin, gain in zip(row.objects.origin, row.provenance["light_gains"]):
+            if gain is not None:
+                gains.setdefault(truth.objects[origin.rsplit("#", 1)[0]]["scene"], set()).add(tuple(gain))
+    assert all(len(g) == 1 for g in gains.values()), gains
+    return {cam: list(next(iter(g))) for cam, g in sorted(gains.items())}
+
+
+def gain_scores(truth: SourceTruth, composed: dict[str, Path], bg_new: Path, world: Path) -> dict:
+    """Per source camera: the true light ratio, the gains ``ssdg compose`` used (per ``--light``
+    mode in ``composed``), and a road-to-road ratio."""
     scenes = truth.scenes
     new = scenes[-1]
     (bg_row,) = list(ShardSet(bg_new))
-    colours = source_colours(rectified)
+    used = {mode: used_gains(path, truth) for mode, path in composed.items()}
     true_bg = {s.name: load_rgb(truth_background_path(world, s.name)) for s in scenes}
     frames = {s.name: [sid for sid, o in truth.objects.items() if o["scene"] == s.name] for s in scenes}
 
@@ -742,7 +754,7 @@ def gain_scores(truth: SourceTruth, rectified: Path, bg_new: Path, world: Path) 
             lit.append(truth.relit[s.name].render(truth.objects[sid]["t"]).image[inst])
         src, lit = np.concatenate(src).mean(axis=0), np.concatenate(lit).mean(axis=0)
         out[s.name] = {"true_gain": (lit / src).round(3).tolist(),
-                       "compose_gain": light_gain(bg_row.provenance["foreground_rgb"], colours[s.name]).round(3).tolist(),
+                       **{f"{mode}_gain": np.round(g[s.name], 3).tolist() for mode, g in used.items()},
                        "road_to_road": (road(new.name) / road(s.name)).round(3).tolist()}
     return out
 
@@ -759,17 +771,23 @@ def ghost_scores(out: dict[str, Path], world: Path) -> dict:
     return scores
 
 
-def busy_share_sweep(root: Path, paths: dict[str, Path], world: Path, new_camera: str) -> dict:
-    """The new camera's background without a teacher per ``--busy-share`` (1.0: the masked median rounds alone)."""
+def background_sweep(root: Path, paths: dict[str, Path], world: Path, new_camera: str) -> dict:
+    """The new camera's background without a teacher per ``--busy-share`` (1.0: the masked median
+    rounds alone) and per ``--foreground-iterations`` (at the default busy share):
+    ``{"busy_share": {share: scores}, "foreground_iterations": {n: scores}}``."""
     truth = load_rgb(truth_background_path(world, new_camera))
-    out = {}
-    for share in (0.15, 0.2, 0.25, 0.3, 1.0):
-        bg = root / f"bg-busy-{share}"
-        ssdg_run("extract-bg", paths["unlabeled"], bg, "--busy-share", share)
+
+    def scores(*flags) -> dict:
+        bg = root / ("bg" + "".join(f"-{f}" for f in flags))
+        ssdg_run("extract-bg", paths["unlabeled"], bg, *flags)
         image = decode_rgb(next(iter(ShardSet(bg))).image)
-        out[str(share)] = {"ghost": background_ghost_share(image, truth), "psnr_db": psnr(image, truth)}
-    print("  no teacher, per --busy-share: " + ", ".join(
-        f"{k}: {100 * v['ghost']:.3f} % / {v['psnr_db']:.2f} dB" for k, v in out.items()))
+        return {"ghost": background_ghost_share(image, truth), "psnr_db": psnr(image, truth)}
+
+    out = {"busy_share": {str(share): scores("--busy-share", share) for share in (0.15, 0.2, 0.25, 0.3, 1.0)},
+           "foreground_iterations": {str(n): scores("--foreground-iterations", n) for n in (1, 2, 3, 4)}}
+    for name, sweep in out.items():
+        print(f"  no teacher, per --{name.replace('_', '-')}: " + ", ".join(
+            f"{k}: {100 * v['ghost']:.3f} % / {v['psnr_db']:.2f} dB" for k, v in sweep.items()))
     return out
 
 
@@ -804,11 +822,15 @@ def look_report(width: int, height: int, images_dir: Path | None, results: Path 
             report[name] = {"background": ghost_scores(out, world), "whole": whole_scores(out["composed"], truth),
                             "light": light_scores(out["composed"], truth),
                             "skipped_cut": summary.get("skipped_cut", 0), "skipped_hole": summary.get("skipped_hole", 0)}
-        report["gain"] = gain_scores(truth, runs["new"]["rectified"], runs["new"]["bg-new"], world)
+        match = root / "new-composed-match"  # the defaults' draws, every object of a source camera as the reference
+        ssdg_run("compose", runs["new"]["rectified"], runs["new"]["bg-new"], match, "--t-iou", "0.25", "--light", "match")
+        report["new_light_match"] = {"light": light_scores(match, truth)}
+        report["gain"] = gain_scores(truth, {"placed": runs["new"]["composed"], "match": match}, runs["new"]["bg-new"],
+                                     world)
         report["new"]["light"]["luminance_ratio_with_true_gain"] = luminance_ratio_with_gains(
             report["new"]["light"]["per_source"], {cam: v["true_gain"] for cam, v in report["gain"].items()
                                                    if cam != "new_camera"})
-        report["busy_share"] = busy_share_sweep(root, paths, world, new_camera)
+        report["background_sweep"] = background_sweep(root, paths, world, new_camera)
         for name in LOOK_SETTINGS:
             r = report[name]
             bg = r["background"]
@@ -830,12 +852,16 @@ def look_report(width: int, height: int, images_dir: Path | None, results: Path 
               f", true {tuple(g['new_camera']['road_user_rgb_true'])}")
         for cam, v in g.items():
             if cam != "new_camera":
-                print(f"  gain {cam} -> {new_camera}: true {tuple(v['true_gain'])}, compose {tuple(v['compose_gain'])}, "
-                      f"road to road {tuple(v['road_to_road'])}")
+                print(f"  gain {cam} -> {new_camera}: true {tuple(v['true_gain'])}, --light placed "
+                      f"{tuple(v['placed_gain'])}, --light match {tuple(v['match_gain'])}, road to road "
+                      f"{tuple(v['road_to_road'])}")
                 pasted = report["new"]["light"]["per_source"].get(cam)
                 if pasted:
                     print(f"    its pasted objects: pasting realised {tuple(pasted['pasted_over_source'])}, their own "
                           f"true gain {tuple(pasted['true_over_source'])}")
+        ml = report["new_light_match"]["light"]
+        print(f"  the same draws with --light match: pasted RGB {tuple(ml['pasted_rgb'])}, luminance ratio "
+              f"{ml['luminance_ratio']:.3f}, RGB ratio {tuple(ml['rgb_ratio'])}")
         print(f"  with each source camera's true gain the pasted objects would reach a luminance ratio of "
               f"{report['new']['light']['luminance_ratio_with_true_gain']:.3f}")
         if images_dir is not None:

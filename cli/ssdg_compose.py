@@ -40,9 +40,10 @@ from sgv3d_data.pipeline.compose_step import compose_shards
 @images_per_background_option
 @click.option("--feather-px", type=click.IntRange(0, MAX_FEATHER_PX), default=0, show_default=True,
               help="Soft inner edge of pasted instances.")
-@click.option("--light", type=click.Choice(LIGHT_MODES), default="match", show_default=True,
-              help="match: scale pasted colours to the new camera's light (its road users' mean colour against "
-                   "the sources'); none: paste them unchanged, as the paper.")
+@click.option("--light", type=click.Choice(LIGHT_MODES), default="placed", show_default=True,
+              help="Scale pasted colours to the new camera's light: its road users' mean colour against the "
+                   "source instances' (placed: those compose places on its traffic; match: all of a source "
+                   "camera's); none: paste them unchanged, as the paper.")
 @click.option("--whole-instances/--allow-incomplete", default=True, show_default=True,
               help="Paste only whole instances: none cut by a source border inside the image, none without "
                    "its source occluder (--allow-incomplete: every accepted instance, as the paper).")

@@ -52,8 +52,10 @@ class ComposeConfig:
         sources_per_image: at most this many rectified sources (N_s) are drawn per image.
         images_per_background: images per background camera (None: one per N_s sources).
         feather_px: width of the alpha ramp at each pasted instance's inner edge (0 = hard edge).
-        light: "match" scales each pasted instance's colours by its layer's ``gain`` (the new
-            camera's light, ``lighting``); "none" pastes them unchanged, as the paper does.
+        light: "placed" (the gain over the source instances compose places on this background)
+            or "match" (over all of a source camera's instances) scales each pasted instance's
+            colours by its layer's ``gain`` (the new camera's light, ``lighting``); "none" pastes
+            them unchanged, as the paper does.
         image_format: encoding of the composed images ("png" keeps the background exact).
         placement: "traffic" (instances turned onto the background's traffic map,
             :mod:`sgv3d_data.pipeline.placement`) or "source" (the paper's Eq. 10/11: each
@@ -74,7 +76,7 @@ class ComposeConfig:
     sources_per_image: int = 3
     images_per_background: int | None = 40
     feather_px: int = 0
-    light: str = "match"
+    light: str = "placed"
     image_format: str = "png"
     placement: str = "traffic"
     density: float = 1.0
@@ -207,7 +209,7 @@ class Candidate:
 
 def lit(pixels: np.ndarray, layer: SourceLayer, config: ComposeConfig) -> np.ndarray:
     """``pixels`` (h, w, 3) uint8 of ``layer`` in the new camera's light (``config.light``, the layer's gain)."""
-    if config.light == "match" and layer.gain is not None:
+    if config.light != "none" and layer.gain is not None:
         return with_gain(pixels, layer.gain)
     return pixels
 

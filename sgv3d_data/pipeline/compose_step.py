@@ -12,7 +12,9 @@ item's generator, so it depends only on ``--seed`` and its index:
 * ``traffic``: its slots on the camera's traffic map and an instance for each from the
   whole pool (:func:`~sgv3d_data.pipeline.placement.plan_placements`), each turned there
   (:func:`~sgv3d_data.pipeline.relocate.relocate`); pasted pixels stay behind the
-  scenery that the map found in front of the traffic.
+  scenery that the map found in front of the traffic. The slots are planned with the
+  items (:func:`plan_items`), so the light gain can compare with the instances that
+  the images will hold (:func:`placed_weights`).
 """
 from __future__ import annotations
 
@@ -23,6 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from sgv3d_data.errors import DataError, Rejected
+from sgv3d_data.geometry.projection import project_boxes
 from sgv3d_data.imageio import encode_instance_mask, encode_rgb
 from sgv3d_data.jobs import ItemContext, JobOptions, JobResult, run_shard_job
 from sgv3d_data.pipeline.compose import (
@@ -34,7 +37,7 @@ from sgv3d_data.pipeline.compose import (
     compose_layers,
     lit,
 )
-from sgv3d_data.pipeline.lighting import layer_gain, source_colours
+from sgv3d_data.pipeline.lighting import layer_gain, object_colours, pooled_colours
 from sgv3d_data.pipeline.masks import object_depths
 from sgv3d_data.pipeline.placement import InstancePool, Placement, plan_placements
 from sgv3d_data.pipeline.relocate import relocate, step_error_px, turned_boxes
@@ -59,7 +62,9 @@ COMMAND = "ssdg compose"
 @dataclass(frozen=True)
 class ComposeItem:
     """One work item: an image to compose (``index`` >= 0, drawing from ``pool``) or an input
-    to reject (``problem``). The images of a camera share one ``pool`` tuple."""
+    to reject (``problem``). The images of a camera share one ``pool`` tuple; with
+    ``--placement traffic`` an image carries its planned ``slots`` on ``instances`` and the
+    objects it wants."""
 
     camera_id: str
     index: int = -1
@@ -67,6 +72,8 @@ class ComposeItem:
     problem: str = ""
     pool: tuple[RowLocation, ...] = ()
     instances: InstancePool | None = None
+    slots: tuple[Placement, ...] = ()
+    wanted: int = 0
 
 
 @dataclass(frozen=True)
@@ -84,13 +91,13 @@ class ComposePlan:
 
 
 def plan_items(sources: list[RowLocation], backgrounds: BackgroundRows, config: ComposeConfig,
-               source_objects: Mapping[str, tuple] | None = None) -> ComposePlan:
+               source_objects: Mapping[str, tuple] | None = None, seed: int = 0) -> ComposePlan:
     """The work items, each image with its camera's usable sources (see the module docstring).
 
     ``source_objects``: ``{sample_id: (objects, source camera, objects not whole (N,) bool or
     None)}`` of the rectified rows,
     needed by ``--placement traffic`` (each image then also carries its camera's
-    :class:`InstancePool`).
+    :class:`InstancePool` and its slots, planned with the item's generator from ``seed``).
     """
     items: list[ComposeItem] = []
     pools: dict[str, list[RowLocation]] = defaultdict(list)
@@ -118,17 +125,28 @@ def plan_items(sources: list[RowLocation], backgrounds: BackgroundRows, config: 
             continue
         pool, instances = tuple(pools[cam]), None
         if config.placement == "traffic":
-            tmap = traffic_map_path(backgrounds.path, cam)
-            if not tmap.is_file():
+            path = traffic_map_path(backgrounds.path, cam)
+            if not path.is_file():
                 items.append(ComposeItem(cam, where=backgrounds[cam].sample_id,
-                                         problem=f"no traffic map {tmap} for camera {cam!r}: rerun `ssdg extract-bg` "
+                                         problem=f"no traffic map {path} for camera {cam!r}: rerun `ssdg extract-bg` "
                                                  "(with --traffic-map) or compose with --placement source"))
+                continue
+            try:
+                tmap = load_traffic_map(path)
+            except DataError as err:
+                items.append(ComposeItem(cam, where=backgrounds[cam].sample_id, problem=str(err)))
                 continue
             if source_objects is None:
                 raise ValueError("--placement traffic plans need the rectified rows' objects")
             instances = InstancePool.of([source_objects[loc.sample_id] for loc in pool])
+            camera = backgrounds.row(cam).camera
         n = config.images_per_background or -(-len(pools[cam]) // config.sources_per_image)
-        items += [ComposeItem(cam, index=j, pool=pool, instances=instances) for j in range(n)]
+        for j in range(n):
+            slots, wanted = [], 0
+            if instances is not None:
+                slots, wanted = plan_placements(tmap, instances, config.density, ItemContext.create(len(items), seed).rng,
+                                                camera, config.t_iou, config.max_step_error_px)
+            items.append(ComposeItem(cam, index=j, pool=pool, instances=instances, slots=tuple(slots), wanted=wanted))
     return ComposePlan(items, without_objects)
 
 
@@ -144,9 +162,9 @@ def layer_of(sample: Sample, gain: np.ndarray | None = None) -> SourceLayer:
 
 
 def checked_layer(sample: Sample, background: Sample, config: ComposeConfig, source_rgb: dict) -> SourceLayer:
-    """:func:`layer_of` a rectified row with its gain to ``background``'s light (``--light match``),
+    """:func:`layer_of` a rectified row with its gain to ``background``'s light (unless ``--light none``),
     or :class:`Rejected` naming it when it cannot be used."""
-    gain = layer_gain(background, sample, source_rgb) if config.light == "match" else None
+    gain = None if config.light == "none" else layer_gain(background, sample, source_rgb)
     try:
         return layer_of(sample, gain)
     except DataError as err:
@@ -155,7 +173,7 @@ def checked_layer(sample: Sample, background: Sample, config: ComposeConfig, sou
 
 def relocated_candidates(placements: list[Placement], pool: InstancePool, layers: list[SourceLayer],
                          camera, config: ComposeConfig) -> list[Candidate]:
-    """The :class:`Candidate` of each planned slot whose turned instance lies in the image.
+    """The :class:`Candidate` of each planned slot whose moved instance lands in the image.
 
     ``layers[i]`` is the layer of ``placements[i]``'s row; candidate ``layer`` = its pool row.
     """
@@ -170,7 +188,7 @@ def relocated_candidates(placements: list[Placement], pool: InstancePool, layers
         box2d = [moved.cols.start + cols[0], moved.rows.start + rows[0], moved.cols.start + cols[-1],
                  moved.rows.start + rows[-1]]
         objects = layer.objects.select([k]).replace(boxes=moved.box[None], box2d=np.array([box2d], np.float64),
-                                                    truncated=np.zeros(1))
+                                                    truncated=project_boxes(camera, moved.box[None]).truncation)
         out.append(Candidate(int(pool.row[p.pool_index]), k, moved.rows, moved.cols, moved.mask,
                              lit(moved.pixels, layer, config), objects, float(layer.depths[k])))
     return out
@@ -218,7 +236,7 @@ def compose_image(background: Sample, sources: list[Sample], config: ComposeConf
     """The ``kind=composed`` row made of ``sources`` pasted onto ``background`` (``--placement source``).
 
     ``background_image`` is ``background`` decoded, when the caller already has it;
-    ``source_rgb`` the mean instance colour per source camera (``lighting.source_colours``).
+    ``source_rgb`` the mean instance colour per source camera (:func:`light_references`).
     """
     layers = [checked_layer(s, background, config, source_rgb or {}) for s in sources]
     if background_image is None:
@@ -228,10 +246,17 @@ def compose_image(background: Sample, sources: list[Sample], config: ComposeConf
                         {"light_gains": light_gains(layers)})
 
 
-def compose_on_traffic(background: Sample, tmap: TrafficMap, pool: InstancePool, layer: Callable[[int], SourceLayer],
-                       sample_ids: Sequence[str], config: ComposeConfig, rng, index: int,
-                       background_image: np.ndarray | None = None) -> Sample:
-    """The ``kind=composed`` row of ``--placement traffic``: pool instances turned onto ``tmap``'s spots.
+def drawn_rows(pool_size: int, config: ComposeConfig, rng) -> np.ndarray:
+    """The pool rows one ``--placement source`` image draws (``sources_per_image``, without
+    replacement, in draw order); the first draws from the image's generator."""
+    return rng.choice(pool_size, size=min(config.sources_per_image, pool_size), replace=False)
+
+
+def compose_on_traffic(background: Sample, tmap: TrafficMap, pool: InstancePool, placements: Sequence[Placement],
+                       wanted: int, layer: Callable[[int], SourceLayer], sample_ids: Sequence[str],
+                       config: ComposeConfig, index: int, background_image: np.ndarray | None = None) -> Sample:
+    """The ``kind=composed`` row of ``--placement traffic``: pool instances turned onto ``tmap``'s spots,
+    the planned ``placements`` (:func:`~sgv3d_data.pipeline.placement.plan_placements`) up to ``wanted``.
 
     ``layer(i)`` gives the decoded layer of pool row i (with its light gain), ``sample_ids[i]``
     its id. The provenance's ``relocation`` holds, per object, its turn (deg), range step (scale) and
@@ -239,8 +264,6 @@ def compose_on_traffic(background: Sample, tmap: TrafficMap, pool: InstancePool,
     """
     if background_image is None:
         background_image = decoded_image(background)
-    placements, wanted = plan_placements(tmap, pool, config.density, rng, background.camera, config.t_iou,
-                                        config.max_step_error_px)
     used = sorted({int(pool.row[p.pool_index]) for p in placements})
     layers = {i: layer(i) for i in used}
     cands = relocated_candidates(placements, pool, [layers[int(pool.row[p.pool_index])] for p in placements],
@@ -267,7 +290,8 @@ class ComposeWork:
     Attributes:
         backgrounds: the cameras' background rows.
         config: the composition settings.
-        source_rgb: mean instance colour (3,) per source camera (``lighting.source_colours``).
+        source_rgb: per background camera, the mean instance colour (3,) per source camera that
+            its gains compare with (:func:`light_references`).
         decoded, maps, layers: memos of decoded backgrounds, their traffic maps and decoded source
             layers, per process (not configuration).
     """
@@ -292,14 +316,15 @@ class ComposeWork:
             except DataError as err:
                 raise Rejected(background.sample_id, str(err)) from None
             def layer(i: int) -> SourceLayer:
-                return self.layers.get(pool[i].sample_id, lambda: checked_layer(read_row(pool[i]), background,
-                                                                                 self.config, self.source_rgb))
+                return self.layers.get(pool[i].sample_id, lambda: checked_layer(
+                    read_row(pool[i]), background, self.config, self.source_rgb.get(item.camera_id, {})))
 
-            return [compose_on_traffic(background, tmap, item.instances, layer, [loc.sample_id for loc in pool],
-                                       self.config, ctx.rng, item.index, image)]
-        picked = ctx.rng.choice(len(pool), size=min(self.config.sources_per_image, len(pool)), replace=False)
+            return [compose_on_traffic(background, tmap, item.instances, item.slots, item.wanted, layer,
+                                       [loc.sample_id for loc in pool], self.config, item.index, image)]
+        picked = drawn_rows(len(pool), self.config, ctx.rng)
         sources = [read_row(pool[i]) for i in sorted(picked)]
-        return [compose_image(background, sources, self.config, ctx.rng, item.index, image, self.source_rgb)]
+        return [compose_image(background, sources, self.config, ctx.rng, item.index, image,
+                              self.source_rgb.get(item.camera_id, {}))]
 
     def describe(self, item: ComposeItem) -> str:
         return item.where or f"{item.camera_id} image {item.index}"
@@ -314,6 +339,46 @@ def unwhole(sample: Sample) -> np.ndarray:
     return cut | np.array([bool(o) for o in occluders], bool).reshape(n)
 
 
+def placed_weights(plan: ComposePlan, config: ComposeConfig, seed: int) -> dict[str, dict[str, np.ndarray]]:
+    """How often compose draws each source object into each camera's images:
+    ``{background camera: {rectified row id: (N,) draws of its objects}}``.
+
+    With ``traffic`` the first ``wanted`` planned slots of each image (compose keeps the
+    first ones that pass its pixel gates, so nearly these); with ``source`` every object of
+    the rows each image draws, its draw replayed with the image's own generator
+    (``ItemContext``), so they are its draws.
+    """
+    weights: dict[str, dict[str, np.ndarray]] = defaultdict(dict)
+    for i, item in enumerate(plan.items):
+        if item.problem:
+            continue
+        mine = weights[item.camera_id]
+        if config.placement == "traffic":
+            draws = [(int(item.instances.row[p.pool_index]), int(item.instances.index[p.pool_index]))
+                     for p in item.slots[:item.wanted]]
+        else:
+            draws = [(int(r), k) for r in drawn_rows(len(item.pool), config, ItemContext.create(i, seed).rng)
+                     for k in range(item.pool[r].num_objects)]
+        for r, k in draws:
+            loc = item.pool[r]
+            mine.setdefault(loc.sample_id, np.zeros(loc.num_objects))[k] += 1
+    return weights
+
+
+def light_references(rectified, plan: ComposePlan, backgrounds: BackgroundRows, config: ComposeConfig,
+                     seed: int) -> dict[str, dict[str, np.ndarray]]:
+    """Per background camera, the mean instance colour (3,) per source camera that its light
+    gains compare with (``lighting``): ``placed``, the objects weighted by how often this
+    camera's images draw them (:func:`placed_weights`); ``match``, every object once; ``none``: {}."""
+    if config.light == "none":
+        return {}
+    colours = object_colours(rectified)
+    if config.light == "match":
+        pooled = pooled_colours(colours)
+        return {cam: pooled for cam in backgrounds}
+    return {cam: pooled_colours(colours, w) for cam, w in placed_weights(plan, config, seed).items()}
+
+
 def compose_shards(rectified, backgrounds_path, out, config: ComposeConfig,
                    options: JobOptions) -> tuple[JobResult, ComposePlan]:
     """Compose images from the rectified shard set onto each background; write ``out``."""
@@ -323,8 +388,8 @@ def compose_shards(rectified, backgrounds_path, out, config: ComposeConfig,
         source_objects = {s.sample_id: (s.objects, s.provenance.get("source_camera", s.camera_id),
                                         unwhole(s) if config.whole_instances else None)
                           for s in ShardSet(rectified).iter_samples(columns=METADATA_COLUMNS)}
-    plan = plan_items(row_index(ShardSet(rectified)), backgrounds, config, source_objects)
-    work = ComposeWork(backgrounds, config, source_colours(rectified) if config.light == "match" else {})
+    plan = plan_items(row_index(ShardSet(rectified)), backgrounds, config, source_objects, options.seed)
+    work = ComposeWork(backgrounds, config, light_references(rectified, plan, backgrounds, config, options.seed))
     arguments = {"rectified": str(rectified), "backgrounds": str(backgrounds_path), "t_iou": config.t_iou,
                  "sources_per_image": config.sources_per_image,
                  "images_per_background": config.images_per_background, "feather_px": config.feather_px,

@@ -23,12 +23,14 @@ Per composed image (:func:`plan_placements`):
    the range step toward the spot's range, as far as it keeps the label-corner error
    within ``max_step_error_px`` (default ``MAX_STEP_ERROR_PX``;
    :func:`~sgv3d_data.pipeline.relocate.step_error_px`, halved until it does); it works when the moved instance stands on the map heading
-   with its traffic (:func:`stands_with_traffic`) and fits with the slots before it (:func:`fits`: wholly
-   in the image, no shared road, 2D IoU below T_iou).
+   with its traffic (:func:`stands_with_traffic`) and fits with the slots before it (:func:`fits`: in
+   front of the camera, at most ``MAX_TRUNCATION`` of its 2D box past the image border, no shared
+   road, 2D IoU below T_iou).
 
 Compose keeps the first slots that pass its gates on the pasted pixels, up to the drawn
 number. Only whole, untruncated instances of the pool are used (a truncated one would
-show its cut once turned inside the image).
+show its cut once turned inside the image); the new image's own border may cut them, as
+it cuts the camera's own traffic entering and leaving the view.
 """
 from __future__ import annotations
 
@@ -65,6 +67,10 @@ NEAR_BEST = 8
 MAX_STEP_ERROR_PX = 1.0
 #: Range steps tried: the full step toward the spot, then halved this many times.
 STEP_HALVINGS = 4
+#: A slot's object may reach past the image border by this share of its 2D box (truncation; KITTI's
+#: moderate level counts objects truncated up to 0.3). On the synthetic check most spots refused when
+#: objects had to lie wholly in the image were refused for that (docs/ssdg.md).
+MAX_TRUNCATION = 0.3
 #: Spots drawn per object wanted, at most.
 OVERDRAW = 10
 #: Slots planned beyond the objects wanted (compose's gates on the pasted pixels may refuse a few).
@@ -174,12 +180,11 @@ def stands_with_traffic(tmap: TrafficMap, group: int, box: np.ndarray) -> bool:
 
 
 def fits(camera: Camera, box: np.ndarray, placed_boxes: list, placed_2d: list, t_iou: float) -> np.ndarray | None:
-    """The projected 2D box (4,) of ``box`` (7,) when it lies wholly in the image, in front of the near
-    plane, overlaps no ``placed_boxes`` footprint and has 2D IoU below ``t_iou`` with every ``placed_2d``; else None."""
+    """The projected 2D box (4,), clipped to the image, of ``box`` (7,) when it lies in front of the
+    near plane, truncated by at most ``MAX_TRUNCATION``, overlaps no ``placed_boxes`` footprint and has
+    2D IoU below ``t_iou`` with every ``placed_2d``; else None."""
     proj = project_boxes(camera, box[None])
-    uv = proj.corners_uv[0]
-    if not (proj.depth[0] > NEAR_PLANE_M).all() or uv.min() < 0 or (uv[:, 0] > camera.width - 1).any() \
-            or (uv[:, 1] > camera.height - 1).any():
+    if not (proj.depth[0] > NEAR_PLANE_M).all() or proj.truncation[0] > MAX_TRUNCATION:
         return None
     if placed_boxes:
         if footprints_overlap(bev_footprints(box[None])[0], bev_footprints(np.array(placed_boxes))).any():

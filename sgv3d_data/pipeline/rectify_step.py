@@ -15,7 +15,7 @@ import numpy as np
 from sgv3d_data.errors import DataError, Rejected
 from sgv3d_data.imageio import encode_instance_mask, encode_rgb, encode_valid_mask
 from sgv3d_data.jobs import ItemContext, JobOptions, JobResult, run_shard_job
-from sgv3d_data.pipeline.lighting import instance_colour
+from sgv3d_data.pipeline.lighting import instance_colours
 from sgv3d_data.pipeline.rectify import RectifyConfig, rectify_arrays
 from sgv3d_data.pipeline.rows import (
     BackgroundRows,
@@ -136,7 +136,7 @@ def rectify_sample(source: Sample, background: Sample, config: RectifyConfig,
             "content": "full" if whole else "instances",
             "dropped_objects": len(source.objects) - len(objects),
             **({} if rect.cut is None else {"occluders": rect.occluders, "cut": rect.cut.tolist()}),
-            **({} if instance is None else instance_colour(image, instance)),
+            **({} if instance is None else instance_colours(image, instance, rect.kept + 1)),
         },
     )
 

@@ -128,8 +128,8 @@ def relocate(image: np.ndarray, instance_mask: np.ndarray, box2d, box, camera: C
 
     ``box2d`` bounds its pixels, ``box`` (7,) is its ground-frame box in ``camera``; with
     ``scale`` != 1 the turned object also steps along its ground ray (:func:`step_similarity`,
-    not exact). None when the moved box leaves the image or reaches behind the near plane
-    (its pixels would not all exist), or no pixel of it lands in the image.
+    not exact). The image border cuts what lands outside it. None when the moved box reaches
+    behind the near plane, or no pixel of it lands in the image.
     """
     turned = turned_boxes(box, theta)
     homography = turn_homography(camera, theta)
@@ -139,9 +139,6 @@ def relocate(image: np.ndarray, instance_mask: np.ndarray, box2d, box, camera: C
         homography, moved = sim @ homography, stepped[None]
     proj = project_boxes(camera, moved)
     if not (proj.depth[0] > NEAR_PLANE_M).all():
-        return None
-    uv = proj.corners_uv[0]
-    if uv.min() < 0 or (uv[:, 0] > camera.width - 1).any() or (uv[:, 1] > camera.height - 1).any():
         return None
     window = target_window(box2d, homography, camera.width, camera.height)
     if window is None:

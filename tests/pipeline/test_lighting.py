@@ -10,7 +10,7 @@ from click.testing import CliRunner
 from sgv3d_cli.ssdg import ssdg
 from sgv3d_data.pipeline.background import FrameStack
 from sgv3d_data.pipeline.compose import ComposeConfig, SourceLayer, compose_layers
-from sgv3d_data.pipeline.lighting import foreground_colour, instance_colour, light_gain, with_gain
+from sgv3d_data.pipeline.lighting import foreground_colour, instance_colours, light_gain, with_gain
 
 from .test_compose import CAM, SOURCES, layer
 from .toy_world import render
@@ -36,8 +36,9 @@ def test_the_gain_maps_the_source_light_to_the_new_light():
     source_light, new_light = np.array([1.0, 1.0, 1.0]), np.array([0.9, 0.75, 0.6])
     src_frames, src_instances, _ = frames_under(source_light, np.random.default_rng(0))
     new_frames, _, new_road = frames_under(new_light, np.random.default_rng(0))  # the same road users
-    sums = [instance_colour(f, i) for f, i in zip(src_frames, src_instances)]
-    src_rgb = np.sum([s["instance_rgb_sum"] for s in sums], axis=0) / sum(s["instance_pixels"] for s in sums)
+    sums = [instance_colours(f, i, [1, 2, 3]) for f, i in zip(src_frames, src_instances)]
+    src_rgb = (np.sum([s["instance_rgb_sums"] for s in sums], axis=(0, 1))
+               / np.sum([s["instance_pixel_counts"] for s in sums]))
     h, w = new_road.shape[:2]
     with FrameStack(len(new_frames), h, w, with_masks=False) as stack:
         for t, f in enumerate(new_frames):
@@ -65,7 +66,7 @@ def test_compose_applies_the_layer_gain_and_light_none_keeps_the_colours():
 
 
 def test_light_option_is_validated():
-    with pytest.raises(ValueError, match="light must be one of match, none"):
+    with pytest.raises(ValueError, match="light must be one of placed, match, none"):
         ComposeConfig(light="histogram")
     res = CliRunner().invoke(ssdg, ["compose", ".", ".", "out", "--light", "histogram"])
     assert res.exit_code == 2 and "--light" in res.output

@@ -183,33 +183,44 @@ def test_compose_without_traffic_map_is_rejected(tmp_path):
     assert "--placement source" in plan.items[0].problem
 
 
-def test_traffic_composition_through_the_commands(tmp_path):
-    """synth -> import -> extract-bg -> segment -> rectify -> compose (default placement): labels match pixels,
-    objects stand on the map, each range step within its 1 px bound, scenery in front of them uncovered."""
+def run_ssdg(*args) -> dict:
+    """``ssdg ARGS --quiet --json``, asserted to succeed; its JSON summary."""
     import json
 
+    res = CliRunner().invoke(ssdg, [str(a) for a in args] + ["--quiet", "--json"])
+    assert res.exit_code == 0, (args[0], res.output)
+    return json.loads(res.output)
+
+
+@pytest.fixture(scope="module")
+def traffic_run(tmp_path_factory):
+    """synth -> import -> extract-bg -> segment -> rectify -> compose (the defaults; 6 images) on a
+    small 3-scene world; the folder, with ``r`` the rectified, ``bgu`` the new camera's background
+    and ``c`` the composed set."""
+    t = tmp_path_factory.mktemp("traffic")
+    run_ssdg("synth", t / "w", "--scenes", "3", "--frames", "12", "--size", "320x180", "--seed", "0",
+             "--frame-interval", "10")
+    run_ssdg("import", t / "w", t / "l", "--split", "train")
+    run_ssdg("import", t / "w", t / "u", "--split", "unlabeled", "--kind", "unlabeled")
+    run_ssdg("extract-bg", t / "u", t / "bgu")
+    run_ssdg("extract-bg", t / "l", t / "bgl")
+    run_ssdg("segment", t / "l", t / "m", "--segmenter", "bgdiff", "--backgrounds", t / "bgl")
+    run_ssdg("rectify", t / "m", t / "bgu", t / "r", "--height-mode", "ray")
+    assert run_ssdg("compose", t / "r", t / "bgu", t / "c", "--images-per-background", "6")["rows"] == 6
+    return t
+
+
+def test_traffic_composition_through_the_commands(traffic_run):
+    """The defaults' composed images: labels match pixels, objects stand on the map, each range step
+    within its 1 px bound, scenery in front of them uncovered."""
     from sgv3d_data.imageio import decode_instance_mask
     from sgv3d_data.pipeline.masks import grown_hull_in_window
-    from sgv3d_data.pipeline.placement import MAX_STEP_ERROR_PX, MIN_OCCUPANCY
+    from sgv3d_data.pipeline.placement import MAX_STEP_ERROR_PX, MAX_TRUNCATION, MIN_OCCUPANCY
     from sgv3d_data.pipeline.traffic_map import load_traffic_map, traffic_map_path
     from sgv3d_data.geometry.projection import project_boxes
     from sgv3d_data.shards.reader import ShardSet
 
-    def run(*args):
-        res = CliRunner().invoke(ssdg, [str(a) for a in args] + ["--quiet", "--json"])
-        assert res.exit_code == 0, (args[0], res.output)
-        return json.loads(res.output)
-
-    t = tmp_path
-    run("synth", t / "w", "--scenes", "3", "--frames", "12", "--size", "320x180", "--seed", "0",
-        "--frame-interval", "10")
-    run("import", t / "w", t / "l", "--split", "train")
-    run("import", t / "w", t / "u", "--split", "unlabeled", "--kind", "unlabeled")
-    run("extract-bg", t / "u", t / "bgu")
-    run("extract-bg", t / "l", t / "bgl")
-    run("segment", t / "l", t / "m", "--segmenter", "bgdiff", "--backgrounds", t / "bgl")
-    run("rectify", t / "m", t / "bgu", t / "r", "--height-mode", "ray")
-    assert run("compose", t / "r", t / "bgu", t / "c", "--images-per-background", "6")["rows"] == 6
+    t = traffic_run
     tmap = load_traffic_map(traffic_map_path(t / "bgu", "scene2"))
     objects = 0
     for row in ShardSet(t / "c"):
@@ -220,6 +231,7 @@ def test_traffic_composition_through_the_commands(tmp_path):
             over = tmap.front & (inst == k + 1)  # scenery pixels it covers: only where it is nearer than the traffic
             assert (tmap.front_range[over] >= np.hypot(*row.objects.boxes[k, :2]) + 2.0).all()
             assert move[2] <= MAX_STEP_ERROR_PX + 1e-6
+            assert row.objects.truncated[k] == pytest.approx(proj.truncation[k], abs=1e-5) and proj.truncation[k] <= MAX_TRUNCATION
             hull = grown_hull_in_window(proj.corners_uv[k], slice(0, row.height), slice(0, row.width), 1)
             assert not ((inst == k + 1) & ~hull).any()
             group = {"car": 0, "van": 0, "truck": 0, "bus": 0, "pedestrian": 1}.get(row.objects.category[k], 0)
@@ -307,3 +319,96 @@ def test_road_users_per_frame_count_a_box_as_one_and_a_blob_as_several(tmp_path)
     np.savez_compressed(path, **arrays)
     np.testing.assert_allclose(load_traffic_map(path).per_frame, tmap.per_frame * (2 + 2 * BLOB_ROAD_USERS) / 4,
                                rtol=1e-6)
+
+
+def test_rectified_rows_carry_each_objects_source_colour(traffic_run):
+    """``instance_rgb_sums`` / ``instance_pixel_counts`` of a rectified row: per kept object, the sum
+    and count of its pixels in its source frame (by the source mask's id of that object)."""
+    from sgv3d_data.pipeline.rows import decoded_image, decoded_instance_mask
+    from sgv3d_data.shards.reader import ShardSet
+
+    sources = {s.sample_id: s for s in ShardSet(traffic_run / "m")}
+    checked = 0
+    for row in ShardSet(traffic_run / "r"):
+        p = row.provenance
+        src = sources[p["parents"][0]]
+        image, instance = decoded_image(src), decoded_instance_mask(src)
+        for k, origin in enumerate(row.objects.origin):
+            mine = instance == int(origin.rsplit("#", 1)[1]) + 1
+            assert p["instance_pixel_counts"][k] == int(mine.sum())
+            np.testing.assert_array_equal(p["instance_rgb_sums"][k], image[mine].sum(axis=0))
+            checked += 1
+    assert checked >= 20
+
+
+def test_placed_light_compares_the_new_camera_with_the_instances_it_places(traffic_run):
+    """``--light placed`` (the default): each pasted object's gain is the new camera's road-user colour
+    over the colour of the source camera's instances that compose draws into its images, and every
+    pasted object is one of those draws; ``--light match`` compares with all of them."""
+    from sgv3d_data.jobs import JobOptions
+    from sgv3d_data.pipeline.compose_step import plan_items, placed_weights, unwhole
+    from sgv3d_data.pipeline.lighting import light_gain, object_colours, pooled_colours
+    from sgv3d_data.pipeline.rows import BackgroundRows, row_index
+    from sgv3d_data.shards import METADATA_COLUMNS
+    from sgv3d_data.shards.reader import ShardSet
+
+    t = traffic_run
+    config = ComposeConfig(images_per_background=6)
+    backgrounds = BackgroundRows.open(t / "bgu")
+    rect = {s.sample_id: s for s in ShardSet(t / "r").iter_samples(columns=METADATA_COLUMNS)}
+    plan = plan_items(row_index(ShardSet(t / "r")), backgrounds, config,
+                      {sid: (s.objects, s.provenance["source_camera"], unwhole(s)) for sid, s in rect.items()},
+                      JobOptions().seed)
+    weights = placed_weights(plan, config, JobOptions().seed)["scene2"]
+    colours = object_colours(t / "r")
+    placed, everything = pooled_colours(colours, weights), pooled_colours(colours)
+    foreground = backgrounds.row("scene2").provenance["foreground_rgb"]
+    where = {(s.objects.origin[k], sid): k for sid, s in rect.items() for k in range(len(s.objects))}
+    pasted = 0
+    for row in ShardSet(t / "c").iter_samples(columns=METADATA_COLUMNS):
+        assert row.provenance["light"] == "placed"
+        for k, gain in enumerate(row.provenance["light_gains"]):
+            origin = row.objects.origin[k]
+            (sid,) = [sid for sid in row.provenance["sources"] if (origin, sid) in where]
+            assert weights[sid][where[origin, sid]] >= 1  # one of the draws
+            cam = rect[sid].provenance["source_camera"]
+            np.testing.assert_allclose(gain, light_gain(foreground, placed[cam]), atol=1e-4)
+            pasted += 1
+    assert pasted >= 6
+    assert max(np.abs(placed[c] - everything[c]).max() for c in placed) > 0.5  # the draws are a selection
+    run_ssdg("compose", t / "r", t / "bgu", t / "c-match", "--images-per-background", "2", "--light", "match")
+    for row in ShardSet(t / "c-match").iter_samples(columns=METADATA_COLUMNS):
+        for k, gain in enumerate(row.provenance["light_gains"]):
+            sid = next(sid for sid in row.provenance["sources"] if (row.objects.origin[k], sid) in where)
+            np.testing.assert_allclose(gain, light_gain(foreground, everything[rect[sid].provenance["source_camera"]]),
+                                       atol=1e-4)
+
+
+def test_the_image_border_may_cut_a_relocated_instance_up_to_the_truncation_bound():
+    """A slot reaching past the image border fits while its truncation is at most ``MAX_TRUNCATION``
+    (its 2D box clipped to the image); relocate cuts its pixels at the border, and compose labels it
+    with the projected truncation."""
+    from sgv3d_data.geometry.projection import project_boxes
+    from sgv3d_data.pipeline.placement import MAX_TRUNCATION, fits
+
+    # turn a car about the camera until its projection leaves the image on the right, a step at a time
+    car = np.array([20.0, 0.0, 0.8, 4.4, 1.9, 1.6, 0.3])
+    turns = np.deg2rad(np.arange(0.0, 40.0, 0.25))
+    cut = [float(project_boxes(CAMERA, turned_boxes(car, -t)).truncation[0]) for t in turns]
+    inside, some, most = (next(t for t, c in zip(turns, cut) if pred(c)) for pred in (
+        lambda c: c == 0.0, lambda c: 0.05 < c <= MAX_TRUNCATION, lambda c: c > MAX_TRUNCATION + 0.05))
+    for theta, expected in ((inside, True), (some, True), (most, False)):
+        box = turned_boxes(car, -theta)[0]
+        box2d = fits(CAMERA, box, [], [], 0.25)
+        assert (box2d is not None) == expected
+        if box2d is not None:
+            np.testing.assert_allclose(box2d, project_boxes(CAMERA, box[None]).box2d[0])
+            assert box2d[2] <= CAMERA.width - 1
+    # relocate keeps what lands in the image: the moved mask ends at the border
+    image = np.full((CAMERA.height, CAMERA.width, 3), 90, np.uint8)
+    proj = project_boxes(CAMERA, car[None])
+    x0, y0, x1, y1 = np.round(proj.box2d[0]).astype(int)
+    mask = np.zeros(image.shape[:2], bool)
+    mask[y0:y1 + 1, x0:x1 + 1] = True
+    moved = relocate(image, mask, proj.box2d[0], car, CAMERA, -some)
+    assert moved is not None and moved.cols.stop == CAMERA.width and moved.mask[:, -1].any()
