@@ -60,7 +60,7 @@ import numpy as np
 
 from _processes import run_in_processes
 from heterologous import add_world_options, diagnostics_table, world_config_of, world_of
-from sgv3d_cli.benchmark_controls import CONTROLS, control_data, train_control
+from sgv3d_cli.benchmark_controls import CONTROLS, control_data, oracle_composed, train_control
 from sgv3d_cli.selftrain import detector_config, self_train, selftrain_config
 from sgv3d_cli.selftrain_diagnostics import round_diagnostics, summary_over_seeds
 from sgv3d_cli.steps import Steps, marker_of
@@ -70,6 +70,7 @@ from sgv3d_data.evaluation.bootstrap import Resampling
 from sgv3d_data.evaluation.comparison import (convergence_verdict, difference_entry, evaluation_stamp, method_entry,
                                               run_counts)
 from sgv3d_data.evaluation.rules import RULES
+from sgv3d_data.evaluation.ssdg_diagnostics import vehicle_profile
 from sgv3d_det.data.shards import ShardReader
 from sgv3d_det.train.curves import trained_steps
 from sgv3d_det.train.loop import epochs_for_steps
@@ -197,6 +198,19 @@ def loop_diagnostics(args, shards: dict) -> dict:
     return out
 
 
+def data_profiles(args, shards: dict) -> dict:
+    """:func:`~sgv3d_data.evaluation.ssdg_diagnostics.vehicle_profile` of the new camera's real
+    frames (``val``; ``new_camera_frames``, the 20 the homologous reference trains on) and of
+    every finished composition: the oracle's per seed, the loop's per step count and seed."""
+    sets = {"val": shards["val"], "new_camera_frames": shards["homologous"]}
+    for seed in args.seeds:
+        sets[f"oracle_composition/seed{seed}"] = oracle_composed(args.out / "controls" / f"seed{seed}")
+        for s in sorted(args.steps):
+            sets[f"loop_composition/steps{s}/seed{seed}"] = job_dir(args.out, s, seed, "loop") / "round-1" / "composed"
+    return {name: vehicle_profile(path) for name, path in sets.items()
+            if name in ("val", "new_camera_frames") or marker_of(path).exists()}
+
+
 def convergence_summary(result: dict, grid: list[int]) -> dict:
     """The verdict at each step count and the converged budget: the step count from which every
     model is flat, provided the run is converged there (None otherwise)."""
@@ -240,6 +254,12 @@ def markdown(result: dict) -> str:
     lines.append(f"- converged budget (every model flat): {result['converged_budget_steps'] or 'not reached'}")
     for s, summary in result.get("loop_diagnostics", {}).items():
         lines += ["", f"The loop at {s} steps:", "", diagnostics_table(summary)]
+    lines += ["", "Their vehicles:", "", "| set | vehicles / image | occluded 0 / 1 / 2 | truncated (> 0.3) | "
+              "median range |", "| --- | --- | --- | --- | --- |"]
+    for name, v in result.get("data_profiles", {}).items():
+        if v["occluded"] is not None:
+            lines.append(f"| {name} | {v['vehicles_per_image']:.1f} | " + " / ".join(f"{x:.0%}" for x in v["occluded"])
+                         + f" | {v['truncated']:.0%} ({v['truncated_over_0_3']:.0%}) | {v['median_range_m']:.1f} m |")
     return "\n".join(lines)
 
 
@@ -284,7 +304,8 @@ def main(argv=None) -> None:
                            "frames_per_scene": args.frames, "val_frames_requested": args.val_frames,
                            "frame_interval_s": args.frame_interval, "size": args.size,
                            "unlabeled_share": args.unlabeled_share},
-              **curves(args, shards), "loop_diagnostics": loop_diagnostics(args, shards)}
+              **curves(args, shards), "loop_diagnostics": loop_diagnostics(args, shards),
+              "data_profiles": data_profiles(args, shards)}
     result.update(convergence_summary(result, sorted(args.steps)),
                   commands=["python bench/convergence.py " + " ".join(argv)],
                   seconds_this_invocation=round(time.monotonic() - start, 1))

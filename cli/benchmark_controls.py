@@ -39,6 +39,11 @@ from sgv3d_det.config import DetectorConfig
 CONTROLS = ("labeled_plus_new_truth", "oracle_composition")
 
 
+def oracle_composed(out: Path) -> Path:
+    """The oracle composition that :func:`control_data` makes under ``out``."""
+    return Path(out) / "oracle-composed"
+
+
 def control_data(labeled: Path, new_truth: Path, out: Path, config: SelfTrainConfig, steps: Steps) -> dict[str, list]:
     """Make the controls' training sets under ``out``; ``{control: [shard sets it trains on]}``.
 
@@ -61,7 +66,7 @@ def control_data(labeled: Path, new_truth: Path, out: Path, config: SelfTrainCon
         steps.run("segment", masked[name],
                   lambda _: segment_shards(shards, masked[name], segmenter, jobs, bg).exit_code,
                   ssdg(config.segment), inputs=[shards, bg])
-    bg_new, rectified, composed = out / "backgrounds" / "new-truth", out / "oracle-rectified", out / "oracle-composed"
+    bg_new, rectified, composed = out / "backgrounds" / "new-truth", out / "oracle-rectified", oracle_composed(out)
     steps.run("rectify", rectified, lambda _: rectify_shards([masked["new-truth"]], bg_new, rectified, config.rectify,
                                                              jobs)[0].exit_code,
               ssdg(config.rectify), inputs=[masked["new-truth"], bg_new])

@@ -212,6 +212,30 @@ def objects_per_image(composed: ShardsLike) -> dict:
     return {"images": len(per_image["all"]), **{k: _spread(v) for k, v in per_image.items()}}
 
 
+def vehicle_profile(shards: ShardsLike) -> dict:
+    """What a shard set's vehicles look like to the detector: per image, and how occluded,
+    truncated and far they are (path or :class:`ShardSet`; real frames or composed images).
+
+    Returns ``{"images", "vehicles_per_image", "occluded": [share at level 0, 1, 2],
+    "truncated": share > 0, "truncated_over_0_3": share > 0.3 (past KITTI's moderate
+    level), "median_range_m": ground range of the box centres}``; shares None without vehicles.
+    """
+    images, occluded, truncated, ranges = 0, [], [], []
+    for row in as_shard_set(shards).iter_samples(columns=METADATA_COLUMNS):
+        images += 1
+        vehicle = class_groups(row.objects) == "vehicle"
+        occluded += np.asarray(row.objects.occluded)[vehicle].tolist()
+        truncated += np.asarray(row.objects.truncated)[vehicle].tolist()
+        ranges += np.hypot(row.objects.boxes[vehicle, 0], row.objects.boxes[vehicle, 1]).tolist()
+    occluded, truncated = np.asarray(occluded), np.asarray(truncated)
+    some = len(occluded) > 0
+    return {"images": images, "vehicles_per_image": len(occluded) / images if images else None,
+            "occluded": [float(np.mean(occluded == k)) for k in range(3)] if some else None,
+            "truncated": float(np.mean(truncated > 0)) if some else None,
+            "truncated_over_0_3": float(np.mean(truncated > 0.3)) if some else None,
+            "median_range_m": float(np.median(ranges)) if some else None}
+
+
 def load_rgb(image: ImageLike) -> np.ndarray:
     """(H, W, 3) uint8 RGB of an image file path (PNG or JPEG), or of an array passed as is."""
     if isinstance(image, (str, os.PathLike)):

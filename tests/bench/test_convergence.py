@@ -73,3 +73,20 @@ def test_an_unfinished_point_is_marked_and_blocks_the_budget(tmp_path, convergen
     assert result["models"]["loop_composition"]["points"][1] == {"steps_requested": 200, "trained": False}
     assert result["converged_budget_steps"] is None
     assert "| loop_composition | " in convergence.markdown(result)
+
+
+def test_data_profiles_cover_the_real_frames_and_only_finished_compositions(tmp_path, convergence):
+    """The val and homologous frames always; a composed set only once its step's marker exists."""
+    from tests.shard_fixtures import roadside_sample, write_shard_set
+
+    args = argparse.Namespace(out=tmp_path / "out", steps=GRID, seeds=[0])
+    frames = write_shard_set(tmp_path / "val", [roadside_sample("v0", categories=("car", "truck"))])
+    loop = convergence.job_dir(args.out, GRID[1], 0, "loop") / "round-1" / "composed"
+    write_shard_set(loop, [roadside_sample("c0", kind="composed", categories=("car",))])
+    shards = {"val": frames, "homologous": frames}
+    assert sorted(convergence.data_profiles(args, shards)) == ["new_camera_frames", "val"]
+    marker_of(loop).write_text("")
+    profiles = convergence.data_profiles(args, shards)
+    assert sorted(profiles) == [f"loop_composition/steps{GRID[1]}/seed0", "new_camera_frames", "val"]
+    assert profiles["val"]["vehicles_per_image"] == 2.0
+    assert profiles[f"loop_composition/steps{GRID[1]}/seed0"]["vehicles_per_image"] == 1.0

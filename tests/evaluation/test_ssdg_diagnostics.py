@@ -17,6 +17,7 @@ from sgv3d_data.evaluation.ssdg_diagnostics import (
     background_ghost_share,
     load_background,
     objects_per_image,
+    vehicle_profile,
     pseudo_label_quality,
     truth_background_path,
 )
@@ -179,6 +180,25 @@ def test_objects_per_image_of_a_composed_set(tmp_path):
     assert out["vehicle"] == {"mean": 4 / 3, "min": 0, "max": 2}
     assert out["pedestrian"] == {"mean": 1 / 3, "min": 0, "max": 1}
     assert out["cyclist"] == {"mean": 1 / 3, "min": 0, "max": 1}
+
+
+def test_vehicle_profile_counts_occlusion_truncation_and_range(tmp_path):
+    """Three vehicles edited to known levels, truncations and ranges; the pedestrian and the empty
+    image count as images but not as vehicles."""
+    first = roadside_sample("a", categories=("car", "pedestrian", "truck"))
+    first = first.with_changes(objects=first.objects.replace(
+        occluded=np.array([1, 0, 2]), truncated=np.array([0.0, 0.9, 0.5]),
+        boxes=np.c_[[[30.0, 40.0], [0.0, 1.0], [6.0, 8.0]], first.objects.boxes[:, 2:]]))
+    second = roadside_sample("b", categories=("car",))
+    second = second.with_changes(objects=second.objects.replace(
+        occluded=np.array([1]), truncated=np.array([0.2]), boxes=np.c_[[[0.0, 20.0]], second.objects.boxes[:, 2:]]))
+    rows = [first, second, roadside_sample("c", categories=())]
+    out = vehicle_profile(write_shard_set(tmp_path / "set", rows))
+    assert out["images"] == 3 and out["vehicles_per_image"] == 1.0
+    assert out["occluded"] == [0.0, 2 / 3, 1 / 3]
+    assert out["truncated"] == pytest.approx(2 / 3) and out["truncated_over_0_3"] == pytest.approx(1 / 3)
+    assert out["median_range_m"] == pytest.approx(20.0)  # ranges 50, 10, 20 m
+    assert vehicle_profile(write_shard_set(tmp_path / "none", [rows[2]]))["occluded"] is None
 
 
 def painted(truth: np.ndarray) -> tuple[np.ndarray, float]:
