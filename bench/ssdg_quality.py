@@ -25,7 +25,11 @@ settings and with the defaults, and score them against the world's truth:
 6. the pasted colours against the same objects re-rendered under the new camera's light,
    and the gain per source camera against the true light ratio;
 7. the new camera's background without a teacher (ghost share, PSNR), and the labelled
-   cameras' backgrounds (labels as teacher) for what the ghost fix costs there.
+   cameras' backgrounds (labels as teacher) for what the ghost fix costs there;
+8. sun shadows: the shadow model ``extract-bg`` finds for each camera against its scene's
+   sun (direction, length per metre of height, darkening), shadow pixels per road-user
+   pixel in the composed images against the new camera's own frames, and per pasted object
+   the IoU of its drawn shadow with the true sun's.
 
 ::
 
@@ -34,7 +38,7 @@ settings and with the defaults, and score them against the world's truth:
 
 ``--images DIR`` also writes the pictures of docs/ssdg.md; ``--results`` the look figures as JSON.
 
-8. placement (``--parts placement``: ``--placement source`` against the default
+9. placement (``--parts placement``: ``--placement source`` against the default
    ``traffic``) on the world and steps a user runs (``ssdg synth W --scenes 3 --frames 36
    --size 640x360 --seed 0 --frame-interval 10``, imports, ``extract-bg`` of each,
    ``segment --segmenter bgdiff``, ``rectify --height-mode ray``, ``compose --t-iou
@@ -75,11 +79,12 @@ from sgv3d_data.shards.reader import ShardSet
 from sgv3d_data.evaluation.placement_truth import heading_error_deg, inside_grid, on_traffic_area, over_nearer_scenery
 from sgv3d_data.geometry.boxes import rotation_z
 from sgv3d_data.pipeline.relocate import relocate
+from sgv3d_data.pipeline.shadows import ShadowModel, shadow_mask
 from sgv3d_data.pipeline.traffic_map import GROUPS, group_index, load_traffic_map, traffic_map_path
 from sgv3d_data.synth import SceneRenderer, SynthConfig, View, generate, make_scene
 from sgv3d_data.synth.meshes import pose
 from sgv3d_data.synth.raster import rasterize
-from sgv3d_data.synth.render import project_triangles
+from sgv3d_data.synth.render import project_triangles, sun_shadow
 from sgv3d_data.synth.scene import source_mount_height
 from sgv3d_data.synth.traffic import TrafficConfig, build_paths
 from sgv3d_data.synth.writer import world_scene
@@ -527,7 +532,8 @@ CUT_SHARE = 0.02
 LIGHT_FIELDS = ("sun_azimuth", "sun_elevation", "sun", "ambient", "tint", "haze_m", "sky_horizon", "noise_sigma",
                 "blur_sigma")
 LOOK_SETTINGS = {
-    "paper": {"extract-bg": ["--foreground-iterations", "0"], "compose": ["--allow-incomplete", "--light", "none"]},
+    "paper": {"extract-bg": ["--foreground-iterations", "0"],
+              "compose": ["--allow-incomplete", "--light", "none", "--shadow", "none"]},
     "new": {"extract-bg": [], "compose": []},
 }
 
@@ -759,6 +765,59 @@ def gain_scores(truth: SourceTruth, composed: dict[str, Path], bg_new: Path, wor
     return out
 
 
+def shadow_model_scores(out: dict[str, Path], truth: SourceTruth) -> dict:
+    """Per camera, the shadow model ``ssdg extract-bg`` found with its traffic map (no labels of the
+    new camera; the labelled cameras' labels as boxes) against the scene's sun (``sun_shadow``)."""
+    scenes = {s.name: s for s in truth.scenes}
+    scores = {}
+    for key in ("bg-new", "bg-lab"):
+        for path in sorted((out[key] / "_traffic").glob("*.npz")):
+            tmap = load_traffic_map(path)
+            direction, length, factor = sun_shadow(scenes[tmap.camera_id].look)
+            got = tmap.shadow_model
+            scores[tmap.camera_id] = {"true": {"direction_deg": round(float(np.degrees(direction)), 2),
+                                               "length_per_m": round(length, 3), "factor": round(factor, 4)},
+                                      "found": got is not None}
+            if got is not None:
+                turn = abs((got.direction - direction + np.pi) % (2 * np.pi) - np.pi)
+                scores[tmap.camera_id].update(
+                    direction_deg=round(float(np.degrees(got.direction)), 2), direction_error_deg=round(
+                        float(np.degrees(turn)), 2), length_per_m=round(got.length_per_m, 3),
+                    length_ratio=round(got.length_per_m / length, 3), factor=[round(v, 4) for v in got.factor],
+                    factor_ratio=round(float(np.mean(got.factor)) / factor, 4), score=round(got.score, 4),
+                    baseline=round(got.baseline, 4))
+    return scores
+
+
+def shadow_area_scores(composed: Path, truth: SourceTruth) -> dict:
+    """Shadow pixels (ground darkened, not covered by road users) per road-user pixel in the composed
+    images and in the new camera's own frames (the renderer's shadows), and per pasted object the
+    IoU of the shadow compose drew with the one the scene's true sun casts from the same box."""
+    new = truth.scenes[-1]
+    direction, length, factor = sun_shadow(new.look)
+    true_model = ShadowModel(direction, length, (factor,) * 3)
+    shadow = objects = 0
+    ious = []
+    for row in ShardSet(composed):
+        inst = decode_instance_mask(row.instance_mask)
+        shadow += row.provenance["shadow_pixels"]
+        objects += int((inst > 0).sum())
+        model = ShadowModel.from_array(row.provenance["shadow_model"] or [])
+        for box in row.objects.boxes if model is not None else ():
+            mine, true = (shadow_mask(row.camera, box[None], m) for m in (model, true_model))
+            if true.any():
+                ious.append((mine & true).sum() / (mine | true).sum())
+    real_shadow = real_objects = 0
+    for sid in sorted(sid for sid, o in truth.objects.items() if o["scene"] == new.name):
+        frame = truth.renderers[new.name].render(truth.objects[sid]["t"])
+        real_shadow += int((frame.shadow & (frame.instance == 0)).sum())
+        real_objects += int((frame.instance > 0).sum())
+    return {"composed_shadow_per_object_pixel": shadow / max(objects, 1),
+            "real_shadow_per_object_pixel": real_shadow / max(real_objects, 1),
+            "shadow_iou_with_true_sun": {"objects": len(ious), "median": float(np.median(ious)) if ious else None,
+                                         "mean": float(np.mean(ious)) if ious else None}}
+
+
 def ghost_scores(out: dict[str, Path], world: Path) -> dict:
     """Ghost share and PSNR of each background against the rendered empty scene."""
     scores = {}
@@ -821,6 +880,7 @@ def look_report(width: int, height: int, images_dir: Path | None, results: Path 
             summary = out["summary"]
             report[name] = {"background": ghost_scores(out, world), "whole": whole_scores(out["composed"], truth),
                             "light": light_scores(out["composed"], truth),
+                            "shadow": shadow_area_scores(out["composed"], truth),
                             "skipped_cut": summary.get("skipped_cut", 0), "skipped_hole": summary.get("skipped_hole", 0)}
         match = root / "new-composed-match"  # the defaults' draws, every object of a source camera as the reference
         ssdg_run("compose", runs["new"]["rectified"], runs["new"]["bg-new"], match, "--t-iou", "0.25", "--light", "match")
@@ -830,6 +890,7 @@ def look_report(width: int, height: int, images_dir: Path | None, results: Path 
         report["new"]["light"]["luminance_ratio_with_true_gain"] = luminance_ratio_with_gains(
             report["new"]["light"]["per_source"], {cam: v["true_gain"] for cam, v in report["gain"].items()
                                                    if cam != "new_camera"})
+        report["shadow_models"] = shadow_model_scores(runs["new"], truth)
         report["background_sweep"] = background_sweep(root, paths, world, new_camera)
         for name in LOOK_SETTINGS:
             r = report[name]
@@ -847,6 +908,19 @@ def look_report(width: int, height: int, images_dir: Path | None, results: Path 
             print(f"         light: pasted RGB {tuple(li['pasted_rgb'])} vs true render under the new light "
                   f"{tuple(li['true_rgb'])}: luminance ratio {li['luminance_ratio']:.3f}, RGB ratio "
                   f"{tuple(li['rgb_ratio'])}")
+            sh = r["shadow"]
+            iou = sh["shadow_iou_with_true_sun"]
+            print(f"         shadows: {sh['composed_shadow_per_object_pixel']:.2f} shadow pixels per pasted road-user "
+                  f"pixel (the new camera's own frames: {sh['real_shadow_per_object_pixel']:.2f})" + (
+                      f"; IoU with the true sun's shadow of the same box: median {iou['median']:.2f} over "
+                      f"{iou['objects']} objects" if iou["objects"] else ""))
+        for cam, v in report["shadow_models"].items():
+            t = v["true"]
+            print(f"  shadow model of {cam}: " + (
+                f"direction {v['direction_deg']:.0f} deg (true {t['direction_deg']:.0f}, off by "
+                f"{v['direction_error_deg']:.1f}), {v['length_per_m']:.2f} m per m of height (true "
+                f"{t['length_per_m']:.2f}, x{v['length_ratio']:.2f}), factor {np.mean(v['factor']):.3f} (true "
+                f"{t['factor']:.3f})" if v["found"] else f"none found (true factor {t['factor']:.3f})"))
         g = report["gain"]
         print(f"  new camera's road users: estimated from its foreground {tuple(g['new_camera']['foreground_rgb_estimated'])}"
               f", true {tuple(g['new_camera']['road_user_rgb_true'])}")

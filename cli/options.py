@@ -19,7 +19,7 @@ from sgv3d_data.engines import ENGINES, RAY_MISSING, ray_installed
 from sgv3d_data.errors import DataError
 from sgv3d_data.jobs import JobOptions, OutputExistsError
 from sgv3d_data.output_guard import UnsafeOutputError, refuse_overlap
-from sgv3d_data.pipeline.compose import PLACEMENTS, ComposeConfig
+from sgv3d_data.pipeline.compose import PLACEMENTS, SHADOW_MODES, ComposeConfig
 from sgv3d_data.pipeline.pseudo_label import PseudoLabelConfig
 from sgv3d_data.pipeline.rectify import HEIGHT_MODES, RectifyConfig
 from sgv3d_data.shards.reader import ShardSetError
@@ -78,6 +78,10 @@ placement_option = click.option(
     "--placement", type=click.Choice(PLACEMENTS), default=ComposeConfig().placement, show_default=True,
     help="Compose: traffic = turn instances onto the background's traffic map (from `ssdg extract-bg`); "
          "source = keep them where they stood relative to their own camera (the paper's Eq. 10/11).")
+shadow_option = click.option(
+    "--shadow", type=click.Choice(SHADOW_MODES), default=ComposeConfig().shadow, show_default=True,
+    help="Compose: cast = each pasted instance casts the background camera's sun shadow (the model `ssdg "
+         "extract-bg` finds with its traffic map; none where it found none); none = no shadow (the paper).")
 images_per_background_option = click.option(
     "--images-per-background", type=click.IntRange(min=1), default=ComposeConfig().images_per_background,
     show_default=True, help="Compose: images per background camera.")

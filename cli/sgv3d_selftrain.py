@@ -18,6 +18,7 @@ from sgv3d_cli.options import (
     max_height_diff_option,
     overwrite_option,
     placement_option,
+    shadow_option,
     quiet_option,
     report,
     seed_option,
@@ -60,6 +61,7 @@ _shards = click.Path(exists=True, file_okay=False, path_type=Path)
               "background median (looser than --t-conf: a missed road user stays in every composed image).")
 @t_iou_option
 @placement_option
+@shadow_option
 @segmenter_option
 @height_mode_option
 @max_height_diff_option
@@ -83,7 +85,7 @@ _shards = click.Path(exists=True, file_okay=False, path_type=Path)
 @guarded(out="out", inputs=("labeled", "unlabeled", "val"))
 def command(labeled, unlabeled, val, out, rounds, preset, no_bsm, fg_threshold, no_pose_aug, batch_size, lr,
             backbone_weights, from_scratch, epochs, student_epochs, student_steps, t_conf, background_t_conf, t_iou,
-            placement, segmenter, height_mode, max_height_diff, sources_per_image, images_per_background, score_threshold,
+            placement, shadow, segmenter, height_mode, max_height_diff, sources_per_image, images_per_background, score_threshold,
             student_init, pseudo_frames, seed, workers, device, overwrite, quiet, json_mode):
     """Self-train a detector for new cameras: teacher, SSDG, student (paper section 3.2).
 
@@ -97,7 +99,7 @@ def command(labeled, unlabeled, val, out, rounds, preset, no_bsm, fg_threshold, 
     try:
         config = selftrain_config(rounds=rounds, preset=preset or DEFAULT_PRESET, epochs=epochs,
                                   student_epochs=student_epochs, t_conf=t_conf,
-                                  background_t_conf=background_t_conf, t_iou=t_iou, placement=placement,
+                                  background_t_conf=background_t_conf, t_iou=t_iou, placement=placement, shadow=shadow,
                                   segmenter=segmenter_name(segmenter, has_backgrounds=True),
                                   height_mode=height_mode, max_height_diff=max_height_diff,
                                   images_per_background=images_per_background,

@@ -13,6 +13,7 @@ from sgv3d_cli.options import (
     job_options_from,
     placement_option,
     report,
+    shadow_option,
     seed_option,
     sources_per_image_option,
     t_iou_option,
@@ -44,6 +45,7 @@ from sgv3d_data.pipeline.compose_step import compose_shards
               help="Scale pasted colours to the new camera's light: its road users' mean colour against the "
                    "source instances' (placed: those compose places on its traffic; match: all of a source "
                    "camera's); none: paste them unchanged, as the paper.")
+@shadow_option
 @click.option("--whole-instances/--allow-incomplete", default=True, show_default=True,
               help="Paste only whole instances: none cut by a source border inside the image, none without "
                    "its source occluder (--allow-incomplete: every accepted instance, as the paper).")
@@ -53,7 +55,7 @@ from sgv3d_data.pipeline.compose_step import compose_shards
 @guarded(out="out", inputs=("rectified", "backgrounds"))
 def command(rectified, backgrounds, out, t_iou, placement, density, max_step_error_px, sources_per_image,
             images_per_background,
-            feather_px, light, whole_instances, image_format, seed, **kwargs):
+            feather_px, light, shadow, whole_instances, image_format, seed, **kwargs):
     """Compose images from the RECTIFIED instances of each camera in BACKGROUNDS; write OUT.
 
     With --placement traffic (the default) each image's objects stand on spots of the
@@ -63,14 +65,14 @@ def command(rectified, backgrounds, out, t_iou, placement, density, max_step_err
     of the traffic. Instances are accepted when their 2D IoU with every placed box is
     below --t-iou and their BEV footprint overlaps no placed object; with
     --whole-instances only those pasted whole are kept (counted in the summary); they
-    are pasted far to near.
+    are pasted far to near, after their sun shadows (--shadow cast) darken the ground.
     Rectified rows without objects are left out (counted in the summary).
     Deterministic from --seed and each image's index.
     """
     options, json_mode = job_options_from(kwargs, seed=seed)
     config = ComposeConfig(t_iou=t_iou, sources_per_image=sources_per_image,
                            images_per_background=images_per_background, feather_px=feather_px,
-                           light=light, image_format=image_format, whole_instances=whole_instances,
+                           light=light, shadow=shadow, image_format=image_format, whole_instances=whole_instances,
                            placement=placement, density=density, max_step_error_px=max_step_error_px)
     result, plan = compose_shards(rectified, backgrounds, out, config, options)
     summary = dict(result.summary, sources_without_objects=plan.sources_without_objects)

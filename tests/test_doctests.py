@@ -8,7 +8,7 @@ import pytest
 
 MODULES = ["sgv3d_data.errors", "sgv3d_data.engines", "sgv3d_data.sample", "sgv3d_data.outdir", "sgv3d_cli.selftrain",
            "sgv3d_data.evaluation.comparison", "sgv3d_det.train.loop", "sgv3d_det.presets",
-           "sgv3d_cli.entry", "sgv3d_data.readers"]
+           "sgv3d_cli.entry", "sgv3d_data.readers", "sgv3d_data.synth.render"]
 
 
 @pytest.mark.parametrize("name", MODULES)

@@ -27,6 +27,7 @@ from sgv3d_data.pipeline.lighting import LIGHT_MODES, with_gain
 from sgv3d_data.pipeline.masks import box_window, boxes_from_instance, grown_hull_in_window, occlusion_level
 from sgv3d_data.pipeline.overlap import box_iou, footprints_overlap
 from sgv3d_data.pipeline.placement import MAX_STEP_ERROR_PX
+from sgv3d_data.pipeline.shadows import ShadowModel, cast_shadows
 from sgv3d_data.sample import Objects
 
 #: Pasted pixels may lie this far (pixels) outside their object's projected hull (nearest-neighbour warping).
@@ -36,6 +37,8 @@ HULL_TOLERANCE_PX = 1
 MAX_FEATHER_PX = 3
 #: Where instances go: on the background's traffic map, or where they stood (the paper).
 PLACEMENTS = ("traffic", "source")
+#: Whether pasted instances cast the background camera's sun shadow (``cast``) or none (the paper).
+SHADOW_MODES = ("cast", "none")
 #: Largest ``density`` (objects per image relative to the traffic map's road users per frame).
 MAX_DENSITY = 10.0
 #: Largest ``max_step_error_px``: beyond it a moved instance's label misses its pixels by more than
@@ -70,6 +73,10 @@ class ComposeConfig:
             by a source border inside the image, their source occluders pasted with them; with
             ``traffic``, where each instance moves alone: none with a source occluder);
             False pastes every accepted instance, as the paper does.
+        shadow: "cast" darkens the ground in each pasted box's sun shadow, by the background
+            camera's shadow model (:mod:`sgv3d_data.pipeline.shadows`, found by ``ssdg
+            extract-bg`` with its traffic map; none is cast where it found none); "none" pastes
+            instances without shadow, as the paper does.
     """
 
     t_iou: float = 0.25
@@ -82,6 +89,7 @@ class ComposeConfig:
     density: float = 1.0
     max_step_error_px: float = MAX_STEP_ERROR_PX
     whole_instances: bool = True
+    shadow: str = "cast"
 
     def __post_init__(self):
         if not 0.0 < self.t_iou <= 1.0:
@@ -96,6 +104,8 @@ class ComposeConfig:
             raise ValueError(f"image_format must be png or jpeg, got {self.image_format!r}")
         if self.light not in LIGHT_MODES:
             raise ValueError(f"light must be one of {', '.join(LIGHT_MODES)}, got {self.light!r}")
+        if self.shadow not in SHADOW_MODES:
+            raise ValueError(f"shadow must be one of {', '.join(SHADOW_MODES)}, got {self.shadow!r}")
         if self.placement not in PLACEMENTS:
             raise ValueError(f"placement must be traffic or source, got {self.placement!r}")
         if not 0.0 < self.density <= MAX_DENSITY:
@@ -142,6 +152,7 @@ class Composite:
         rejected_iou, rejected_bev: candidates refused by each gate.
         skipped_cut, skipped_hole: accepted instances left out as cut by a source border, or
             as pasted without their source occluder (``whole_instances``).
+        shadow_pixels: background pixels darkened by the pasted objects' shadows.
     """
 
     image: np.ndarray
@@ -152,6 +163,7 @@ class Composite:
     rejected_bev: int
     skipped_cut: int = 0
     skipped_hole: int = 0
+    shadow_pixels: int = 0
 
 
 def accept_instances(boxes2d, footprints, t_iou: float) -> tuple[np.ndarray, int, int]:
@@ -323,11 +335,27 @@ def visible_objects(instance: np.ndarray, picks: list[Candidate],
     return remap[instance], objects, [picks[i] for i in keep]
 
 
+def shadowed(image: np.ndarray, instance: np.ndarray, objects: Objects, camera: Camera, shadow: ShadowModel,
+             front_range: np.ndarray | None) -> tuple[np.ndarray, int]:
+    """Stage 6: ``image`` with the ground in the sun shadows of the visible ``objects`` darkened
+    (:func:`~sgv3d_data.pipeline.shadows.cast_shadows`) where no pasted object lies
+    (``instance`` 0) and no scenery stands in front of the traffic (``front_range`` finite),
+    and the number of darkened pixels. So no shadow falls on a pasted object, and an object
+    hidden by nearer ones casts none."""
+    ground = instance == 0
+    if front_range is not None:
+        ground &= ~np.isfinite(front_range)
+    image, mask = cast_shadows(image, camera, objects.boxes, shadow, ground)
+    return image, int(mask.sum())
+
+
 def composed(background: np.ndarray, picks: list[Candidate], config: ComposeConfig, camera: Camera | None,
-             front_range: np.ndarray | None, counts: tuple[int, int, int, int]) -> Composite:
-    """Stages 3-5 for accepted ``picks``: :func:`clipped_to_hulls` (with ``camera``, the background's)
+             front_range: np.ndarray | None, counts: tuple[int, int, int, int],
+             shadow: ShadowModel | None = None) -> Composite:
+    """Stages 3-6 for accepted ``picks``: :func:`clipped_to_hulls` (with ``camera``, the background's)
     -> :func:`far_to_near` -> :func:`behind_scenery` (with ``front_range``) -> :func:`pasted` ->
-    :func:`visible_objects`. Full pixel counts (the occlusion reference) are taken after
+    :func:`visible_objects` -> :func:`shadowed` (with ``shadow`` and ``camera``, when
+    ``config.shadow`` is "cast"). Full pixel counts (the occlusion reference) are taken after
     clipping to the hull, before scenery and nearer pastes hide parts. ``counts``: refused
     by the IoU and BEV gates, skipped as cut and as with a hole."""
     if camera is not None:
@@ -338,30 +366,34 @@ def composed(background: np.ndarray, picks: list[Candidate], config: ComposeConf
         picks = behind_scenery(picks, front_range)
     image, instance, _ = pasted(background, picks, config)
     instance, objects, placed = visible_objects(instance, picks, full)
-    return Composite(image, instance, objects, [(c.layer, c.index) for c in placed], *counts)
+    darkened = 0
+    if config.shadow == "cast" and shadow is not None and camera is not None and len(objects):
+        image, darkened = shadowed(image, instance, objects, camera, shadow, front_range)
+    return Composite(image, instance, objects, [(c.layer, c.index) for c in placed], *counts, darkened)
 
 
 def compose_candidates(background: np.ndarray, cands: list[Candidate], config: ComposeConfig,
                        camera: Camera | None = None, at_most: int | None = None,
-                       front_range: np.ndarray | None = None) -> Composite:
+                       front_range: np.ndarray | None = None, shadow: ShadowModel | None = None) -> Composite:
     """Paste ``cands`` (in their order of preference; whole ones, ``--placement traffic``) onto ``background``.
 
     :func:`accepted` by the IoU and BEV gates (the first ``at_most`` of them when given),
-    then :func:`composed`. The inputs are not changed.
+    then :func:`composed` (casting ``shadow``). The inputs are not changed.
     """
     picks, n_iou, n_bev = accepted(cands, config.t_iou)
     if at_most is not None:
         picks = picks[:at_most]
-    return composed(background, picks, config, camera, front_range, (n_iou, n_bev, 0, 0))
+    return composed(background, picks, config, camera, front_range, (n_iou, n_bev, 0, 0), shadow)
 
 
 def compose_layers(background: np.ndarray, layers: list[SourceLayer], config: ComposeConfig,
-                   rng: np.random.Generator | None = None, camera: Camera | None = None) -> Composite:
+                   rng: np.random.Generator | None = None, camera: Camera | None = None,
+                   shadow: ShadowModel | None = None) -> Composite:
     """Paste the accepted instances of ``layers`` onto ``background`` (H, W, 3) uint8 (``--placement source``).
 
     :func:`candidates` (shuffled by ``rng`` when given) -> :func:`accepted` by the IoU and
-    BEV gates (then only whole instances, with ``config.whole_instances``) -> :func:`composed`.
-    The inputs are not changed.
+    BEV gates (then only whole instances, with ``config.whole_instances``) -> :func:`composed`
+    (casting ``shadow``). The inputs are not changed.
     """
     h, w = background.shape[:2]
     cands = candidates(layers, h, w, config.feather_px + 1, config, rng)
@@ -371,4 +403,4 @@ def compose_layers(background: np.ndarray, layers: list[SourceLayer], config: Co
         keep, n_cut, n_hole = whole_picks([(c.layer, c.index) for c in picks], [layer.occluders for layer in layers],
                                           [layer.cut for layer in layers])
         picks = [picks[p] for p in keep]
-    return composed(background, picks, config, camera, None, (n_iou, n_bev, n_cut, n_hole))
+    return composed(background, picks, config, camera, None, (n_iou, n_bev, n_cut, n_hole), shadow)

@@ -15,6 +15,11 @@ item's generator, so it depends only on ``--seed`` and its index:
   scenery that the map found in front of the traffic. The slots are planned with the
   items (:func:`plan_items`), so the light gain can compare with the instances that
   the images will hold (:func:`placed_weights`).
+
+With ``shadow="cast"`` both placements darken the ground in each pasted box's sun shadow,
+by the shadow model of the camera's traffic map (:mod:`~sgv3d_data.pipeline.shadows`); a
+camera whose map found none, or has no map (``source``), gets no shadow. Each row records
+the model it used (``shadow_model``) and the darkened pixels (``shadow_pixels``).
 """
 from __future__ import annotations
 
@@ -41,6 +46,7 @@ from sgv3d_data.pipeline.lighting import layer_gain, object_colours, pooled_colo
 from sgv3d_data.pipeline.masks import object_depths
 from sgv3d_data.pipeline.placement import InstancePool, Placement, plan_placements
 from sgv3d_data.pipeline.relocate import relocate, step_error_px, turned_boxes
+from sgv3d_data.pipeline.shadows import ShadowModel
 from sgv3d_data.pipeline.traffic_map import TrafficMap, load_traffic_map, traffic_map_path
 from sgv3d_data.pipeline.rows import (
     BackgroundRows,
@@ -221,6 +227,8 @@ def composed_row(background: Sample, comp: Composite, sources: list[str], config
             "whole_instances": config.whole_instances,
             "skipped_cut": comp.skipped_cut,
             "skipped_hole": comp.skipped_hole,
+            "shadow": config.shadow,
+            "shadow_pixels": comp.shadow_pixels,
             **extra,
         },
     )
@@ -231,19 +239,27 @@ def light_gains(layers: list[SourceLayer]) -> list:
     return [None if layer.gain is None else [round(float(v), 4) for v in layer.gain] for layer in layers]
 
 
+def shadow_entry(shadow: ShadowModel | None, config: ComposeConfig) -> dict:
+    """The provenance of the shadow model an image was composed with (None: none cast)."""
+    used = shadow if config.shadow == "cast" else None
+    return {"shadow_model": None if used is None else [round(float(v), 4) for v in used.as_array()]}
+
+
 def compose_image(background: Sample, sources: list[Sample], config: ComposeConfig, rng, index: int,
-                  background_image: np.ndarray | None = None, source_rgb: dict | None = None) -> Sample:
+                  background_image: np.ndarray | None = None, source_rgb: dict | None = None,
+                  shadow: ShadowModel | None = None) -> Sample:
     """The ``kind=composed`` row made of ``sources`` pasted onto ``background`` (``--placement source``).
 
     ``background_image`` is ``background`` decoded, when the caller already has it;
-    ``source_rgb`` the mean instance colour per source camera (:func:`light_references`).
+    ``source_rgb`` the mean instance colour per source camera (:func:`light_references`);
+    ``shadow`` the background camera's shadow model (from its traffic map, when it has one).
     """
     layers = [checked_layer(s, background, config, source_rgb or {}) for s in sources]
     if background_image is None:
         background_image = decoded_image(background)
-    comp = compose_layers(background_image, layers, config, rng, background.camera)
+    comp = compose_layers(background_image, layers, config, rng, background.camera, shadow)
     return composed_row(background, comp, [s.sample_id for s in sources], config, index,
-                        {"light_gains": light_gains(layers)})
+                        {"light_gains": light_gains(layers), **shadow_entry(shadow, config)})
 
 
 def drawn_rows(pool_size: int, config: ComposeConfig, rng) -> np.ndarray:
@@ -269,7 +285,7 @@ def compose_on_traffic(background: Sample, tmap: TrafficMap, pool: InstancePool,
     cands = relocated_candidates(placements, pool, [layers[int(pool.row[p.pool_index])] for p in placements],
                                  background.camera, config)
     comp = compose_candidates(background_image, cands, config, background.camera, at_most=wanted,
-                              front_range=tmap.front_range)
+                              front_range=tmap.front_range, shadow=tmap.shadow_model)
     sources = sorted({sample_ids[r] for r, _ in comp.placed})
     slot_of = {(int(pool.row[p.pool_index]), int(pool.index[p.pool_index])): p for p in placements}
     moves = []
@@ -280,7 +296,8 @@ def compose_on_traffic(background: Sample, tmap: TrafficMap, pool: InstancePool,
                       round(step_error_px(background.camera, turned, p.scale), 4)])
     return composed_row(background, comp, sources, config, index,
                         {"density": config.density, "objects_wanted": wanted, "slots": len(placements),
-                         "relocation": moves, "light_gains": light_gains([layers[r] for r, _ in comp.placed])})
+                         "relocation": moves, "light_gains": light_gains([layers[r] for r, _ in comp.placed]),
+                         **shadow_entry(tmap.shadow_model, config)})
 
 
 @dataclass(frozen=True)
@@ -324,7 +341,18 @@ class ComposeWork:
         picked = drawn_rows(len(pool), self.config, ctx.rng)
         sources = [read_row(pool[i]) for i in sorted(picked)]
         return [compose_image(background, sources, self.config, ctx.rng, item.index, image,
-                              self.source_rgb.get(item.camera_id, {}))]
+                              self.source_rgb.get(item.camera_id, {}), self.shadow_of(item.camera_id))]
+
+    def shadow_of(self, camera_id: str) -> ShadowModel | None:
+        """With ``--placement source``: the camera's shadow model from its traffic map when it has
+        one and ``config.shadow`` is "cast" (None otherwise; a damaged map is rejected)."""
+        path = traffic_map_path(self.backgrounds.path, camera_id)
+        if self.config.shadow != "cast" or not path.is_file():
+            return None
+        try:
+            return self.maps.get(camera_id, lambda: load_traffic_map(path)).shadow_model
+        except DataError as err:
+            raise Rejected(str(path), str(err)) from None
 
     def describe(self, item: ComposeItem) -> str:
         return item.where or f"{item.camera_id} image {item.index}"

@@ -27,7 +27,10 @@ draws it, one cell per ``cell_m``):
 * ``front`` (H, W) bool, image pixels of static scenery in front of the traffic: inside
   a blob's closed extent, never foreground themselves (a pole, a sign, a trunk that
   traffic passes behind), seen so in at least ``min_gap_frames`` frames; ``front_range``
-  (H, W) the nearest range (m) of the traffic seen passing behind each (inf elsewhere).
+  (H, W) the nearest range (m) of the traffic seen passing behind each (inf elsewhere);
+* ``shadow`` (7,): the camera's sun shadows (:class:`~sgv3d_data.pipeline.shadows.ShadowModel`
+  as an array, all NaN when its frames show none), estimated from the same frames, blobs
+  and boxes (:class:`~sgv3d_data.pipeline.shadows.ShadowAccumulator`).
 
 Stored beside the background shard set as ``OUT/_traffic/<camera>.npz`` (see
 :func:`save_traffic_map`), with a picture ``OUT/_previews/<camera>_traffic.png``
@@ -50,6 +53,7 @@ from sgv3d_data.categories import EVAL_CLASS
 from sgv3d_data.errors import DataError
 from sgv3d_data.geometry.camera import Camera
 from sgv3d_data.outdir import file_stem
+from sgv3d_data.pipeline.shadows import ShadowAccumulator, ShadowModel
 from sgv3d_data.sample import Objects
 from sgv3d_data.viz.bev import BevGrid
 
@@ -134,6 +138,7 @@ class TrafficMap:
         per_frame: (3,) mean road users per frame per group.
         front: (H, W) bool scenery in front of the traffic; front_range: (H, W) float32 metres.
         provenance: frames, blobs, boxes used (JSON-able).
+        shadow: (7,) float32 the shadow model (:meth:`ShadowModel.as_array`), all NaN for none.
     """
 
     camera_id: str
@@ -145,13 +150,20 @@ class TrafficMap:
     front: np.ndarray
     front_range: np.ndarray
     provenance: dict = field(default_factory=dict)
+    shadow: np.ndarray = field(default_factory=lambda: np.full(7, np.nan, np.float32))
+
+    @property
+    def shadow_model(self) -> ShadowModel | None:
+        """The camera's sun shadows, or None when its frames showed none."""
+        return ShadowModel.from_array(self.shadow)
 
     @property
     def sha256(self) -> str:
         """Hash of the map's arrays: the background row records it, so a changed map changes the
         background set's manifest (and so reruns what composes on it)."""
         digest = hashlib.sha256()
-        for array in (self.occupancy, self.heading, self.coherence, self.per_frame, self.front, self.front_range):
+        for array in (self.occupancy, self.heading, self.coherence, self.per_frame, self.front, self.front_range,
+                      self.shadow):
             digest.update(np.ascontiguousarray(array).tobytes())
         return digest.hexdigest()
 
@@ -200,6 +212,7 @@ class TrafficAccumulator:
         self.gaps = np.zeros((h, w), np.int32)
         self.gap_range = np.full((h, w), np.inf, np.float32)
         self.frames = self.blobs = self.boxes = 0
+        self.shadows = ShadowAccumulator(camera)
 
     def _splat(self, xy: np.ndarray, groups: np.ndarray, yaw: np.ndarray | None = None) -> None:
         r, c, inside = _cells(self.config, xy)
@@ -214,8 +227,9 @@ class TrafficAccumulator:
         cfg, cam = self.config, self.camera
         self.frames += 1
         boxes = np.asarray(objects.boxes, dtype=np.float64).reshape(-1, 7)
+        box_groups = group_index(objects.category)
         if len(boxes):
-            self._splat(boxes[:, :2], group_index(objects.category), boxes[:, 6])
+            self._splat(boxes[:, :2], box_groups, boxes[:, 6])
             self.boxes += len(boxes)
         diff = np.abs(frame.astype(np.int16) - background.astype(np.int16)).max(axis=-1) > cfg.fg_levels
         fg = cv2.morphologyEx(diff.astype(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
@@ -224,6 +238,7 @@ class TrafficAccumulator:
         self.covered += fg.astype(bool)
         n, labels, stats, _ = cv2.connectedComponentsWithStats(closed, connectivity=8)
         if n <= 1:
+            self.shadows.add(frame, background, boxes[:, :2], box_groups, fg.astype(bool))
             return
         x, y, bw, bh, area = (stats[1:, i] for i in range(5))
         feet_uv = np.column_stack([x + (bw - 1) / 2.0, y + bh - 1.0])
@@ -241,6 +256,8 @@ class TrafficAccumulator:
         centres = feet[:, :2] + ray * np.array(HALF_DEPTH_M)[np.maximum(groups, 0)][:, None]
         self._splat(centres[ok], groups[ok])
         self.blobs += int(ok.sum())
+        self.shadows.add(frame, background, np.concatenate([boxes[:, :2], centres[ok]]),
+                         np.concatenate([box_groups, groups[ok]]), fg.astype(bool))
         gaps = closed.astype(bool) & ~fg.astype(bool)
         if gaps.any():
             ranges = np.r_[np.inf, np.where(ok, np.linalg.norm(centres, axis=1), np.inf)].astype(np.float32)
@@ -274,8 +291,11 @@ class TrafficAccumulator:
         from_boxes = self.box_counts.sum(axis=(1, 2))
         per_frame = (from_boxes + BLOB_ROAD_USERS * (self.counts.sum(axis=(1, 2)) - from_boxes)) / max(self.frames, 1)
         front_range = np.where(front, self.gap_range, np.inf).astype(np.float32)
+        shadow = self.shadows.finish()
+        provenance["shadow"] = None if shadow is None else _jsonable(asdict(shadow))
         return TrafficMap(self.camera_id, cfg, occupancy, heading.astype(np.float32), coherence.astype(np.float32),
-                          per_frame.astype(np.float32), front, front_range, provenance)
+                          per_frame.astype(np.float32), front, front_range, provenance,
+                          np.full(7, np.nan, np.float32) if shadow is None else shadow.as_array())
 
 
 def blob_groups(width_m, height_m) -> np.ndarray:
@@ -343,7 +363,7 @@ def save_traffic_map(path: Path, tmap: TrafficMap) -> None:
     meta = {"camera_id": tmap.camera_id, "config": _jsonable(asdict(tmap.config)), "provenance": tmap.provenance}
     np.savez_compressed(buf, occupancy=tmap.occupancy, heading=tmap.heading, coherence=tmap.coherence,
                         per_frame=tmap.per_frame, front=tmap.front, front_range=tmap.front_range,
-                        meta=np.array(json.dumps(meta)))
+                        shadow=tmap.shadow, meta=np.array(json.dumps(meta)))
     path.parent.mkdir(parents=True, exist_ok=True)
     write_bytes_atomic(path, buf.getvalue())
 
@@ -370,9 +390,10 @@ def load_traffic_map(path) -> TrafficMap:
             meta = json.loads(str(z["meta"]))
             cfg = meta["config"]
             config = TrafficMapConfig(**{**cfg, "x_range": tuple(cfg["x_range"]), "y_range": tuple(cfg["y_range"])})
+            shadow = z["shadow"] if "shadow" in z.files else np.full(7, np.nan, np.float32)  # older maps: none
             return TrafficMap(meta["camera_id"], config, z["occupancy"], z["heading"], z["coherence"],
                               _per_frame_of(z["per_frame"], meta["provenance"]), z["front"], z["front_range"],
-                              meta["provenance"])
+                              meta["provenance"], shadow)
     except (OSError, ValueError, KeyError, TypeError) as err:
         raise DataError(f"{path}: damaged traffic map ({err})") from None
 

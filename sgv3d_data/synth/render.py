@@ -50,6 +50,23 @@ def shadow_factor(look: Look) -> float:
     return float(((look.ambient + direct * (1 - look.shadow_strength)) / (look.ambient + direct)) ** _GAMMA)
 
 
+def sun_shadow(look: Look) -> tuple[float, float, float]:
+    """Where the look's shadows fall, as ``(direction, length_per_m, factor)``: the direction
+    on the ground (rad in W, from +x toward +y, away from the sun), the shadow length per
+    metre of height (cot of the sun's elevation) and :func:`shadow_factor` (the truth that
+    :class:`~sgv3d_data.pipeline.shadows.ShadowModel` estimates; W is the main view's ground frame).
+
+    >>> from dataclasses import replace
+    >>> from sgv3d_data.synth.look import draw_look
+    >>> d, k, _ = sun_shadow(replace(draw_look(np.random.default_rng(0), "source"), sun_azimuth=0.0,
+    ...                              sun_elevation=np.pi / 4))
+    >>> round(float(np.degrees(d)), 6), round(k, 6)
+    (180.0, 1.0)
+    """
+    return (float((look.sun_azimuth + np.pi) % (2 * np.pi)), float(1.0 / np.tan(look.sun_elevation)),
+            shadow_factor(look))
+
+
 def add_haze(display: np.ndarray, depth: np.ndarray, look: Look) -> np.ndarray:
     """Blend display colours (N, 3) at camera depths (N,) toward the horizon colour."""
     keep = np.exp(-depth / look.haze_m)[:, None]
@@ -132,6 +149,8 @@ class RenderedFrame:
         actors: every road user of the frame as ``(track_id, category, box (7,))`` in the view's
             ground frame, visible or not.
         camera: the view as a Camera (its ``cam_from_ground`` is the one the labels use).
+        shadow: (H, W) bool ground pixels in the road users' sun shadows (those that road users
+            cover included).
     """
 
     image: np.ndarray
@@ -139,6 +158,7 @@ class RenderedFrame:
     objects: list[FrameObject]
     actors: list[tuple[int, str, np.ndarray]]
     camera: Camera
+    shadow: np.ndarray | None = None
 
 
 def _blur(display: np.ndarray, sigma: float) -> np.ndarray:
@@ -225,7 +245,7 @@ class SceneRenderer:
             boxes.append(np.array([*c_g, *size, float(wrap_angle(st.yaw + turn))]))
         boxes = np.array(boxes).reshape(-1, 7)
         display = self.background.display.copy()
-        self._draw_shadows(display, meshes)
+        shadow = self._draw_shadows(display, meshes)
         instance = np.zeros(h * w, dtype=np.int64)
         n_obj = len(meshes)
         silhouette = np.zeros(n_obj, dtype=np.int64)
@@ -246,7 +266,7 @@ class SceneRenderer:
         objects, instance_out = label_objects(self.camera, instance.reshape(h, w), silhouette, boxes,
                                               [s.track_id for s in states], [s.spec.category for s in states])
         actors = [(s.track_id, s.spec.category, b) for s, b in zip(states, boxes)]
-        return RenderedFrame(image, instance_out, objects, actors, self.camera)
+        return RenderedFrame(image, instance_out, objects, actors, self.camera, shadow)
 
     def _sensor(self, display: np.ndarray, t: int) -> np.ndarray:
         """Optics and sensor: blur, Gaussian noise (different in every frame), 8-bit quantisation."""
@@ -280,12 +300,11 @@ class SceneRenderer:
             cv2.fillConvexPoly(mask, hull, 1, lineType=cv2.LINE_8, shift=4)
         return mask > 0
 
-    def _draw_shadows(self, display: np.ndarray, meshes: list[Mesh]) -> None:
-        """Darken ground pixels inside each road user's sun shadow, in place."""
-        mask = self._shadow_mask([m.vertices for m in meshes])
-        shadow = np.flatnonzero(mask.reshape(-1))
-        shadow = shadow[self.background.ground.reshape(-1)[shadow]]
-        display.reshape(-1, 3)[shadow] *= np.float32(shadow_factor(self.scene.look))
+    def _draw_shadows(self, display: np.ndarray, meshes: list[Mesh]) -> np.ndarray:
+        """Darken ground pixels inside each road user's sun shadow, in place; returns them (H, W) bool."""
+        mask = self._shadow_mask([m.vertices for m in meshes]) & self.background.ground
+        display[mask] *= np.float32(shadow_factor(self.scene.look))
+        return mask
 
 
 def _silhouette_sizes(frags: Fragments, owner: np.ndarray, n_obj: int, n_pix: int) -> np.ndarray:

@@ -412,3 +412,54 @@ def test_the_image_border_may_cut_a_relocated_instance_up_to_the_truncation_boun
     mask[y0:y1 + 1, x0:x1 + 1] = True
     moved = relocate(image, mask, proj.box2d[0], car, CAMERA, -some)
     assert moved is not None and moved.cols.stop == CAMERA.width and moved.mask[:, -1].any()
+
+
+def test_pasted_instances_cast_the_new_cameras_shadow_and_none_as_the_paper(traffic_run):
+    """Each composed row records the shadow model of its camera's traffic map and darkens the ground
+    in its objects' shadows by that model's factor, off the pasted pixels and the scenery in front
+    of the traffic, and nothing else; ``--shadow none`` on the same draws gives the same objects
+    with the background untouched around them."""
+    from sgv3d_data.imageio import decode_instance_mask
+    from sgv3d_data.pipeline.rows import decoded_image
+    from sgv3d_data.pipeline.shadows import shadow_mask
+    from sgv3d_data.pipeline.traffic_map import load_traffic_map, traffic_map_path
+    from sgv3d_data.shards.reader import ShardSet
+
+    t = traffic_run
+    model = load_traffic_map(traffic_map_path(t / "bgu", "scene2")).shadow_model
+    assert model is not None and all(0.5 < f < 0.95 for f in model.factor)
+    run_ssdg("compose", t / "r", t / "bgu", t / "c-none", "--images-per-background", "6", "--shadow", "none")
+    tmap = load_traffic_map(traffic_map_path(t / "bgu", "scene2"))
+    background = decoded_image(next(iter(ShardSet(t / "bgu"))))
+    for cast, plain in zip(ShardSet(t / "c"), ShardSet(t / "c-none")):
+        assert cast.provenance["shadow_model"] == pytest.approx(model.as_array().tolist(), abs=1e-4)
+        assert plain.provenance["shadow_model"] is None and plain.provenance["shadow_pixels"] == 0
+        assert np.allclose(cast.objects.boxes, plain.objects.boxes)
+        image, other = decoded_image(cast), decoded_image(plain)
+        free = decode_instance_mask(cast.instance_mask) == 0
+        darkened = shadow_mask(cast.camera, cast.objects.boxes, model) & free & ~tmap.front
+        assert cast.provenance["shadow_pixels"] == darkened.sum() > 0
+        assert (other[free] == background[free]).all()
+        expected = np.clip(np.round(background[darkened] * np.float32(model.factor)), 0, 255)
+        assert (image[darkened] == expected).all()
+        assert (image[free & ~darkened] == background[free & ~darkened]).all()
+
+
+def test_a_traffic_maps_shadow_model_is_stored_hashed_and_absent_in_older_maps(traffic_run, tmp_path):
+    """The shadow model travels with the map file and its hash; a map written before shadow models
+    existed loads with none (compose then casts no shadow on it)."""
+    import dataclasses
+
+    from sgv3d_data.pipeline.traffic_map import load_traffic_map, save_traffic_map, traffic_map_path
+
+    tmap = load_traffic_map(traffic_map_path(traffic_run / "bgu", "scene2"))
+    path = traffic_map_path(tmp_path, "scene2")
+    save_traffic_map(path, tmap)
+    back = load_traffic_map(path)
+    assert back.shadow_model == tmap.shadow_model and back.sha256 == tmap.sha256
+    assert tmap.provenance["shadow"]["length_per_m"] == pytest.approx(tmap.shadow_model.length_per_m)
+    assert dataclasses.replace(tmap, shadow=np.full(7, np.nan, np.float32)).sha256 != tmap.sha256
+    with np.load(path) as z:
+        arrays = {k: z[k] for k in z.files if k != "shadow"}
+    np.savez_compressed(path, **arrays)
+    assert load_traffic_map(path).shadow_model is None
