@@ -35,17 +35,22 @@ Writes ``--json`` (default ``docs/results/convergence.json``) and the chart ``--
 (default ``docs/images/convergence.png``).
 
     OMP_NUM_THREADS=1 python bench/convergence.py [--steps 500 1500 3000] [--seeds 0] [--preset tiny]
-                                                  [--placement traffic|source] [--parallel 2] [--bootstrap 1000]
+                                                  [--placement traffic|source] [--shadow cast|none]
+                                                  [--parallel 2] [--bootstrap 1000]
                                                   [--out bench_out/convergence]
 
 ``--placement source`` composes the oracle's and the loop's images with the paper's
 placement (each instance where it stood relative to its own camera) instead of the
-traffic map's, into its own ``--out``: the two placements side by side.
+traffic map's, into its own ``--out``: the two placements side by side. ``--shadow none``
+composes them without the new camera's sun shadows (the paper; ``ssdg compose --shadow``).
 
 ``--parallel N`` trains N models at once, one process each (:mod:`_processes`); every
 training is resumable, so rerunning the same command continues. ``--models`` trains a
 subset; ``--score-only`` trains nothing and scores what has finished, marking the rest
-``"trained": false`` (a curve with a missing point has no converged budget).
+``"trained": false`` (a curve with a missing point has no converged budget). ``--merge``
+keeps, from the existing ``--json`` of the same run, the points that this invocation does
+not score (a rerun of one model after its code changed, say), each marked with the command
+that measured it.
 """
 from __future__ import annotations
 
@@ -114,6 +119,7 @@ def run_job(args, shards: dict, steps: int, seed: int, job: str) -> dict:
         epochs = epochs_for_steps(steps, len(ShardReader([shards["labeled"]])))
         table = self_train(shards["labeled"], shards["unlabeled"], shards["val"], out,
                            selftrain_config(rounds=1, epochs=epochs, student_steps=steps, placement=args.placement,
+                                            shadow=args.shadow,
                                             **model_options), quiet=True)
         return {"teacher": {"steps": trained_steps(out / "round-0" / "teacher"), **table[0]},
                 "loop_composition": {"steps": trained_steps(out / "round-1" / "student"), **table[1]}}
@@ -132,7 +138,7 @@ def run_job(args, shards: dict, steps: int, seed: int, job: str) -> dict:
 def controls_of(args, shards: dict, seed: int) -> dict[str, list]:
     """The controls' training sets of ``seed`` (made once, under ``OUT/controls/seedS``)."""
     out = args.out / "controls" / f"seed{seed}"
-    config = selftrain_config(rounds=1, preset=args.preset, seed=seed, placement=args.placement)
+    config = selftrain_config(rounds=1, preset=args.preset, seed=seed, placement=args.placement, shadow=args.shadow)
     return control_data(shards["labeled"], shards["homologous"], out, config, Steps(out.parent / f"seed{seed}.log",
                                                                                     quiet=True))
 
@@ -226,6 +232,61 @@ def convergence_summary(result: dict, grid: list[int]) -> dict:
     return {"converged_budget_steps": budget, "verdict_by_steps": verdicts}
 
 
+#: Settings that change only the composed models' images (the other models never see them).
+COMPOSITION_SETTINGS = ("placement", "shadow")
+#: The models trained on composed images.
+COMPOSED_MODELS = ("oracle_composition", "loop_composition")
+
+
+def composition_of(settings: dict) -> dict:
+    """The composition settings of a results file (one written before ``shadow`` existed cast none)."""
+    return {"placement": settings.get("placement", "traffic"), "shadow": settings.get("shadow", "none")}
+
+
+def merged_with(earlier: dict, result: dict) -> dict:
+    """``result`` with what an earlier results file of the same run has and this invocation did
+    not score (``--merge``): on the union of the two step grids, each (model, step count) point
+    this invocation trained is its own, every other point is the earlier one, marked
+    ``carried_from`` (the earlier file's commands), except that the composed models' points
+    are carried only when the two compose alike (:data:`COMPOSITION_SETTINGS`); gains are kept
+    where both ends come from the same file (a gain across the two files needs both runs'
+    predictions, which one of them no longer has, so it is left out and ``flat_from_steps``
+    sees only the rest). Loop diagnostics and data profiles are merged key by key, this
+    invocation's first (those of the composed sets only when they compose alike). Raises
+    ``ValueError`` when the two differ in any other setting but the grid, or in their
+    evaluation."""
+    def others(settings):
+        return {k: v for k, v in settings.items() if k != "steps_grid" and k not in COMPOSITION_SETTINGS}
+
+    mine, theirs = others(result["settings"]), others(earlier["settings"])
+    if mine != theirs or earlier["evaluation"] != result["evaluation"]:
+        diff = sorted(k for k in {**mine, **theirs} if mine.get(k) != theirs.get(k))
+        raise ValueError(f"the earlier results differ in {diff or ['evaluation']}: not the same run, not merged")
+    alike = composition_of(earlier["settings"]) == composition_of(result["settings"])
+    grid = sorted(set(result["settings"]["steps_grid"]) | set(earlier["settings"]["steps_grid"]))
+    carried = "; ".join(earlier["commands"])
+    models = {}
+    for m in MODELS:
+        new = {p["steps_requested"]: p for p in result["models"][m]["points"] if p["trained"]}
+        old = ({p["steps_requested"]: p for p in earlier["models"][m]["points"]}
+               if alike or m not in COMPOSED_MODELS else {})
+        points = [new[s] if s in new else {**old[s], "carried_from": carried} if old.get(s, {}).get("trained")
+                  else {"steps_requested": s, "trained": False} for s in grid]
+        old_gains = earlier["models"][m]["gains"] if old else []
+        gains = sorted([g for g in old_gains if g["from_steps"] not in new and g["to_steps"] not in new]
+                       + result["models"][m]["gains"], key=lambda g: g["from_steps"])
+        flat = next((g["from_steps"] for g in gains if g["ci95"][0] <= 0.0), None)
+        models[m] = {"points": points, "gains": gains, "flat_from_steps": flat}
+    merged = {**result, "settings": {**result["settings"], "steps_grid": grid}, "models": models,
+              "commands": earlier["commands"] + result["commands"]}
+    merged["loop_diagnostics"] = {**(earlier.get("loop_diagnostics", {}) if alike else {}),
+                                  **result.get("loop_diagnostics", {})}
+    merged["data_profiles"] = {**{k: v for k, v in earlier.get("data_profiles", {}).items()
+                                  if alike or not k.startswith(COMPOSED_MODELS)}, **result.get("data_profiles", {})}
+    merged.update(convergence_summary(merged, grid))
+    return merged
+
+
 def figure(result: dict) -> np.ndarray:
     """The chart: Vehicle AP3D [95 % interval] of every model against the step count (BGR)."""
     series = {m: [(p["steps_requested"], p["vehicle_ap3d_moderate"], p["ci95"]) for p in result["models"][m]["points"]
@@ -277,6 +338,9 @@ def main(argv=None) -> None:
     parser.add_argument("--placement", choices=("traffic", "source"), default="traffic",
                         help="where composed instances go, in the oracle and the loop (source: the paper's; give "
                              "it its own --out)")
+    parser.add_argument("--shadow", choices=("cast", "none"), default="cast",
+                        help="whether composed instances cast the new camera's sun shadow (none: the paper's; give it "
+                             "its own --out)")
     parser.add_argument("--score-only", action="store_true",
                         help="train nothing: score the models that have finished (the others are marked untrained)")
     parser.add_argument("--parallel", type=int, default=2, help="trainings at once, one process each")
@@ -284,6 +348,9 @@ def main(argv=None) -> None:
     parser.add_argument("--out", type=Path, default=Path("bench_out/convergence"))
     parser.add_argument("--json", type=Path, default=Path("docs/results/convergence.json"))
     parser.add_argument("--figure", type=Path, default=Path("docs/images/convergence.png"))
+    parser.add_argument("--merge", action="store_true",
+                        help="keep the points of an existing --json of the same run that this invocation does not "
+                             "score (marked carried_from)")
     parser.add_argument("--piece", nargs=3, help=argparse.SUPPRESS)  # child process: STEPS SEED JOB
     parser.add_argument("--piece-result", type=Path, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
@@ -299,7 +366,8 @@ def main(argv=None) -> None:
             for seed in args.seeds:
                 controls_of(args, shards, seed)
         run_pieces(argv, args)
-    result = {"settings": {"preset": args.preset, "placement": args.placement, "steps_grid": sorted(args.steps),
+    result = {"settings": {"preset": args.preset, "placement": args.placement, "shadow": args.shadow,
+                           "steps_grid": sorted(args.steps),
                            "seeds": args.seeds,
                            "frames_per_scene": args.frames, "val_frames_requested": args.val_frames,
                            "frame_interval_s": args.frame_interval, "size": args.size,
@@ -307,8 +375,13 @@ def main(argv=None) -> None:
               **curves(args, shards), "loop_diagnostics": loop_diagnostics(args, shards),
               "data_profiles": data_profiles(args, shards)}
     result.update(convergence_summary(result, sorted(args.steps)),
-                  commands=["python bench/convergence.py " + " ".join(argv)],
-                  seconds_this_invocation=round(time.monotonic() - start, 1))
+                  commands=["python bench/convergence.py " + " ".join(argv)])
+    if args.merge and args.json.exists():
+        try:
+            result = merged_with(json.loads(args.json.read_text()), result)
+        except ValueError as error:
+            sys.exit(f"convergence.py --merge: {args.json}: {error}")
+    result["seconds_this_invocation"] = round(time.monotonic() - start, 1)
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps(result, indent=2) + "\n")
     args.figure.parent.mkdir(parents=True, exist_ok=True)

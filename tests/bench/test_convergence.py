@@ -90,3 +90,51 @@ def test_data_profiles_cover_the_real_frames_and_only_finished_compositions(tmp_
     assert sorted(profiles) == [f"loop_composition/steps{GRID[1]}/seed0", "new_camera_frames", "val"]
     assert profiles["val"]["vehicles_per_image"] == 2.0
     assert profiles[f"loop_composition/steps{GRID[1]}/seed0"]["vehicles_per_image"] == 1.0
+
+
+def test_merge_keeps_the_earlier_points_this_run_did_not_score(tmp_path, convergence):
+    """A rerun of one model at one step count replaces that point only; every other trained
+    point comes from the earlier file, marked with its command, and a gain across the two
+    files is left out."""
+    earlier = _result(convergence, tmp_path / "a", {m: [0.0, 0.0] for m in convergence.MODELS})
+    earlier.update(settings={"steps_grid": GRID, "seeds": [0]}, commands=["earlier"])
+    rerun = _result(convergence, tmp_path / "b", {m: [None, 4.0 if m == "loop_composition" else None]
+                                                  for m in convergence.MODELS})
+    rerun.update(settings={"steps_grid": GRID, "seeds": [0]}, commands=["rerun"])
+    merged = convergence.merged_with(earlier, rerun)
+    loop = merged["models"]["loop_composition"]
+    assert loop["points"][1] == rerun["models"]["loop_composition"]["points"][1]
+    assert loop["points"][0]["carried_from"] == "earlier" and loop["points"][0]["trained"]
+    assert loop["gains"] == [] and loop["flat_from_steps"] is None  # 100 is earlier's, 200 the rerun's
+    assert merged["models"]["teacher"] == {**earlier["models"]["teacher"], "points": [
+        {**p, "carried_from": "earlier"} for p in earlier["models"]["teacher"]["points"]]}
+    assert merged["commands"] == ["earlier", "rerun"] and merged["converged_budget_steps"] is None
+    assert loop["points"][1]["vehicle_ap3d_moderate"] < earlier["models"]["loop_composition"]["points"][1][
+        "vehicle_ap3d_moderate"]
+
+
+def test_merge_refuses_another_run(tmp_path, convergence):
+    import pytest
+    earlier = _result(convergence, tmp_path, {m: [0.0, 0.0] for m in convergence.MODELS})
+    earlier.update(settings={"steps_grid": GRID, "seeds": [0]}, commands=["earlier"])
+    other = {**earlier, "settings": {"steps_grid": GRID, "seeds": [1]}}
+    with pytest.raises(ValueError, match="seeds"):
+        convergence.merged_with(earlier, other)
+
+
+def test_merge_carries_composed_models_only_when_they_compose_alike(tmp_path, convergence):
+    """A rerun with sun shadows keeps the earlier teacher and references (they see no composed
+    image) but not the earlier oracle, composed without them (a file from before ``shadow``
+    existed composed without)."""
+    earlier = _result(convergence, tmp_path / "a", {m: [0.0, 0.0] for m in convergence.MODELS})
+    earlier.update(settings={"steps_grid": GRID, "seeds": [0], "placement": "traffic"}, commands=["earlier"])
+    rerun = _result(convergence, tmp_path / "b", {m: [None, 4.0 if m == "loop_composition" else None]
+                                                  for m in convergence.MODELS})
+    rerun.update(settings={"steps_grid": GRID, "seeds": [0], "placement": "traffic", "shadow": "cast"},
+                 commands=["rerun"])
+    merged = convergence.merged_with(earlier, rerun)
+    assert all(p["trained"] for p in merged["models"]["homologous"]["points"])
+    assert [p["trained"] for p in merged["models"]["oracle_composition"]["points"]] == [False, False]
+    assert [p["trained"] for p in merged["models"]["loop_composition"]["points"]] == [False, True]
+    same = {**rerun, "settings": {**rerun["settings"], "shadow": "none"}}
+    assert convergence.merged_with(earlier, same)["models"]["oracle_composition"]["points"][0]["trained"]
