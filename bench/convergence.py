@@ -50,7 +50,8 @@ subset; ``--score-only`` trains nothing and scores what has finished, marking th
 ``"trained": false`` (a curve with a missing point has no converged budget). ``--merge``
 keeps, from the existing ``--json`` of the same run, the points that this invocation does
 not score (a rerun of one model after its code changed, say), each marked with the command
-that measured it.
+that measured it. ``--paired-with OUT`` adds the paired differences against another run of
+the same world (``paired_with``: this run minus that one, per model finished in both).
 """
 from __future__ import annotations
 
@@ -189,6 +190,27 @@ def curves(args, shards: dict) -> dict:
     return {"evaluation": evaluation_stamp(RULES["toolkit"], resampling), "models": models}
 
 
+def paired_differences(args, shards: dict, other: Path) -> dict:
+    """Per model and step count finished in every seed of both ``args.out`` and ``other`` (a run of
+    the same world with other settings, e.g. another composition): the paired difference of
+    AP3D, this run minus the other, with the interval of :func:`curves` (the same frame draws);
+    ``{"other_out": path, "differences": {model: {str(steps): entry}}}``."""
+    gt = load_frames(shards["val"], predictions=False)
+    resampling = Resampling.draw(len(gt), args.bootstrap, 0)
+
+    def counts(out: Path, steps: int, model: str) -> list:
+        return [run_counts(gt, load_frames(val_predictions(out, steps, seed, model), predictions=True),
+                           RULES["toolkit"]) for seed in args.seeds]
+
+    differences: dict[str, dict] = {}
+    for m in MODELS:
+        for s in sorted(args.steps):
+            if all(finished(args.out, s, seed, m) and finished(other, s, seed, m) for seed in args.seeds):
+                differences.setdefault(m, {})[str(s)] = difference_entry(counts(args.out, s, m), counts(other, s, m),
+                                                                         resampling)
+    return {"other_out": str(other), "differences": differences}
+
+
 def loop_diagnostics(args, shards: dict) -> dict:
     """Why the loop's student scores what it scores, per step count whose loop has composed its
     images in every seed: the teacher's pseudo-labels against the synthetic truth, objects per
@@ -313,6 +335,11 @@ def markdown(result: dict) -> str:
                      f"asked, homologous {v['homologous']:.1f} against >= {v['min_reference_ap']:g}): "
                      f"{'converged' if v['converged'] else 'not converged'}")
     lines.append(f"- converged budget (every model flat): {result['converged_budget_steps'] or 'not reached'}")
+    paired = result.get("paired_with")
+    for m, by_steps in (paired or {}).get("differences", {}).items():
+        for s, d in by_steps.items():
+            lines.append(f"- {m} at {s} steps, this run minus {paired['other_out']}: {d['mean']:+.1f} "
+                         f"[{d['ci95'][0]:+.1f}, {d['ci95'][1]:+.1f}]")
     for s, summary in result.get("loop_diagnostics", {}).items():
         lines += ["", f"The loop at {s} steps:", "", diagnostics_table(summary)]
     lines += ["", "Their vehicles:", "", "| set | vehicles / image | occluded 0 / 1 / 2 | truncated (> 0.3) | "
@@ -348,6 +375,9 @@ def main(argv=None) -> None:
     parser.add_argument("--out", type=Path, default=Path("bench_out/convergence"))
     parser.add_argument("--json", type=Path, default=Path("docs/results/convergence.json"))
     parser.add_argument("--figure", type=Path, default=Path("docs/images/convergence.png"))
+    parser.add_argument("--paired-with", type=Path, default=None,
+                        help="another --out of the same world (other settings): the paired AP differences, this run "
+                             "minus that one, of every model finished in both")
     parser.add_argument("--merge", action="store_true",
                         help="keep the points of an existing --json of the same run that this invocation does not "
                              "score (marked carried_from)")
@@ -376,6 +406,8 @@ def main(argv=None) -> None:
               "data_profiles": data_profiles(args, shards)}
     result.update(convergence_summary(result, sorted(args.steps)),
                   commands=["python bench/convergence.py " + " ".join(argv)])
+    if args.paired_with is not None:
+        result["paired_with"] = paired_differences(args, shards, args.paired_with)
     if args.merge and args.json.exists():
         try:
             result = merged_with(json.loads(args.json.read_text()), result)

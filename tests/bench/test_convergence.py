@@ -138,3 +138,18 @@ def test_merge_carries_composed_models_only_when_they_compose_alike(tmp_path, co
     assert [p["trained"] for p in merged["models"]["loop_composition"]["points"]] == [False, True]
     same = {**rerun, "settings": {**rerun["settings"], "shadow": "none"}}
     assert convergence.merged_with(earlier, same)["models"]["oracle_composition"]["points"][0]["trained"]
+
+
+def test_paired_differences_against_another_run_of_the_same_world(tmp_path, convergence):
+    """Models finished in both runs get this run minus the other (the same frame draws); a model
+    the other run has not finished gets none."""
+    args = argparse.Namespace(out=tmp_path / "a", steps=GRID, seeds=[0], bootstrap=50)
+    other = tmp_path / "b"
+    _fabricate(convergence, args.out, {"loop_composition": [None, 0.0], "teacher": [0.0, 0.0]})
+    _fabricate(convergence, other, {"loop_composition": [None, 3.0], "teacher": [0.0, None]})
+    paired = convergence.paired_differences(args, {"val": write_shards(tmp_path / "val")}, other)
+    loop = paired["differences"]["loop_composition"]
+    assert list(loop) == ["200"] and loop["200"]["mean"] > 0 and loop["200"]["ci95"][0] > 0
+    assert list(paired["differences"]["teacher"]) == ["100"]
+    assert paired["differences"]["teacher"]["100"]["mean"] == 0.0
+    assert paired["other_out"] == str(other)
