@@ -41,8 +41,9 @@ Writes ``--json`` (default ``docs/results/convergence.json``) and the chart ``--
 
 ``--placement source`` composes the oracle's and the loop's images with the paper's
 placement (each instance where it stood relative to its own camera) instead of the
-traffic map's, into its own ``--out``: the two placements side by side. ``--shadow none``
-composes them without the new camera's sun shadows (the paper; ``ssdg compose --shadow``).
+traffic map's, into its own ``--out``: the two placements side by side. ``--shadow cast``
+composes them with the new camera's sun shadows (``ssdg compose --shadow``; the default
+``none`` as the paper), also into its own ``--out``.
 
 ``--parallel N`` trains N models at once, one process each (:mod:`_processes`); every
 training is resumable, so rerunning the same command continues. ``--models`` trains a
@@ -68,6 +69,7 @@ from _processes import run_in_processes
 from heterologous import add_world_options, diagnostics_table, world_config_of, world_of
 from sgv3d_cli.benchmark_controls import CONTROLS, control_data, oracle_composed, train_control
 from sgv3d_cli.selftrain import detector_config, self_train, selftrain_config
+from sgv3d_data.pipeline.compose import ComposeConfig
 from sgv3d_cli.selftrain_diagnostics import round_diagnostics, summary_over_seeds
 from sgv3d_cli.steps import Steps, marker_of
 from sgv3d_cli.viz import draw_lines
@@ -365,7 +367,7 @@ def main(argv=None) -> None:
     parser.add_argument("--placement", choices=("traffic", "source"), default="traffic",
                         help="where composed instances go, in the oracle and the loop (source: the paper's; give "
                              "it its own --out)")
-    parser.add_argument("--shadow", choices=("cast", "none"), default="cast",
+    parser.add_argument("--shadow", choices=("cast", "none"), default=ComposeConfig().shadow,
                         help="whether composed instances cast the new camera's sun shadow (none: the paper's; give it "
                              "its own --out)")
     parser.add_argument("--score-only", action="store_true",

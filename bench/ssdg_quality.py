@@ -18,7 +18,7 @@ The world of 1-4 is ``ssdg synth --scenes 3 --frames 30 --size 640x360 --seed 5`
 default (scene2 is the new camera); every SSDG step runs as its ``ssdg`` command. The
 look figures (:func:`look_report`) run the user's steps on ``ssdg synth W --scenes 3
 --frames 36 --size 640x360 --seed 0 --frame-interval 10`` twice, with the paper's
-settings and with the defaults, and score them against the world's truth:
+settings and with the defaults (sun shadows cast), and score them against the world's truth:
 
 5. pastes with a hole (part of the source silhouette hidden by something not pasted with
    it) or a cut edge (the source truncation exceeds the truncation in the new image);
@@ -534,7 +534,7 @@ LIGHT_FIELDS = ("sun_azimuth", "sun_elevation", "sun", "ambient", "tint", "haze_
 LOOK_SETTINGS = {
     "paper": {"extract-bg": ["--foreground-iterations", "0"],
               "compose": ["--allow-incomplete", "--light", "none", "--shadow", "none"]},
-    "new": {"extract-bg": [], "compose": []},
+    "new": {"extract-bg": [], "compose": ["--shadow", "cast"]},
 }
 
 
@@ -875,7 +875,7 @@ def look_report(width: int, height: int, images_dir: Path | None, results: Path 
         report = {"world": f"ssdg synth W --scenes 3 --frames 36 --size {width}x{height} --seed 0 --frame-interval 10",
                   "settings": {k: v for k, v in LOOK_SETTINGS.items()}}
         print(f"[look] {report['world']}; paper = extract-bg --foreground-iterations 0, compose --allow-incomplete "
-              f"--light none; new = the defaults")
+              f"--light none; new = the defaults with --shadow cast")
         for name, out in runs.items():
             summary = out["summary"]
             report[name] = {"background": ghost_scores(out, world), "whole": whole_scores(out["composed"], truth),

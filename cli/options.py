@@ -80,8 +80,8 @@ placement_option = click.option(
          "source = keep them where they stood relative to their own camera (the paper's Eq. 10/11).")
 shadow_option = click.option(
     "--shadow", type=click.Choice(SHADOW_MODES), default=ComposeConfig().shadow, show_default=True,
-    help="Compose: cast = each pasted instance casts the background camera's sun shadow (the model `ssdg "
-         "extract-bg` finds with its traffic map; none where it found none); none = no shadow (the paper).")
+    help="Compose: none = no shadow (the paper); cast = each pasted instance casts the background camera's "
+         "sun shadow (the model `ssdg extract-bg` finds with its traffic map; none where it found none).")
 images_per_background_option = click.option(
     "--images-per-background", type=click.IntRange(min=1), default=ComposeConfig().images_per_background,
     show_default=True, help="Compose: images per background camera.")

@@ -37,7 +37,8 @@ HULL_TOLERANCE_PX = 1
 MAX_FEATHER_PX = 3
 #: Where instances go: on the background's traffic map, or where they stood (the paper).
 PLACEMENTS = ("traffic", "source")
-#: Whether pasted instances cast the background camera's sun shadow (``cast``) or none (the paper).
+#: Whether pasted instances cast no shadow (``none``, the paper, the default) or the background camera's sun
+#: shadow (``cast``).
 SHADOW_MODES = ("cast", "none")
 #: Largest ``density`` (objects per image relative to the traffic map's road users per frame).
 MAX_DENSITY = 10.0
@@ -73,10 +74,11 @@ class ComposeConfig:
             by a source border inside the image, their source occluders pasted with them; with
             ``traffic``, where each instance moves alone: none with a source occluder);
             False pastes every accepted instance, as the paper does.
-        shadow: "cast" darkens the ground in each pasted box's sun shadow, by the background
-            camera's shadow model (:mod:`sgv3d_data.pipeline.shadows`, found by ``ssdg
-            extract-bg`` with its traffic map; none is cast where it found none); "none" pastes
-            instances without shadow, as the paper does.
+        shadow: "none" pastes instances without shadow, as the paper does; "cast" darkens the
+            ground in each pasted box's sun shadow, by the background camera's shadow model
+            (:mod:`sgv3d_data.pipeline.shadows`, found by ``ssdg extract-bg`` with its traffic map;
+            none is cast where it found none). Not the default: on the convergence benchmark it
+            did not change the loop's student (docs/results.md).
     """
 
     t_iou: float = 0.25
@@ -89,7 +91,7 @@ class ComposeConfig:
     density: float = 1.0
     max_step_error_px: float = MAX_STEP_ERROR_PX
     whole_instances: bool = True
-    shadow: str = "cast"
+    shadow: str = "none"
 
     def __post_init__(self):
         if not 0.0 < self.t_iou <= 1.0:

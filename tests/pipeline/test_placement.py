@@ -417,8 +417,8 @@ def test_the_image_border_may_cut_a_relocated_instance_up_to_the_truncation_boun
 def test_pasted_instances_cast_the_new_cameras_shadow_and_none_as_the_paper(traffic_run):
     """Each composed row records the shadow model of its camera's traffic map and darkens the ground
     in its objects' shadows by that model's factor, off the pasted pixels and the scenery in front
-    of the traffic, and nothing else; ``--shadow none`` on the same draws gives the same objects
-    with the background untouched around them."""
+    of the traffic, and nothing else; the default ``--shadow none`` on the same draws gives the same
+    objects with the background untouched around them."""
     from sgv3d_data.imageio import decode_instance_mask
     from sgv3d_data.pipeline.rows import decoded_image
     from sgv3d_data.pipeline.shadows import shadow_mask
@@ -428,10 +428,10 @@ def test_pasted_instances_cast_the_new_cameras_shadow_and_none_as_the_paper(traf
     t = traffic_run
     model = load_traffic_map(traffic_map_path(t / "bgu", "scene2")).shadow_model
     assert model is not None and all(0.5 < f < 0.95 for f in model.factor)
-    run_ssdg("compose", t / "r", t / "bgu", t / "c-none", "--images-per-background", "6", "--shadow", "none")
+    run_ssdg("compose", t / "r", t / "bgu", t / "c-cast", "--images-per-background", "6", "--shadow", "cast")
     tmap = load_traffic_map(traffic_map_path(t / "bgu", "scene2"))
     background = decoded_image(next(iter(ShardSet(t / "bgu"))))
-    for cast, plain in zip(ShardSet(t / "c"), ShardSet(t / "c-none")):
+    for cast, plain in zip(ShardSet(t / "c-cast"), ShardSet(t / "c")):
         assert cast.provenance["shadow_model"] == pytest.approx(model.as_array().tolist(), abs=1e-4)
         assert plain.provenance["shadow_model"] is None and plain.provenance["shadow_pixels"] == 0
         assert np.allclose(cast.objects.boxes, plain.objects.boxes)

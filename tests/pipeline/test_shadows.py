@@ -109,7 +109,7 @@ def test_cast_shadows_darkens_only_the_allowed_ground_by_the_factor():
 
 
 def test_compose_validates_the_shadow_option():
-    assert ComposeConfig().shadow == "cast" and ComposeConfig(shadow="none").shadow == "none"
+    assert ComposeConfig().shadow == "none" and ComposeConfig(shadow="cast").shadow == "cast"
     with pytest.raises(ValueError, match="shadow must be one of cast, none"):
         ComposeConfig(shadow="soft")
 
