@@ -201,11 +201,13 @@ class ShadowAccumulator:
         ratio = shadow_ratio(frame, background, self.config)
         body = foreground & np.isnan(ratio)
         rgb = frame.astype(np.float32) / np.maximum(background.astype(np.float32), 1.0)
+        bins = len(RATIO_BINS) - 1
+        candidate = np.arange(len(DIRECTIONS) * len(LENGTHS_PER_M)).reshape(1, len(DIRECTIONS), -1, 1)
         for f, fraction in enumerate(FRACTIONS):
             b, counted, _ = self._look_up(ratio, rgb, body, sample_points(centres, groups, fraction[None]))
             self.counted[f] += counted.sum(axis=(0, 3))  # (N, D, L, across) -> (D, L)
-            for k in range(len(RATIO_BINS) - 1):
-                self.hits[f, ..., k] += (b == k).sum(axis=(0, 3))
+            vote = np.broadcast_to(candidate, b.shape)[b >= 0] * bins + b[b >= 0]  # (candidate, ratio bin) index
+            self.hits[f] += np.bincount(vote, minlength=self.hits[f].size).reshape(self.hits[f].shape)
         rb, rcounted, rrgb = self._look_up(ratio, rgb, body, ring_points(centres, groups))
         self.ring_counted += int(rcounted.sum())
         self.ring_hits += np.bincount(rb[rb >= 0], minlength=len(RATIO_BINS) - 1)
