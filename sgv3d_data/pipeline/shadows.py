@@ -121,7 +121,10 @@ class ShadowEstimateConfig:
 def shadow_ratio(frame: np.ndarray, background: np.ndarray, config: ShadowEstimateConfig) -> np.ndarray:
     """(H, W) float32 mean ratio frame / background of the shadow-like pixels, NaN elsewhere.
 
-    frame, background: (H, W, 3) uint8 of one camera.
+    frame, background: (H, W, 3) uint8 of one camera. The ``bgdiff`` segmenter has its own
+    shadow test (a narrower ratio of the colour vectors' lengths and their direction), tuned
+    to keep masks off shadows; this one keeps the ratio, which the votes are binned by, and
+    the darkest shadows of a low sun.
     """
     f, b = frame.astype(np.float32), np.maximum(background.astype(np.float32), 1.0)
     ratio = f / b
@@ -178,8 +181,8 @@ class ShadowAccumulator:
         self.rgb = np.zeros((bins, 3), np.float64)  # per ratio bin: summed per-channel ratios of the ring samples
         self.rgb_n = np.zeros(bins, np.int64)
 
-    def _look_up(self, ratio: np.ndarray, rgb: np.ndarray, body: np.ndarray, points: np.ndarray):
-        """Ratio bin (-1: not shadow-like), counted (bool) and per-channel ratios at ground ``points`` (..., 2)."""
+    def _look_up(self, ratio: np.ndarray, body: np.ndarray, points: np.ndarray):
+        """Ratio bin (-1: not shadow-like) and pixel (row, column) of the image at ground ``points`` (..., 2)."""
         cam = self.camera
         uv, depth = cam.project_ground(np.concatenate([points, np.zeros(points.shape[:-1] + (1,))], axis=-1))
         u, v = np.round(uv[..., 0]), np.round(uv[..., 1])
@@ -189,7 +192,7 @@ class ShadowAccumulator:
         r = ratio[vi, ui]
         b = np.digitize(r, RATIO_BINS) - 1
         b = np.where(counted & np.isfinite(r) & (b >= 0) & (b < len(RATIO_BINS) - 1), b, -1)
-        return b, counted, rgb[vi, ui]
+        return b, counted, (vi, ui)
 
     def add(self, frame: np.ndarray, background: np.ndarray, centres, groups, foreground: np.ndarray) -> None:
         centres = np.asarray(centres, dtype=np.float64).reshape(-1, 2)
@@ -200,19 +203,20 @@ class ShadowAccumulator:
             return
         ratio = shadow_ratio(frame, background, self.config)
         body = foreground & np.isnan(ratio)
-        rgb = frame.astype(np.float32) / np.maximum(background.astype(np.float32), 1.0)
         bins = len(RATIO_BINS) - 1
         candidate = np.arange(len(DIRECTIONS) * len(LENGTHS_PER_M)).reshape(1, len(DIRECTIONS), -1, 1)
         for f, fraction in enumerate(FRACTIONS):
-            b, counted, _ = self._look_up(ratio, rgb, body, sample_points(centres, groups, fraction[None]))
+            b, counted, _ = self._look_up(ratio, body, sample_points(centres, groups, fraction[None]))
             self.counted[f] += counted.sum(axis=(0, 3))  # (N, D, L, across) -> (D, L)
             vote = np.broadcast_to(candidate, b.shape)[b >= 0] * bins + b[b >= 0]  # (candidate, ratio bin) index
             self.hits[f] += np.bincount(vote, minlength=self.hits[f].size).reshape(self.hits[f].shape)
-        rb, rcounted, rrgb = self._look_up(ratio, rgb, body, ring_points(centres, groups))
+        rb, rcounted, (vi, ui) = self._look_up(ratio, body, ring_points(centres, groups))
         self.ring_counted += int(rcounted.sum())
-        self.ring_hits += np.bincount(rb[rb >= 0], minlength=len(RATIO_BINS) - 1)
-        np.add.at(self.rgb, rb[rb >= 0], rrgb[rb >= 0])
-        np.add.at(self.rgb_n, rb[rb >= 0], 1)
+        like = rb >= 0
+        self.ring_hits += np.bincount(rb[like], minlength=bins)
+        rgb = frame[vi[like], ui[like]].astype(np.float64) / np.maximum(background[vi[like], ui[like]], 1.0)
+        np.add.at(self.rgb, rb[like], rgb)
+        np.add.at(self.rgb_n, rb[like], 1)
 
     def finish(self) -> ShadowModel | None:
         """The camera's shadow model, or None when the frames show no consistent shadow."""

@@ -158,7 +158,7 @@ class RenderedFrame:
     objects: list[FrameObject]
     actors: list[tuple[int, str, np.ndarray]]
     camera: Camera
-    shadow: np.ndarray | None = None
+    shadow: np.ndarray
 
 
 def _blur(display: np.ndarray, sigma: float) -> np.ndarray:
