@@ -30,6 +30,7 @@ Usage: python bench/heterologous.py [--seeds 0 1 2] [--rounds 2] [--frames 30] [
                                     [--homologous-epochs 24] [--t-conf 0.7] [--t-iou 0.25] [--t-fg 0.55]
                                     [--unlabeled-share 1.0] [--pseudo-frames]
                                     [--parallel 2] [--bootstrap 1000] [--out bench_out/heterologous]
+                                    [--records DIR]
 
 The defaults are the run recorded in docs/results.md. ``bench/heterologous_ablations.py``
 varies one setting at a time against this run's own teachers and students.
@@ -39,6 +40,15 @@ the baseline, the homologous reference and each control), each in its own proces
 ``cores / N`` threads (on a 2-core CPU two single-threaded trainings get more done than
 one two-threaded one), so even one seed keeps every core busy. Every step is resumable:
 rerunning the same command continues.
+
+``--records DIR`` keeps each seed it trains as ``DIR/seedN.npz`` (every method's
+val-frame predictions, :mod:`sgv3d_data.evaluation.prediction_record`) and ``seedN.json``
+(the settings, diagnostics, steps and the command that measured it). A later run with the
+same settings scores a recorded seed from its record instead of training it again, so the
+seeds of a benchmark too long for one sitting can be measured one invocation (or one
+machine) at a time and scored together, with the same bootstrap draws; a record measured
+with other settings is refused (exit 2). ``seeds_from_records`` in the results file lists
+the seeds that came from records.
 """
 from __future__ import annotations
 
@@ -60,6 +70,8 @@ from sgv3d_cli.steps import Steps
 from sgv3d_cli.viz import draw_ap_per_round
 from sgv3d_data.evaluation import load_frames
 from sgv3d_data.evaluation.comparison import heterologous_results
+from sgv3d_data.evaluation.inputs import EvalInputError
+from sgv3d_data.evaluation.prediction_record import load_prediction_record, save_prediction_record
 from sgv3d_det.data.shards import ShardReader
 from sgv3d_det.train.curves import trained_steps
 from sgv3d_det.train.loop import epochs_for_steps
@@ -137,19 +149,20 @@ def steps_per_model(seed_dir: Path, rounds: int) -> dict:
     return {name: trained_steps(run) for name, run in runs.items()}
 
 
-def run_jobs(argv: list, args, shards: dict) -> list[dict]:
-    """Every (seed, job) of ``args`` on the world's ``shards`` (:func:`world_of`), one child
-    process each, ``args.parallel`` at a time (``--parallel 1``: in this process); the
-    per-seed results, in ``args.seeds`` order.
+def run_jobs(argv: list, args, shards: dict, seeds: list[int] | None = None) -> list[dict]:
+    """Every (seed, job) of ``seeds`` (default ``args.seeds``) on the world's ``shards``
+    (:func:`world_of`), one child process each, ``args.parallel`` at a time (``--parallel 1``:
+    in this process); the per-seed results, in ``seeds`` order.
 
     The controls' data of every seed are made first, here, so that the two control jobs
     of a seed do not both make them. A child gets this command's own ``argv`` followed by
     ``--job SEED JOB --job-result PATH``, so every option reaches it without being listed twice.
     """
+    seeds = args.seeds if seeds is None else seeds
     epochs, options = epochs_of(args), model_options_of(args)
-    for seed in args.seeds:
+    for seed in seeds:
         control_sets(args.out / f"seed{seed}", shards, seed, options)
-    pieces = [(seed, job) for seed in args.seeds for job in JOBS]
+    pieces = [(seed, job) for seed in seeds for job in JOBS]
     if args.parallel <= 1:
         parts = {(seed, job): run_job(args.out, shards, seed, job, args.rounds, epochs, ssdg_options_of(args), options)
                  for seed, job in pieces}
@@ -161,43 +174,90 @@ def run_jobs(argv: list, args, shards: dict) -> list[dict]:
             return [__file__, *argv, "--job", str(seed), job, "--job-result", str(path)], path, log
 
         parts = run_in_processes(pieces, command_of, args.parallel)
-    return [seed_result([parts[seed, job] for job in JOBS]) for seed in args.seeds]
+    return [seed_result([parts[seed, job] for job in JOBS]) for seed in seeds]
 
 
-def write_figures(args, shards: dict, rounds: list[dict]) -> None:
-    """AP per round (means over seeds) and baseline vs the last student on val frames (first seed)."""
+def write_figures(args, shards: dict, rounds: list[dict], trained: list[int]) -> None:
+    """AP per round (means over seeds) and baseline vs the last student on val frames (the
+    first seed trained by this invocation; none when every seed came from a record)."""
     args.figures.mkdir(parents=True, exist_ok=True)
     table = [{"round": k, "model": "teacher" if k == 0 else "student",
               **{cls: row[f"{name}_ap3d_moderate"] for name, cls in CLASSES.items()},
               **{f"{cls}_ci95": row["ci95_by_class"][name] for name, cls in CLASSES.items()}}
              for k, row in enumerate(rounds)]
     cv2.imwrite(str(args.figures / "heterologous_ap_per_round.png"), draw_ap_per_round(table))
-    seed_dir = args.out / f"seed{args.seeds[0]}"
+    if not trained:
+        return
+    seed_dir = args.out / f"seed{trained[0]}"
     last = seed_dir / "bsm_ssdg" / f"round-{args.rounds}" / ("student" if args.rounds else "teacher")
     prediction_sheet(shards["val"], {"baseline": checkpoint_of(seed_dir / "baseline" / "round-0" / "teacher"),
                                      "SGV3D": checkpoint_of(last)},
                      args.figures / "heterologous_predictions.png")
 
 
-def val_predictions(seed_dir: Path, rounds: int) -> dict:
-    """Where one seed's methods wrote their val-frame predictions (``self_train``'s layout)."""
+def val_predictions(seed_dir: Path, rounds: int) -> dict[str, Path]:
+    """Where one seed's methods wrote their val-frame predictions (``self_train``'s layout):
+    ``{"baseline", "round-0" .. "round-K", "homologous", control: folder}``."""
     return {"baseline": seed_dir / "baseline" / "round-0" / "val-predictions",
-            "rounds": [seed_dir / "bsm_ssdg" / f"round-{k}" / "val-predictions" for k in range(rounds + 1)],
+            **{f"round-{k}": seed_dir / "bsm_ssdg" / f"round-{k}" / "val-predictions" for k in range(rounds + 1)},
             "homologous": seed_dir / "homologous" / "round-0" / "val-predictions",
             **{name: seed_dir / name / "val-predictions" for name in CONTROLS}}
 
 
-def results_with_intervals(args, shards: dict, settings: dict) -> dict:
-    """The results file: every method's per-frame predictions, scored with bootstrap intervals."""
-    def load(path):
-        return load_frames(path, predictions=True)
+def measured_seed(args, shards: dict, seed: int, scores_of_jobs: dict) -> dict:
+    """One seed trained by this invocation, as :func:`recorded_seed` gives a recorded one:
+    ``{"predictions": {method: {frame_id: EvalFrame}}, "diagnostics", "steps_per_model", "scores"}``."""
+    seed_dir = args.out / f"seed{seed}"
+    return {"predictions": {method: load_frames(folder, predictions=True)
+                            for method, folder in val_predictions(seed_dir, args.rounds).items()},
+            "diagnostics": diagnostics_of(args, {seed: seed_dir / "bsm_ssdg"}, shards)["per_seed"][str(seed)],
+            "steps_per_model": steps_per_model(seed_dir, args.rounds), "scores": scores_of_jobs}
 
-    dirs = [val_predictions(args.out / f"seed{seed}", args.rounds) for seed in args.seeds]
+
+def record_path(records: Path, seed: int) -> Path:
+    """A seed's prediction record in ``--records`` (:mod:`sgv3d_data.evaluation.prediction_record`)."""
+    return records / f"seed{seed}.npz"
+
+
+def record_seed(args, seed: int, run: dict, settings: dict, command: str) -> None:
+    """Keep ``run`` (:func:`measured_seed`) under ``--records``, with the settings it was measured with."""
+    save_prediction_record(record_path(args.records, seed), run["predictions"], {
+        "seed": seed, "settings": settings, "diagnostics": run["diagnostics"],
+        "steps_per_model": run["steps_per_model"], "scores": run["scores"],
+        "command": command, "measured": time.strftime("%Y-%m-%d")})
+
+
+def recorded_seed(args, seed: int, settings: dict) -> dict | None:
+    """The seed's record under ``--records`` (None when there is none); SystemExit (exit 2,
+    naming the file and the settings that differ) when it was measured with other settings."""
+    if args.records is None or not record_path(args.records, seed).exists():
+        return None
+    path = record_path(args.records, seed)
+    try:
+        predictions, info = load_prediction_record(path)
+    except EvalInputError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        raise SystemExit(2) from exc
+    if info.get("settings") != settings:
+        theirs = info.get("settings") or {}
+        differ = sorted(k for k in set(theirs) | set(settings) if theirs.get(k) != settings.get(k))
+        print(f"error: {path} was measured with other settings ({', '.join(differ)}): pass another --records "
+              f"folder, or move that record away to train seed {seed} again", file=sys.stderr)
+        raise SystemExit(2)
+    return {"predictions": predictions, "diagnostics": info["diagnostics"], "steps_per_model": info["steps_per_model"],
+            "scores": info["scores"], "command": info.get("command")}
+
+
+def results_with_intervals(args, shards: dict, settings: dict, runs: dict[int, dict]) -> dict:
+    """The results file: every method's per-frame predictions of ``runs`` (``{seed: run}``,
+    :func:`measured_seed` or :func:`recorded_seed`, in ``args.seeds`` order), scored with
+    bootstrap intervals."""
+    per_seed = [runs[seed]["predictions"] for seed in args.seeds]
     return heterologous_results(
         load_frames(shards["val"], predictions=False), seeds=args.seeds, settings=settings,
-        baseline=[load(d["baseline"]) for d in dirs], homologous=[load(d["homologous"]) for d in dirs],
-        rounds=[[load(d["rounds"][k]) for d in dirs] for k in range(args.rounds + 1)], resamples=args.bootstrap,
-        controls={name: [load(d[name]) for d in dirs] for name in CONTROLS})
+        baseline=[p["baseline"] for p in per_seed], homologous=[p["homologous"] for p in per_seed],
+        rounds=[[p[f"round-{k}"] for p in per_seed] for k in range(args.rounds + 1)], resamples=args.bootstrap,
+        controls={name: [p[name] for p in per_seed] for name in CONTROLS})
 
 
 def add_run_options(parser: argparse.ArgumentParser) -> None:
@@ -223,6 +283,9 @@ def add_run_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--parallel", type=int, default=2, help="trainings at once, one process each")
     parser.add_argument("--bootstrap", type=int, default=1000, help="bootstrap resamples of the 95 %% intervals")
     parser.add_argument("--out", type=Path, default=Path("bench_out/heterologous"))
+    parser.add_argument("--records", type=Path, default=None,
+                        help="keep each trained seed's predictions here (seedN.npz + .json), and score the seeds "
+                             "found here with the same settings instead of training them again")
 
 
 def add_world_options(parser: argparse.ArgumentParser) -> None:
@@ -367,20 +430,30 @@ def main(argv=None) -> None:
                        model_options_of(args))
         args.job_result.write_text(json.dumps(part, indent=2) + "\n")
         return
-    per_seed = run_jobs(sys.argv[1:] if argv is None else list(argv), args, shards)
-    settings = {**settings_of(args), "rounds": args.rounds,
-                "steps_per_model": steps_per_model(args.out / f"seed{args.seeds[0]}", args.rounds)}
-    result = results_with_intervals(args, shards, settings)
+    command = "python bench/heterologous.py " + " ".join(sys.argv[1:] if argv is None else argv)
+    settings = {**settings_of(args), "rounds": args.rounds}
+    runs = {seed: run for seed in args.seeds if (run := recorded_seed(args, seed, settings)) is not None}
+    trained = [seed for seed in args.seeds if seed not in runs]
+    if trained:
+        parts = run_jobs(sys.argv[1:] if argv is None else list(argv), args, shards, trained)
+        for seed, part in zip(trained, parts):
+            runs[seed] = measured_seed(args, shards, seed, part)
+            if args.records is not None:
+                record_seed(args, seed, runs[seed], settings, command)
+    first = runs[args.seeds[0]]
+    result = results_with_intervals(args, shards, {**settings, "steps_per_model": first["steps_per_model"]}, runs)
     if "convergence" in result:
         result["verdict"] = verdict_line(result["convergence"]).replace("**", "")
-    result["diagnostics"] = diagnostics_of(args, {s: args.out / f"seed{s}" / "bsm_ssdg" for s in args.seeds},
-                                           shards)
-    result.update(per_seed_steps=dict(zip(map(str, args.seeds), per_seed)),
-                  commands=["python bench/heterologous.py " + " ".join(sys.argv[1:] if argv is None else argv)],
+    per_seed = {str(seed): runs[seed]["diagnostics"] for seed in args.seeds}
+    result["diagnostics"] = {"mean_over_seeds": summary_over_seeds(list(per_seed.values())), "per_seed": per_seed}
+    result.update(per_seed_steps={str(seed): runs[seed]["scores"] for seed in args.seeds},
+                  steps_per_model_per_seed={str(seed): runs[seed]["steps_per_model"] for seed in args.seeds},
+                  commands=list(dict.fromkeys([command, *(runs[s]["command"] for s in args.seeds if runs[s].get("command"))])),
+                  seeds_from_records=[seed for seed in args.seeds if seed not in trained],
                   seconds_this_invocation=round(time.monotonic() - start, 1))
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps(result, indent=2) + "\n")
-    write_figures(args, shards, result["rounds"])
+    write_figures(args, shards, result["rounds"], trained)
     print(results_markdown(result))
     print(f"wrote {args.json} in {result['seconds_this_invocation']:.0f} s")
 
