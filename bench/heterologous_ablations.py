@@ -13,6 +13,8 @@ height_mode      shift (ray)                how instances move between cameras o
 t_conf           0.3, 0.5, 0.9 (0.7)        pseudo-label threshold T_conf
 t_iou            0.15 (0.25)                compose 2D-IoU gate (official code 0.15, paper 0.25)
 student_init     teacher (imagenet)         where each student's weights start
+placement        source (traffic)           where pasted instances go (source: the paper's Eq. 10/11)
+shadow           cast (none)                sun shadows cast by pasted instances
 ===============  =========================  ==================================================
 
 A variant whose teacher equals the reference's (every knob but ``pose_aug`` and
@@ -57,6 +59,8 @@ ABLATIONS = {
     "t_conf": ("0.7", {"0.3": {"t_conf": 0.3}, "0.5": {"t_conf": 0.5}, "0.9": {"t_conf": 0.9}}),
     "t_iou": ("0.25", {"0.15": {"t_iou": 0.15}}),
     "student_init": ("imagenet", {"teacher": {"student_init": "teacher"}}),
+    "placement": ("traffic", {"source": {"placement": "source"}}),
+    "shadow": ("none", {"cast": {"shadow": "cast"}}),
 }
 #: Steps of a self-training folder that depend only on the labelled set and the teacher
 #: (``cli/selftrain.py`` layout), shared with a variant whose teacher is the reference's.

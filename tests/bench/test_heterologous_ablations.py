@@ -35,6 +35,7 @@ def test_teacher_changing_variants_are_known(ablations):
     assert not any(ablations.own_teacher("t_conf", v, args) for v in ("0.5", "0.9"))
     assert not ablations.own_teacher("height_mode", "shift", args)
     assert not ablations.own_teacher("student_init", "teacher", args)
+    assert not ablations.own_teacher("placement", "source", args) and not ablations.own_teacher("shadow", "cast", args)
 
 
 def _args(ablations, out: Path) -> argparse.Namespace:
