@@ -28,7 +28,7 @@ bench: install
 	$(BIN)/python bench/run_all.py
 
 bench-generalization: install
-	OMP_NUM_THREADS=1 $(BIN)/python bench/heterologous.py
+	OMP_NUM_THREADS=1 $(BIN)/python bench/heterologous.py --records docs/results/heterologous_records
 
 bench-convergence: install
 	OMP_NUM_THREADS=1 $(BIN)/python bench/convergence.py

@@ -25,11 +25,11 @@ method and for the paired differences (BSM - baseline, SSDG - BSM, round k - rou
 to ``docs/results/heterologous.json`` (layout: ``sgv3d_data.evaluation.comparison``; the
 steps every model trained under ``settings.steps_per_model``) and a table on stdout.
 
-Usage: python bench/heterologous.py [--seeds 0 1 2] [--rounds 2] [--frames 30] [--val-frames 110]
-                                    [--frame-interval 10] [--epochs 8] [--student-epochs 5 | --student-steps N]
-                                    [--homologous-epochs 24] [--t-conf 0.7] [--t-iou 0.25] [--t-fg 0.55]
+Usage: python bench/heterologous.py [--seeds 0 1 2] [--rounds 1] [--frames 30] [--val-frames 110]
+                                    [--frame-interval 10] [--epochs 64] [--student-steps 3840 | --student-steps 0 --student-epochs N]
+                                    [--homologous-epochs 192] [--t-conf 0.7] [--t-iou 0.25] [--t-fg 0.55]
                                     [--unlabeled-share 1.0] [--pseudo-frames]
-                                    [--parallel 2] [--bootstrap 1000] [--out bench_out/heterologous]
+                                    [--parallel 3] [--bootstrap 1000] [--out bench_out/heterologous]
                                     [--records DIR]
 
 The defaults are the run recorded in docs/results.md. ``bench/heterologous_ablations.py``
@@ -265,13 +265,14 @@ def add_run_options(parser: argparse.ArgumentParser) -> None:
     that an ablation runs with exactly the settings of the run it is compared with)."""
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     add_world_options(parser)
-    parser.add_argument("--epochs", type=int, default=8, help="teacher and baseline epochs")
+    parser.add_argument("--epochs", type=int, default=64,
+                        help="teacher and baseline epochs (64 of 60 frames: 3,840 steps, the converged budget)")
     parser.add_argument("--student-epochs", type=int, default=5,
                         help="student epochs (its set is about 100 images to the teacher's 60)")
-    parser.add_argument("--student-steps", type=int, default=None,
-                        help="each student's budget in steps (one image each), instead of --student-epochs")
-    parser.add_argument("--homologous-epochs", type=int, default=24,
-                        help="epochs of the reference trained on the new scene's 20 frames (as many steps as 8 of 60)")
+    parser.add_argument("--student-steps", type=int, default=3840,
+                        help="each student's budget in steps (one image each); 0: train --student-epochs instead")
+    parser.add_argument("--homologous-epochs", type=int, default=192,
+                        help="epochs of the reference trained on the new scene's 20 frames (as many steps as 64 of 60)")
     parser.add_argument("--preset", default="tiny", help="detector preset of every model (r50 / r101: on a GPU)")
     parser.add_argument("--backbone-weights", type=Path, default=None,
                         help="torchvision ImageNet ResNet .pth, required by r50 / r101")
@@ -280,7 +281,9 @@ def add_run_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--t-fg", type=float, default=None, help="BSM foreground threshold (default: the preset's)")
     parser.add_argument("--pseudo-frames", action="store_true",
                         help="students also train on the pseudo-labelled frames themselves")
-    parser.add_argument("--parallel", type=int, default=2, help="trainings at once, one process each")
+    parser.add_argument("--parallel", type=int, default=3,
+                        help="trainings at once, one process each (3 balances one seed's jobs: the loop's two "
+                             "trainings beside two others each)")
     parser.add_argument("--bootstrap", type=int, default=1000, help="bootstrap resamples of the 95 %% intervals")
     parser.add_argument("--out", type=Path, default=Path("bench_out/heterologous"))
     parser.add_argument("--records", type=Path, default=None,
@@ -316,7 +319,7 @@ def world_of(args) -> dict[str, Path]:
 def epochs_of(args) -> dict:
     """Teacher, student and homologous-reference epochs of ``args``."""
     return {"teacher": args.epochs, "student": args.student_epochs or args.epochs,
-            "student_steps": args.student_steps, "homologous": args.homologous_epochs or args.epochs}
+            "student_steps": args.student_steps or None, "homologous": args.homologous_epochs or args.epochs}
 
 
 def ssdg_options_of(args) -> dict:
@@ -415,7 +418,7 @@ def results_markdown(result: dict) -> str:
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     add_run_options(parser)
-    parser.add_argument("--rounds", type=int, default=2)
+    parser.add_argument("--rounds", type=int, default=1)
     parser.add_argument("--json", type=Path, default=Path("docs/results/heterologous.json"))
     parser.add_argument("--figures", type=Path, default=Path("docs/images"),
                         help="where heterologous_ap_per_round.png and heterologous_predictions.png go")

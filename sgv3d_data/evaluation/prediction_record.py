@@ -12,12 +12,14 @@ Layout of the ``.npz`` (N = objects of every frame of a method, in frame order):
     <method>/frame_ids      (F,) str     frames of the method, in order
     <method>/counts         (F,) int64   objects per frame
     <method>/names          (N,) str     class names as predicted
-    <method>/truncated      (N,) float64
-    <method>/occluded       (N,) int64
-    <method>/alpha          (N,) float64 observation angle (rad)
-    <method>/box2d          (N, 4)       xmin ymin xmax ymax (px)
-    <method>/hwl_xyz_ry     (N, 7)       KITTI box columns (m, rad)
-    <method>/score          (N,)         confidences
+    <method>/truncated      (N,) float32
+    <method>/occluded       (N,) int8
+    <method>/alpha          (N,) float32 observation angle (rad)
+    <method>/box2d          (N, 4) float32  xmin ymin xmax ymax (px)
+    <method>/hwl_xyz_ry     (N, 7) float32  KITTI box columns (m, rad)
+    <method>/score          (N,) float32 confidences
+
+and they are read back as float64 (int64 for ``occluded``), as prediction files are read.
 
 Ground planes and intrinsics are not kept: prediction files carry none (the ground
 truth, which does, is read from its own source when the record is scored).
@@ -32,9 +34,11 @@ import numpy as np
 
 from sgv3d_data.evaluation.inputs import EvalFrame, EvalInputError
 
-#: The per-object arrays of a record, with their dtype and trailing shape.
-OBJECT_ARRAYS = {"truncated": (np.float64, ()), "occluded": (np.int64, ()), "alpha": (np.float64, ()),
-                 "box2d": (np.float64, (4,)), "hwl_xyz_ry": (np.float64, (7,)), "score": (np.float64, ())}
+#: The per-object arrays of a record, with their stored dtype and trailing shape. Single
+#: precision is close enough (prediction files write 6 decimals; float32 keeps 7 digits), and
+#: a record scores as its folders did (``tests/evaluation/test_prediction_record.py``).
+OBJECT_ARRAYS = {"truncated": (np.float32, ()), "occluded": (np.int8, ()), "alpha": (np.float32, ()),
+                 "box2d": (np.float32, (4,)), "hwl_xyz_ry": (np.float32, (7,)), "score": (np.float32, ())}
 
 
 def _method_arrays(method: str, frames: dict[str, EvalFrame]) -> dict[str, np.ndarray]:
@@ -102,5 +106,6 @@ def _frames_of(path: Path, method: str, arrays: dict[str, np.ndarray]) -> dict[s
         frames[frame_id] = EvalFrame(
             frame_id=frame_id, source=f"{path}#{method}/{frame_id}",
             names=[str(n) for n in arrays["names"][start:end]],
-            **{key: arrays[key][start:end] for key in OBJECT_ARRAYS})
+            **{key: arrays[key][start:end].astype(np.int64 if key == "occluded" else np.float64)
+               for key in OBJECT_ARRAYS})
     return frames

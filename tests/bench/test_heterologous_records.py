@@ -40,7 +40,7 @@ def fake_training(tmp_path, heterologous, monkeypatch):
 
 def _run(heterologous, tmp_path, *extra):
     out = tmp_path / "results.json"
-    heterologous.main(["--out", str(tmp_path / "out"), "--records", str(tmp_path / "records"), "--rounds", "1",
+    heterologous.main(["--out", str(tmp_path / "out"), "--records", str(tmp_path / "records"),
                        "--bootstrap", "20", "--json", str(out), *extra])
     return json.loads(out.read_text())
 

@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from sgv3d_data.evaluation import evaluate
+from sgv3d_data.evaluation import evaluate, load_frames
 from sgv3d_data.evaluation.comparison import heterologous_results
 from tests.evaluation.synthetic import random_frames
 
@@ -117,14 +117,18 @@ def test_the_benchmark_writes_this_layout_from_its_prediction_folders(tmp_path, 
     bench = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(bench)
     args = argparse.Namespace(out=tmp_path / "out", seeds=[0, 1], rounds=2, bootstrap=50)
+    runs = {}
     for seed in args.seeds:
         dirs = bench.val_predictions(args.out / f"seed{seed}", args.rounds)
-        for k, path in enumerate([dirs["baseline"], *dirs["rounds"], dirs["homologous"]]):
-            write_kitti(path, predictions=True, shift=0.5 / (k + 1))  # later methods closer to the truth
+        methods = ["baseline", *(f"round-{k}" for k in range(args.rounds + 1)), "homologous"]
+        for k, method in enumerate(methods):
+            write_kitti(dirs[method], predictions=True, shift=0.5 / (k + 1))  # later methods closer to the truth
         for name in ("labeled_plus_new_truth", "oracle_composition"):
             write_kitti(dirs[name], predictions=True, shift=0.1)
+        assert set(dirs) == {*methods, "labeled_plus_new_truth", "oracle_composition"}
+        runs[seed] = {"predictions": {m: load_frames(folder, predictions=True) for m, folder in dirs.items()}}
     shards = {"val": write_shards(tmp_path / "val")}
-    result = bench.results_with_intervals(args, shards, {"rounds": 2})
+    result = bench.results_with_intervals(args, shards, {"rounds": 2}, runs)
     assert result["val_frames"] == N_FRAMES and result["seeds"] == [0, 1] and len(result["rounds"]) == 3
     assert result["homologous"]["vehicle_ap3d_moderate"] > result["baseline"]["vehicle_ap3d_moderate"]
     assert result["differences"]["bsm_minus_baseline"]["mean"] > 0

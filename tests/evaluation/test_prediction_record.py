@@ -27,8 +27,9 @@ def test_a_record_round_trips_every_frame_and_scores_the_same(tmp_path):
             got = loaded[name][frame_id]
             assert got.names == list(frame.names)
             for key in OBJECT_ARRAYS:
-                np.testing.assert_array_equal(getattr(got, key),
-                                              np.asarray(getattr(frame, key)).reshape(getattr(got, key).shape))
+                np.testing.assert_allclose(getattr(got, key),  # stored in single precision
+                                           np.asarray(getattr(frame, key)).reshape(getattr(got, key).shape),
+                                           rtol=1e-6, atol=1e-6)
     gt = load_frames(write_shards(tmp_path / "val"), predictions=False)
 
     def scored(p):
