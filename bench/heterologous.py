@@ -26,7 +26,7 @@ to ``docs/results/heterologous.json`` (layout: ``sgv3d_data.evaluation.compariso
 steps every model trained under ``settings.steps_per_model``) and a table on stdout.
 
 Usage: python bench/heterologous.py [--seeds 0 1 2] [--rounds 1] [--frames 30] [--val-frames 110]
-                                    [--frame-interval 10] [--epochs 64] [--student-steps 3840 | --student-steps 0 --student-epochs N]
+                                    [--frame-interval 10] [--epochs 64] [--student-steps 3840 | 0 --student-epochs N]
                                     [--homologous-epochs 192] [--t-conf 0.7] [--t-iou 0.25] [--t-fg 0.55]
                                     [--unlabeled-share 1.0] [--pseudo-frames]
                                     [--parallel 3] [--bootstrap 1000] [--out bench_out/heterologous]
@@ -451,7 +451,7 @@ def main(argv=None) -> None:
     result["diagnostics"] = {"mean_over_seeds": summary_over_seeds(list(per_seed.values())), "per_seed": per_seed}
     result.update(per_seed_steps={str(seed): runs[seed]["scores"] for seed in args.seeds},
                   steps_per_model_per_seed={str(seed): runs[seed]["steps_per_model"] for seed in args.seeds},
-                  commands=list(dict.fromkeys([command, *(runs[s]["command"] for s in args.seeds if runs[s].get("command"))])),
+                  commands=list(dict.fromkeys([command, *(runs[s].get("command") or command for s in args.seeds)])),
                   seeds_from_records=[seed for seed in args.seeds if seed not in trained],
                   seconds_this_invocation=round(time.monotonic() - start, 1))
     args.json.parent.mkdir(parents=True, exist_ok=True)

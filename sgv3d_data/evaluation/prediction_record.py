@@ -88,8 +88,8 @@ def load_prediction_record(path) -> tuple[dict[str, dict[str, EvalFrame]], dict]
     predictions = {}
     for method in info.get("methods", []):
         try:
-            predictions[method] = _frames_of(path, method, {key[len(method) + 1:]: value for key, value in arrays.items()
-                                                            if key.startswith(f"{method}/")})
+            own = {key[len(method) + 1:]: value for key, value in arrays.items() if key.startswith(f"{method}/")}
+            predictions[method] = _frames_of(path, method, own)
         except KeyError as exc:
             raise EvalInputError(f"{path}: method {method!r} lacks array {exc}") from exc
     return predictions, info
