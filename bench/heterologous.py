@@ -345,8 +345,12 @@ def diagnostics_of(args, runs: dict, shards: dict) -> dict:
     background ghost share (:mod:`sgv3d_cli.selftrain_diagnostics`) of the self-training
     folders ``runs`` (``{seed: folder}``) in the world of ``args``."""
     new_camera = world_config_of(args).new_camera
-    per_seed = {str(seed): round_diagnostics(folder, shards["homologous"], args.out / "world", new_camera)
-                for seed, folder in runs.items()}
+    return diagnostics_over_seeds({str(seed): round_diagnostics(folder, shards["homologous"], args.out / "world",
+                                                                new_camera) for seed, folder in runs.items()})
+
+
+def diagnostics_over_seeds(per_seed: dict) -> dict:
+    """The results file's ``diagnostics``: ``per_seed`` (``{seed: round_diagnostics}``) and their means."""
     return {"mean_over_seeds": summary_over_seeds(list(per_seed.values())), "per_seed": per_seed}
 
 
@@ -447,8 +451,7 @@ def main(argv=None) -> None:
     result = results_with_intervals(args, shards, {**settings, "steps_per_model": first["steps_per_model"]}, runs)
     if "convergence" in result:
         result["verdict"] = verdict_line(result["convergence"]).replace("**", "")
-    per_seed = {str(seed): runs[seed]["diagnostics"] for seed in args.seeds}
-    result["diagnostics"] = {"mean_over_seeds": summary_over_seeds(list(per_seed.values())), "per_seed": per_seed}
+    result["diagnostics"] = diagnostics_over_seeds({str(seed): runs[seed]["diagnostics"] for seed in args.seeds})
     result.update(per_seed_steps={str(seed): runs[seed]["scores"] for seed in args.seeds},
                   steps_per_model_per_seed={str(seed): runs[seed]["steps_per_model"] for seed in args.seeds},
                   commands=list(dict.fromkeys([command, *(runs[s].get("command") or command for s in args.seeds)])),
